@@ -1,0 +1,34 @@
+"""ament_python package definition; also installs with plain pip (see scripts/setup.sh)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'spacecraft_nodes'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['tests', 'tests.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/msg_schemas', glob('msg_schemas/*.yaml')),
+    ],
+    package_data={package_name: ['scenarios/*.yaml', 'config/*.yaml', 'msg_schemas/*.yaml']},
+    include_package_data=True,
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='spacecraft_nodes developers',
+    maintainer_email='spacecraft-nodes@example.org',
+    description='ROS 2 spacecraft attitude testbed with fault and cyber-attack injection.',
+    license='Apache-2.0',
+    python_requires='>=3.11',
+    entry_points={
+        'console_scripts': [
+            'spacecraft = spacecraft_nodes.cli:main',
+            'plant_node = spacecraft_nodes.nodes.plant_node:main',
+            'network_node = spacecraft_nodes.nodes.network_node:main',
+            'controller_node = spacecraft_nodes.nodes.controller_node:main',
+        ],
+    },
+)
