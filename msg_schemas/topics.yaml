@@ -1,0 +1,164 @@
+# The topic contract of the spacecraft_nodes graph.
+#
+# Nodes, the recorder, the analysis and the tests all read this file
+# (spacecraft_nodes/contract.py).  A node may publish only what is listed here under its role;
+# tests/integration/test_contract.py fails otherwise.
+#
+# Per topic:
+#   type         ROS interface type, package/msg/Name (std_msgs and common_interfaces only)
+#   publishers   roles that publish it (a role is the node's default name)
+#   subscribers  roles whose subscription takes part in the lockstep barrier
+#                (the recorder is added automatically for every topic with record: true)
+#   qos          reliability, durability, history, depth
+#   record       written to the bag by the recorder
+#   lockstep     counted by the lockstep barrier (every data topic is; infrastructure is not)
+#   fields       what each field carries, with its unit; every sample carries its sample time
+#                in header.stamp (simulation time, the /clock of the tick it was sampled in)
+schema_version: 1
+
+roles:
+  sim_driver: "orchestrator: publishes /clock one tick at a time and the scenario's events"
+  recorder: "orchestrator: writes every recorded topic to the rosbag2 (MCAP) directory"
+  plant: "truth dynamics, sensors"
+  network: "the radio link, both directions: delay (ticks) and seeded drops"
+  controller: "inertia-scaled PD law on the received measurement"
+
+qos_profiles:
+  lockstep: {reliability: reliable, durability: volatile, history: keep_last, depth: 1000}
+  latched: {reliability: reliable, durability: transient_local, history: keep_last, depth: 1}
+  infrastructure: {reliability: reliable, durability: volatile, history: keep_last, depth: 1000}
+
+topics:
+  /clock:
+    type: rosgraph_msgs/msg/Clock
+    publishers: [sim_driver]
+    subscribers: [plant]
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      clock: "simulation time t_k = k * sample_time_s of tick k (s, ns)"
+
+  /guidance/attitude_reference:
+    type: geometry_msgs/msg/Vector3Stamped
+    publishers: [sim_driver]
+    subscribers: [controller]
+    qos: latched
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "simulation time from which the reference applies"
+      header.frame_id: "'body'"
+      vector.x: "roll reference phi_ref, rad"
+      vector.y: "pitch reference theta_ref, rad"
+      vector.z: "yaw reference psi_ref, rad"
+
+  /plant/measurement:
+    type: sensor_msgs/msg/JointState
+    publishers: [plant]
+    subscribers: [network]
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "sample time t_k"
+      header.frame_id: "sensor suite name ('six' or 'nine')"
+      name: "sensor channel ids in suite order: gyro_p gyro_q gyro_r angle_phi angle_theta angle_psi [sum_phi_theta sum_theta_psi sum_phi_psi]"
+      position: "measured value per channel: rad/s for gyro_*, rad for angle_* and sum_*"
+
+  /controller/measurement:
+    type: sensor_msgs/msg/JointState
+    publishers: [network]
+    subscribers: [controller]
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "sample time t_k of the plant's sample (unchanged by the link)"
+      header.frame_id: "sensor suite name"
+      name: "as /plant/measurement"
+      position: "as /plant/measurement, after the link (delayed, possibly dropped)"
+
+  /controller/torque_cmd:
+    type: geometry_msgs/msg/WrenchStamped
+    publishers: [controller]
+    subscribers: [network]
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "sample time of the measurement the command was computed from"
+      header.frame_id: "'body'"
+      wrench.torque.x: "roll reaction-wheel torque command, N m"
+      wrench.torque.y: "pitch torque command, N m"
+      wrench.torque.z: "yaw torque command, N m"
+      wrench.force: "unused, zero"
+
+  /plant/torque_cmd:
+    type: geometry_msgs/msg/WrenchStamped
+    publishers: [network]
+    subscribers: [plant]
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "as /controller/torque_cmd (unchanged by the link)"
+      wrench.torque: "as /controller/torque_cmd, after the link, N m"
+
+  /plant/torque_applied:
+    type: geometry_msgs/msg/WrenchStamped
+    publishers: [plant]
+    subscribers: []
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "start t_k of the interval [t_k, t_k+1) over which the torque was held"
+      wrench.torque: "torque actually applied by the wheels over that interval (zero-order hold), N m"
+
+  /plant/state_truth:
+    type: sensor_msgs/msg/JointState
+    publishers: [plant]
+    subscribers: []
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "t_k"
+      name: "p q r phi theta psi"
+      position: "true state x(t_k): rates in rad/s, angles in rad"
+
+  /sim/ack:
+    type: std_msgs/msg/String
+    publishers: [plant, network, controller]
+    subscribers: [sim_driver]
+    qos: infrastructure
+    record: false
+    lockstep: false
+    fields:
+      data: >-
+        JSON {"role", "ready", "pub": {topic: count}, "sub": {topic: count}} with the node's
+        cumulative message counts, sent after every lockstep callback; the driver advances the
+        clock once every published message has been received by every subscriber.
+
+  /rosout:
+    type: rcl_interfaces/msg/Log
+    publishers: [sim_driver, recorder, plant, network, controller]
+    subscribers: []
+    qos: infrastructure
+    record: false
+    lockstep: false
+    infrastructure: true
+    fields:
+      "*": "ROS logging (wall-clock stamps; not recorded, to keep bags deterministic)"
+
+  /parameter_events:
+    type: rcl_interfaces/msg/ParameterEvent
+    publishers: [sim_driver, recorder, plant, network, controller]
+    subscribers: []
+    qos: infrastructure
+    record: false
+    lockstep: false
+    infrastructure: true
+    fields:
+      "*": "ROS parameter changes"

@@ -1,0 +1,71 @@
+"""Controller node: inertia-scaled PD law on the measurement it receives over the link.
+
+For every received sample ``y`` it forms the state ``x = C^+ y`` (least squares; ``C = I`` for
+the six-sensor suite) and publishes ``u = -K (x - x_ref)`` stamped with the sample's time.
+``x_ref`` holds the latest ``/guidance/attitude_reference`` (zero rates).  A sample older than
+one already used is ignored (documented policy for reordered or late samples); a tick with no
+sample produces no command, and the plant holds the last torque.
+"""
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+
+from ..core.control import pd_gains, pd_torque
+from ..core.sensors import sensor_suite
+from ..messages import joint_values, stamp_ns, vector3_values, wrench
+from .common import run_node
+from .lockstep import LockstepIO
+
+__all__ = ['ControllerNode', 'main', 'PARAMETERS']
+
+PARAMETERS = {
+    'model_inertia_kg_m2': [10.0, 12.0, 2.0],
+    'natural_frequency_rad_s': 0.1,
+    'damping_ratio': 0.8,
+    'sensors': 'six',
+}
+
+
+class ControllerNode(Node):
+    def __init__(self, role: str = 'controller', **kwargs):
+        super().__init__(kwargs.pop('node_name', role), **kwargs)
+        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
+        self.K = pd_gains(p['model_inertia_kg_m2'], p['natural_frequency_rad_s'], p['damping_ratio'])
+        self.suite = sensor_suite(p['sensors'])
+        self.C_pinv = np.linalg.pinv(self.suite.C)
+        self.x_ref = np.zeros(6)
+        self._last_stamp_ns = -1
+
+        self.io = LockstepIO(self, role)
+        self.pub_cmd = self.io.publisher('/controller/torque_cmd')
+        self.io.subscription('/guidance/attitude_reference', self.on_reference)
+        self.io.subscription('/controller/measurement', self.on_measurement)
+
+    def on_reference(self, msg) -> None:
+        ref = vector3_values(msg)
+        if not np.all(np.isfinite(ref)):
+            self.get_logger().error(f'rejected attitude reference with non-finite value {ref.tolist()}')
+            return
+        self.x_ref[3:] = ref
+
+    def on_measurement(self, msg) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        y = joint_values(msg)
+        if t_ns <= self._last_stamp_ns:
+            return
+        if y.shape != (self.suite.size,) or not np.all(np.isfinite(y)):
+            self.get_logger().error(f'rejected measurement at t={t_ns * 1e-9:.3f} s: expected '
+                                    f'{self.suite.size} finite values, got {y.tolist()}')
+            return
+        self._last_stamp_ns = t_ns
+        u = pd_torque(self.K, self.C_pinv @ y, self.x_ref)
+        self.pub_cmd.publish(wrench(t_ns, u))
+
+
+def main(args=None):
+    return run_node(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,73 @@
+"""Network node: the radio link between plant and controller, both directions.
+
+Uplink ``/plant/measurement -> /controller/measurement`` and downlink
+``/controller/torque_cmd -> /plant/torque_cmd``, each a :class:`~spacecraft_nodes.core.link.LinkDirection`
+(fixed delay in ticks, seeded drops).  The link is slotted by the plant's samples: slot ``k``
+opens when the plant's sample ``k`` reaches the link, and every message due in slot ``k`` (both
+directions) is released then.  Releasing on the plant's sample, which the plant sends after
+integrating, guarantees a delayed torque is applied over ``[t_k, t_k+1)`` and never leaks into
+the previous interval.  Messages are forwarded unchanged (same stamp).
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+
+from ..core.link import LinkDirection
+from ..core.rng import stream
+from ..messages import stamp_ns
+from .common import run_node
+from .lockstep import LockstepIO
+
+__all__ = ['NetworkNode', 'main', 'PARAMETERS']
+
+PARAMETERS = {
+    'sample_time_s': 0.1,
+    'uplink_delay_ticks': 0,
+    'uplink_drop_probability': 0.0,
+    'downlink_delay_ticks': 0,
+    'downlink_drop_probability': 0.0,
+    'seed': 0,
+}
+
+
+class NetworkNode(Node):
+    def __init__(self, role: str = 'network', **kwargs):
+        super().__init__(kwargs.pop('node_name', role), **kwargs)
+        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
+        self.sample_time_s = float(p['sample_time_s'])
+        seed = int(p['seed'])
+        self.uplink = LinkDirection(int(p['uplink_delay_ticks']), float(p['uplink_drop_probability']),
+                                    stream(seed, 'network/uplink'))
+        self.downlink = LinkDirection(int(p['downlink_delay_ticks']), float(p['downlink_drop_probability']),
+                                      stream(seed, 'network/downlink'))
+        self.slot = -1
+
+        self.io = LockstepIO(self, role)
+        self.pub_to_controller = self.io.publisher('/controller/measurement')
+        self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
+        self.io.subscription('/plant/measurement', self.on_plant_measurement)
+        self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
+
+    def _slot_of(self, msg) -> int:
+        return int(round(stamp_ns(msg.header.stamp) / (self.sample_time_s * 1e9)))
+
+    def on_plant_measurement(self, msg) -> None:
+        self.slot = max(self.slot, self._slot_of(msg))
+        for m in self.downlink.release(self.slot):
+            self.pub_to_plant.publish(m)
+        self.uplink.offer(self.slot, msg)
+        for m in self.uplink.release(self.slot):
+            self.pub_to_controller.publish(m)
+
+    def on_torque_cmd(self, msg) -> None:
+        self.downlink.offer(self.slot, msg)
+        for m in self.downlink.release(self.slot):
+            self.pub_to_plant.publish(m)
+
+
+def main(args=None):
+    return run_node(NetworkNode, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,235 @@
+"""Scenario files: what a run simulates, validated strictly, and its mapping to node parameters.
+
+A scenario is a YAML file (shipped ones live in ``spacecraft_nodes/scenarios/``) naming the plant,
+the sensor noise, the link, the duration, the seed and the events of the run.  Users speak in
+degrees here; :func:`node_parameters` converts to the SI ROS parameters the nodes declare.
+
+Validation is strict: an unknown key, a wrong type or a missing file raises
+:class:`ScenarioError` with one line naming the field, e.g.::
+
+    scenario error: my.yaml: link.uplink.delay_ticks: Input should be a valid integer (got 'two')
+
+``--set key=value`` overrides (:func:`apply_overrides`) use dotted paths (``link.uplink.delay_ticks=2``,
+``events.0.t_s=5``); the value is parsed as a YAML scalar.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+__all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'apply_overrides', 'node_parameters',
+           'shipped_scenarios', 'resolve_scenario_path']
+
+_DEG = math.pi / 180.0
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message is one line naming the file and field."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra='forbid', strict=True, frozen=True)
+
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
+
+
+class PlantSpec(_Strict):
+    model: Literal['linear', 'nonlinear'] = 'linear'
+    inertia_kg_m2: PositiveVec3 = [10.0, 12.0, 2.0]
+    sensors: Literal['six', 'nine'] = 'six'
+    initial_rate_deg_s: Vec3 = [0.0, 0.0, 0.0]
+    initial_attitude_deg: Vec3 = [0.0, 0.0, 0.0]
+    integration_substeps: Annotated[int, Field(ge=1, le=10000)] = 10
+
+
+class ControllerSpec(_Strict):
+    natural_frequency_rad_s: Positive = 0.1
+    damping_ratio: Positive = 0.8
+    model_inertia_kg_m2: PositiveVec3 = [10.0, 12.0, 2.0]
+
+
+class NoiseSpec(_Strict):
+    enabled: bool = True
+    gyro_sigma_deg_s: NonNegative = 0.05
+    angle_sigma_deg: NonNegative = 0.01
+
+
+class LinkDirectionSpec(_Strict):
+    delay_ticks: Annotated[int, Field(ge=0, le=100000)] = 0
+    drop_probability: Probability = 0.0
+
+
+class LinkSpec(_Strict):
+    uplink: LinkDirectionSpec = LinkDirectionSpec()
+    downlink: LinkDirectionSpec = LinkDirectionSpec()
+
+
+class ReferenceEvent(_Strict):
+    """From ``t_s`` on, the controller tracks ``attitude_deg`` (roll, pitch, yaw)."""
+
+    type: Literal['reference']
+    t_s: NonNegative
+    attitude_deg: Vec3
+
+
+Event = Annotated[Union[ReferenceEvent], Field(discriminator='type')]
+
+
+class Scenario(_Strict):
+    name: str
+    description: str = ''
+    duration_s: Positive
+    sample_time_s: Positive = 0.1
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
+    plant: PlantSpec = PlantSpec()
+    controller: ControllerSpec = ControllerSpec()
+    noise: NoiseSpec = NoiseSpec()
+    link: LinkSpec = LinkSpec()
+    events: list[Event] = []
+
+    @property
+    def n_ticks(self) -> int:
+        """Number of clock ticks: samples at t = 0, Ts, ..., duration_s."""
+        return int(round(self.duration_s / self.sample_time_s)) + 1
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.model_dump(mode='json'), sort_keys=False)
+
+
+def shipped_scenarios() -> list[str]:
+    folder = resources.files('spacecraft_nodes') / 'scenarios'
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith('.yaml'))
+
+
+def resolve_scenario_path(name_or_path: str) -> Path:
+    """A path to an existing file, or the name of a shipped scenario (``step_response``)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = resources.files('spacecraft_nodes') / 'scenarios' / f'{name_or_path}.yaml'
+    if shipped.is_file():
+        return Path(str(shipped))
+    raise ScenarioError(f'scenario error: {name_or_path}: no such file, and no shipped scenario of '
+                        f'that name (shipped: {", ".join(shipped_scenarios())})')
+
+
+def _format_error(source: str, exc: ValidationError) -> str:
+    err = exc.errors()[0]
+    loc = '.'.join(str(p) for p in err['loc'] if not (isinstance(p, str) and p in ('reference',))) or '(top level)'
+    msg = err['msg']
+    if err['type'] == 'extra_forbidden':
+        msg = 'unknown field'
+    detail = f'{msg} (got {err["input"]!r})' if err['type'] not in ('missing', 'extra_forbidden') else msg
+    more = len(exc.errors()) - 1
+    suffix = f' [and {more} more error{"s" if more > 1 else ""}]' if more else ''
+    return f'scenario error: {source}: {loc}: {detail}{suffix}'
+
+
+def _set_path(data: dict, dotted: str, value, source: str) -> None:
+    parts = dotted.split('.')
+    node = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            try:
+                idx = int(part)
+                node[idx]
+            except (ValueError, IndexError):
+                raise ScenarioError(f'scenario error: {source}: --set {dotted}: '
+                                    f'{".".join(parts[:i]) or "list"} has no element {part!r}') from None
+            if last:
+                node[idx] = value
+            else:
+                node = node[idx]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+        else:
+            raise ScenarioError(f'scenario error: {source}: --set {dotted}: '
+                                f'{".".join(parts[:i])} is not a mapping')
+
+
+def apply_overrides(data: dict, overrides: list[str], source: str = '<scenario>') -> dict:
+    """Return a copy of the raw scenario mapping with ``key=value`` overrides applied."""
+    data = copy.deepcopy(data)
+    for item in overrides or ():
+        if '=' not in item:
+            raise ScenarioError(f'scenario error: --set {item!r}: expected key=value')
+        key, raw = item.split('=', 1)
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ''
+        except yaml.YAMLError:
+            value = raw
+        _set_path(data, key.strip(), value, source)
+    return data
+
+
+def load_scenario(name_or_path: str, overrides: list[str] | None = None,
+                  seed: int | None = None) -> Scenario:
+    """Read, override and validate a scenario; raise :class:`ScenarioError` with one line."""
+    path = resolve_scenario_path(name_or_path)
+    source = path.name
+    try:
+        with open(path, encoding='utf-8') as fh:
+            raw = yaml.safe_load(fh)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' line {mark.line + 1}' if mark else ''
+        raise ScenarioError(f'scenario error: {source}:{where}: not valid YAML '
+                            f'({getattr(exc, "problem", exc)})') from None
+    if not isinstance(raw, dict):
+        raise ScenarioError(f'scenario error: {source}: expected a mapping of fields at the top level')
+    raw = apply_overrides(raw, overrides or [], source)
+    if seed is not None:
+        raw['seed'] = seed
+    try:
+        return Scenario.model_validate(raw)
+    except ValidationError as exc:
+        raise ScenarioError(_format_error(source, exc)) from None
+
+
+def node_parameters(s: Scenario) -> dict[str, dict]:
+    """ROS parameters (SI units) of every node role for scenario ``s``."""
+    x0 = [float(v) * _DEG for v in s.plant.initial_rate_deg_s] + [float(v) * _DEG for v in s.plant.initial_attitude_deg]
+    return {
+        'plant': {
+            'sample_time_s': float(s.sample_time_s),
+            'model': s.plant.model,
+            'inertia_kg_m2': [float(v) for v in s.plant.inertia_kg_m2],
+            'sensors': s.plant.sensors,
+            'initial_state': x0,
+            'integration_substeps': s.plant.integration_substeps,
+            'noise_enabled': s.noise.enabled,
+            'gyro_noise_sigma_rad_s': s.noise.gyro_sigma_deg_s * _DEG,
+            'angle_noise_sigma_rad': s.noise.angle_sigma_deg * _DEG,
+            'seed': s.seed,
+        },
+        'network': {
+            'sample_time_s': float(s.sample_time_s),
+            'uplink_delay_ticks': s.link.uplink.delay_ticks,
+            'uplink_drop_probability': float(s.link.uplink.drop_probability),
+            'downlink_delay_ticks': s.link.downlink.delay_ticks,
+            'downlink_drop_probability': float(s.link.downlink.drop_probability),
+            'seed': s.seed,
+        },
+        'controller': {
+            'model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
+            'natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
+            'damping_ratio': float(s.controller.damping_ratio),
+            'sensors': s.plant.sensors,
+        },
+    }

@@ -1,0 +1,224 @@
+"""The lockstep driver: publishes ``/clock`` one tick at a time and the scenario's events.
+
+Tick ``k`` (``t_k = k * Ts``) goes like this:
+
+1. the recorder is told the new time ``t_k`` (every message of the tick is logged at ``t_k``);
+2. events due at ``t_k`` (reference changes, ...) are published; the driver waits until the graph
+   is quiescent, so every node holds them before the tick's samples exist;
+3. ``/clock`` = ``t_k`` is published: the plant integrates to ``t_k`` and samples, the link and the
+   controller react, the torque comes back;
+4. when the graph is quiescent again (every message published on a lockstep topic has been
+   received by every subscriber, see :mod:`spacecraft_nodes.nodes.lockstep`) and, with
+   ``realtime`` pacing, the wall clock has reached ``t_k / realtime``, tick ``k + 1`` begins.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import String
+
+from .contract import load_contract
+from .messages import tick_time_ns, to_time, vector3_stamped
+from .nodes.lockstep import LockstepIO
+
+__all__ = ['SimDriver', 'ScheduledEvent']
+
+_DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class ScheduledEvent:
+    tick: int
+    topic: str
+    make: object  # callable(t_ns) -> message
+    label: str
+
+
+def schedule_events(scenario) -> list[ScheduledEvent]:
+    """Map the scenario's events onto ticks (first tick at or after ``t_s``)."""
+    out = []
+    for ev in scenario.events:
+        tick = int(math.ceil(ev.t_s / scenario.sample_time_s - 1e-9))
+        if ev.type == 'reference':
+            rad = [a * _DEG for a in ev.attitude_deg]
+            out.append(ScheduledEvent(tick, '/guidance/attitude_reference',
+                                      lambda t_ns, rad=rad: vector3_stamped(t_ns, rad),
+                                      f'reference {list(ev.attitude_deg)} deg'))
+    return sorted(out, key=lambda e: e.tick)
+
+
+class SimDriver(Node):
+    """Publishes the clock and events; advances when the graph's message counts balance.
+
+    Parameters
+    ----------
+    scenario : spacecraft_nodes.scenario.Scenario
+    recorder : spacecraft_nodes.recorder.Recorder or None
+    realtime : float or None
+        Pace simulation time at this multiple of wall time (1.0 = real time); None = as fast as
+        the middleware allows.
+    """
+
+    def __init__(self, scenario, recorder=None, realtime: float | None = None,
+                 roles: list[str] | None = None, **node_kwargs):
+        super().__init__('sim_driver', **node_kwargs)
+        self.contract = load_contract()
+        self.scenario = scenario
+        self.sample_time_s = scenario.sample_time_s
+        self.n_ticks = scenario.n_ticks
+        self.recorder = recorder
+        if realtime is not None and not realtime > 0:
+            raise ValueError(f'realtime factor must be > 0, got {realtime}')
+        self.realtime = realtime
+        self.roles = roles or self.contract.graph_roles()
+        self.io = LockstepIO(self, 'sim_driver', acks=False)
+        self.pub_clock = self.io.publisher('/clock')
+        self.pubs = {'/guidance/attitude_reference': self.io.publisher('/guidance/attitude_reference')}
+        self.events = schedule_events(scenario)
+        self._event_index = 0
+        self.acks: dict[str, dict] = {}
+        self.ready_roles: set[str] = set()
+        self.sub_ack = self.create_subscription(String, '/sim/ack', self._on_ack,
+                                                self.contract.topic('/sim/ack').qos.profile())
+        if recorder is not None:
+            recorder.io.on_received = self.poll
+        self.tick = -1           # last tick whose /clock was published
+        self._phase = 'idle'     # idle | events | clock | done
+        self.finished = False
+        self.on_finished = None
+        self.last_progress = time.monotonic()
+        self._wall_start = None
+        self._pace_timer = None
+        self._clock_msg = ClockMsg()
+
+    # -- readiness --------------------------------------------------------------------------
+    def graph_ready(self) -> bool:
+        local_ok = self.io.ready() and (self.recorder is None or self.recorder.io.ready())
+        return local_ok and all(r in self.ready_roles for r in self.roles)
+
+    def not_ready(self) -> list[str]:
+        out = [f'{r}: no readiness ack yet' for r in self.roles if r not in self.ready_roles]
+        out += [f'sim_driver {u}' for u in self.io.unmatched()]
+        if self.recorder is not None:
+            out += [f'recorder {u}' for u in self.recorder.io.unmatched()]
+        return out
+
+    def _on_ack(self, msg: String) -> None:
+        try:
+            ack = json.loads(msg.data)
+            role = ack['role']
+        except (ValueError, KeyError, TypeError):
+            self.get_logger().error(f'ignored malformed ack {msg.data[:80]!r}')
+            return
+        self.acks[role] = ack
+        if ack.get('ready'):
+            self.ready_roles.add(role)
+        self.poll()
+
+    # -- lockstep ---------------------------------------------------------------------------
+    def _counts(self, role: str):
+        if role == 'sim_driver':
+            return self.io.pub_counts, self.io.sub_counts
+        if role == 'recorder':
+            return {}, (self.recorder.io.sub_counts if self.recorder else {})
+        ack = self.acks.get(role)
+        return (ack['pub'], ack['sub']) if ack else ({}, {})
+
+    def imbalances(self) -> list[str]:
+        """Lockstep topics whose published and received counts differ (empty = quiescent)."""
+        out = []
+        for topic in self.contract.lockstep_topics():
+            if topic.name not in self._known_topics():
+                continue
+            published = sum(self._counts(r)[0].get(topic.name, 0) for r in topic.publishers
+                            if r in self._active_roles())
+            for r in topic.barrier_subscribers:
+                if r not in self._active_roles():
+                    continue
+                got = self._counts(r)[1].get(topic.name, 0)
+                if got != published:
+                    out.append(f'{topic.name}: {r} received {got} of {published}')
+        return out
+
+    def _active_roles(self):
+        roles = set(self.roles) | {'sim_driver'}
+        if self.recorder is not None:
+            roles.add('recorder')
+        return roles
+
+    def _known_topics(self):
+        if not hasattr(self, '_topic_cache'):
+            self._topic_cache = {t.name for t in self.contract.lockstep_topics()
+                                 if any(r in self._active_roles() for r in t.publishers)}
+        return self._topic_cache
+
+    def start(self) -> None:
+        self._wall_start = time.monotonic()
+        self._phase = 'clock'  # as if tick -1 had just been published
+        if self.realtime is not None:
+            self._pace_timer = self.create_timer(0.001, self.poll,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.poll()
+
+    def poll(self) -> None:
+        """Advance if the graph is quiescent (called after every ack and recorded message)."""
+        if self._phase in ('idle', 'done') or self.imbalances():
+            return
+        self.last_progress = time.monotonic()
+        if self._phase == 'events':
+            self._publish_clock()
+            return
+        nxt = self.tick + 1
+        if nxt >= self.n_ticks:
+            self._finish()
+            return
+        if self.realtime is not None:
+            due = self._wall_start + nxt * self.sample_time_s / self.realtime
+            if time.monotonic() < due:
+                return
+        self.tick = nxt
+        t_ns = tick_time_ns(nxt, self.sample_time_s)
+        if self.recorder is not None:
+            self.recorder.set_time(t_ns)
+        published = False
+        while self._event_index < len(self.events) and self.events[self._event_index].tick <= nxt:
+            ev = self.events[self._event_index]
+            self.pubs[ev.topic].publish(ev.make(t_ns))
+            self.get_logger().info(f't={t_ns * 1e-9:.3f} s: {ev.label}')
+            self._event_index += 1
+            published = True
+        if published:
+            self._phase = 'events'
+            self.poll()
+        else:
+            self._publish_clock()
+
+    def _publish_clock(self) -> None:
+        self._phase = 'clock'
+        self._clock_msg.clock = to_time(tick_time_ns(self.tick, self.sample_time_s))
+        self.pub_clock.publish(self._clock_msg)
+
+    def _finish(self) -> None:
+        self._phase = 'done'
+        self.finished = True
+        if self._pace_timer is not None:
+            self._pace_timer.cancel()
+        if self.on_finished is not None:
+            self.on_finished()
+
+    def stop(self) -> None:
+        """Stop advancing (failure or Ctrl-C); the recorder keeps what it has."""
+        self._phase = 'done'
+        if self._pace_timer is not None:
+            self._pace_timer.cancel()
+
+    @property
+    def ticks_done(self) -> int:
+        """Ticks whose /clock was published and (if finished) fully processed."""
+        return self.tick + 1
