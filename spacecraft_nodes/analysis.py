@@ -1,0 +1,99 @@
+"""``spacecraft analyze``: metrics of a recorded run, computed from its bag only.
+
+The JSON document (``--json``) has a stable schema, ``spacecraft_nodes.analysis/1``, documented
+in ``docs/analysis.md``; fields are only ever added.  Units are in the field names.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .bag import RunData, read_bag
+from .core.model import AXES
+from .core.step_metrics import step_metrics
+
+__all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'format_text']
+
+SCHEMA = 'spacecraft_nodes.analysis/1'
+_ANGLE_COLUMNS = ('phi', 'theta', 'psi')
+_REF_COLUMNS = ('x', 'y', 'z')
+
+
+def _finite(v):
+    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+
+
+def control_metrics(run: RunData, band: float = 0.02) -> dict:
+    """Per-axis step metrics of the true attitude against the last reference step on that axis."""
+    truth = run.get('/plant/state_truth')
+    ref = run.get('/guidance/attitude_reference')
+    out = {}
+    if truth is None or len(truth) == 0:
+        return out
+    t = truth.stamp_s
+    for axis, col, rcol in zip(AXES, _ANGLE_COLUMNS, _REF_COLUMNS):
+        y = np.rad2deg(truth.column(col))
+        entry = {'final_attitude_deg': float(y[-1])}
+        if ref is not None and len(ref):
+            r_all = np.rad2deg(ref.column(rcol))
+            prev = np.concatenate([[0.0], r_all[:-1]])
+            steps = np.nonzero(r_all != prev)[0]
+            if len(steps):
+                i = steps[-1]
+                t_step, r = float(ref.stamp_s[i]), float(r_all[i])
+                y0 = float(np.interp(t_step, t, y))
+                if r != y0:
+                    m = step_metrics(t, y, r, t_step, band, y0=y0)
+                    entry.update({
+                        'step_time_s': m.step_time_s,
+                        'step_deg': m.step_size,
+                        'reference_deg': r,
+                        'overshoot_pct': m.overshoot_pct,
+                        'settling_s': _finite(m.settling_s),
+                        'settling_band_pct': band * 100.0,
+                        'final_error_deg': m.final_error,
+                        'peak_deg': m.peak,
+                    })
+        out[axis] = entry
+    return out
+
+
+def analyze(bag_path) -> dict:
+    """The analysis document of the bag at ``bag_path``."""
+    return analyze_run(read_bag(bag_path))
+
+
+def analyze_run(run: RunData) -> dict:
+    """The analysis document of an already loaded run."""
+    scenario = run.scenario
+    truth = run.get('/plant/state_truth')
+    doc = {
+        'schema': SCHEMA,
+        'bag': str(run.path),
+        'scenario': scenario.get('name'),
+        'seed': scenario.get('seed'),
+        'mode': run.custom.get('spacecraft_nodes.mode'),
+        'samples': len(truth) if truth is not None else 0,
+        'duration_s': float(truth.stamp_s[-1]) if truth is not None and len(truth) else 0.0,
+        'messages': dict(sorted(run.counts.items())),
+        'control': control_metrics(run),
+    }
+    return doc
+
+
+def format_text(doc: dict) -> str:
+    """Human-readable summary of an analysis document."""
+    lines = [f"run {doc['scenario']!r} (seed {doc['seed']}, {doc['mode']}): "
+             f"{doc['samples']} samples, {doc['duration_s']:.1f} s  [{doc['bag']}]"]
+    ctrl = doc.get('control', {})
+    if ctrl:
+        lines.append(f"{'axis':<6} {'step_deg':>9} {'overshoot_pct':>14} {'settling_s':>11} {'final_error_deg':>16}")
+        for axis, m in ctrl.items():
+            if 'step_deg' in m:
+                settle = 'never' if m['settling_s'] is None else f"{m['settling_s']:.1f}"
+                lines.append(f"{axis:<6} {m['step_deg']:>9.3f} {m['overshoot_pct']:>14.3f} {settle:>11} "
+                             f"{m['final_error_deg']:>16.2e}")
+            else:
+                lines.append(f"{axis:<6} (no reference step)  final attitude {m['final_attitude_deg']:.3f} deg")
+    return '\n'.join(lines)

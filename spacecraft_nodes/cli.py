@@ -1,0 +1,123 @@
+"""The ``spacecraft`` command: run scenarios, analyse bags.
+
+    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X]
+    spacecraft analyze BAG [--json] [--plots DIR]
+    spacecraft scenarios
+
+Exit codes: 0 success, 1 a run failed (node died, stall), 2 bad input (one line on stderr naming
+the field or file), 130 interrupted by Ctrl-C (the bag is closed and readable).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+__all__ = ['main', 'build_parser']
+
+
+def _err(msg: str) -> int:
+    print(msg, file=sys.stderr)
+    return 2
+
+
+def _default_bag(name: str) -> Path:
+    return Path('bags') / f'{name}-{time.strftime("%Y%m%d-%H%M%S")}'
+
+
+def cmd_run(args) -> int:
+    from .analysis import analyze, format_text
+    from .orchestrator import run_scenario
+    from .scenario import ScenarioError, load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario, args.set, args.seed)
+    except ScenarioError as exc:
+        return _err(str(exc))
+    if args.realtime is not None and not args.realtime > 0:
+        return _err(f'--realtime must be > 0, got {args.realtime}')
+    bag = Path(args.bag) if args.bag else _default_bag(scenario.name)
+    if bag.exists():
+        return _err(f'error: bag directory {bag} exists already; choose another --bag')
+    result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime)
+    print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
+          f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
+    print(f'[spacecraft] bag: {bag}')
+    if result.ticks > 0:
+        try:
+            print(format_text(analyze(bag)))
+        except Exception as exc:  # the run's outcome matters more than the summary
+            print(f'[spacecraft] could not summarise the bag: {exc}', file=sys.stderr)
+    if result.exit_code:
+        print(f'[spacecraft] FAILED: {result.error}', file=sys.stderr)
+    return result.exit_code
+
+
+def cmd_analyze(args) -> int:
+    from .analysis import analyze_run, format_text
+    from .bag import BagError, read_bag
+
+    try:
+        run = read_bag(args.bag)
+    except BagError as exc:
+        return _err(f'error: {exc}')
+    doc = analyze_run(run)
+    if args.plots:
+        from .plots import write_plots
+
+        doc['figures'] = [str(p) for p in write_plots(run, doc, args.plots)]
+    if args.json:
+        print(json.dumps(doc, indent=2, sort_keys=False, allow_nan=False, default=str))
+    else:
+        print(format_text(doc))
+        for fig in doc.get('figures', []):
+            print(f'figure: {fig}')
+    return 0
+
+
+def cmd_scenarios(_args) -> int:
+    from .scenario import load_scenario, shipped_scenarios
+
+    for name in shipped_scenarios():
+        print(f'{name:<28} {load_scenario(name).description}')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='spacecraft', description=__doc__.split('\n\n')[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    run = sub.add_parser('run', help='run a scenario as a ROS 2 node graph and record a bag')
+    run.add_argument('scenario', help='shipped scenario name (see `spacecraft scenarios`) or a YAML path')
+    run.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                     help='override a scenario field, dotted path (repeatable), e.g. link.uplink.delay_ticks=2')
+    run.add_argument('--bag', help='output bag directory (default bags/<scenario>-<time>)')
+    run.add_argument('--seed', type=int, help='override the scenario seed')
+    run.add_argument('--in-process', action='store_true', help='run every node in this process (one executor)')
+    run.add_argument('--realtime', type=float, metavar='X',
+                     help='pace simulation time at X times wall time (1.0 = real time)')
+    run.set_defaults(func=cmd_run)
+
+    an = sub.add_parser('analyze', help='print the metrics of a recorded bag')
+    an.add_argument('bag', help='rosbag2 directory written by `spacecraft run`')
+    an.add_argument('--json', action='store_true', help='print the analysis as JSON (schema in docs/analysis.md)')
+    an.add_argument('--plots', metavar='DIR', help='write the figures into DIR')
+    an.set_defaults(func=cmd_analyze)
+
+    sc = sub.add_parser('scenarios', help='list the shipped scenarios')
+    sc.set_defaults(func=cmd_scenarios)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())
