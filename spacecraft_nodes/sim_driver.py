@@ -96,6 +96,7 @@ class SimDriver(Node):
         self._wall_start = None
         self._pace_timer = None
         self._clock_msg = ClockMsg()
+        self._plan = None
 
     # -- readiness --------------------------------------------------------------------------
     def graph_ready(self) -> bool:
@@ -130,33 +131,37 @@ class SimDriver(Node):
         ack = self.acks.get(role)
         return (ack['pub'], ack['sub']) if ack else ({}, {})
 
-    def imbalances(self) -> list[str]:
-        """Lockstep topics whose published and received counts differ (empty = quiescent)."""
-        out = []
-        for topic in self.contract.lockstep_topics():
-            if topic.name not in self._known_topics():
-                continue
-            published = sum(self._counts(r)[0].get(topic.name, 0) for r in topic.publishers
-                            if r in self._active_roles())
-            for r in topic.barrier_subscribers:
-                if r not in self._active_roles():
-                    continue
-                got = self._counts(r)[1].get(topic.name, 0)
+    def _barrier_plan(self):
+        """(topic, publisher roles, subscriber roles) of every lockstep topic in this graph."""
+        if self._plan is None:
+            active = set(self.roles) | {'sim_driver'} | ({'recorder'} if self.recorder else set())
+            self._plan = []
+            for t in self.contract.lockstep_topics():
+                pubs = tuple(r for r in t.publishers if r in active)
+                subs = tuple(r for r in t.barrier_subscribers if r in active)
+                if pubs and subs:
+                    self._plan.append((t.name, pubs, subs))
+        return self._plan
+
+    def _balance(self):
+        """Yield (topic, subscriber, received, published) for every unbalanced pair."""
+        counts = self._counts
+        for name, pubs, subs in self._barrier_plan():
+            published = 0
+            for r in pubs:
+                published += counts(r)[0].get(name, 0)
+            for r in subs:
+                got = counts(r)[1].get(name, 0)
                 if got != published:
-                    out.append(f'{topic.name}: {r} received {got} of {published}')
-        return out
+                    yield name, r, got, published
 
-    def _active_roles(self):
-        roles = set(self.roles) | {'sim_driver'}
-        if self.recorder is not None:
-            roles.add('recorder')
-        return roles
+    def quiescent(self) -> bool:
+        """Every message published on a lockstep topic has reached every subscriber."""
+        return next(self._balance(), None) is None
 
-    def _known_topics(self):
-        if not hasattr(self, '_topic_cache'):
-            self._topic_cache = {t.name for t in self.contract.lockstep_topics()
-                                 if any(r in self._active_roles() for r in t.publishers)}
-        return self._topic_cache
+    def imbalances(self) -> list[str]:
+        """Lockstep topics whose published and received counts differ (for diagnostics)."""
+        return [f'{name}: {r} received {got} of {pub}' for name, r, got, pub in self._balance()]
 
     def start(self) -> None:
         self._wall_start = time.monotonic()
@@ -168,7 +173,7 @@ class SimDriver(Node):
 
     def poll(self) -> None:
         """Advance if the graph is quiescent (called after every ack and recorded message)."""
-        if self._phase in ('idle', 'done') or self.imbalances():
+        if self._phase in ('idle', 'done') or not self.quiescent():
             return
         self.last_progress = time.monotonic()
         if self._phase == 'events':

@@ -1,0 +1,83 @@
+"""Fixed-step classical Runge-Kutta (RK4) integration, vectorised over numpy arrays.
+
+Every continuous-time component of the encoding layer (plant, observer, Chua circuits, attacker
+copy) is advanced with the same map so that two components fed identical inputs produce
+bit-identical states::
+
+    k1 = f(t, x)
+    k2 = f(t + h/2, x + h/2 k1)
+    k3 = f(t + h/2, x + h/2 k2)
+    k4 = f(t + h, x + h k3)
+    x(t + h) = x + h/6 (k1 + 2 k2 + 2 k3 + k4)
+
+The state may carry any leading batch dimensions (``(..., n)``); ``f`` must then broadcast.
+Sub-step instants are computed as ``t0 + k h`` (never accumulated), so the integration is
+deterministic in simulation time.  RK4 is exact for solutions that are polynomials of degree
+<= 4 in ``t``, in particular for the nilpotent attitude model driven by a held input.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ['IntegratorError', 'rk4_step', 'rk4_advance']
+
+
+class IntegratorError(ValueError):
+    """Raised for a step size or sub-step count a user must correct."""
+
+
+def rk4_step(f: Callable[..., ArrayLike], t: float, x: ArrayLike, h: float,
+             *args) -> NDArray[np.float64]:
+    """Advance ``x' = f(t, x, *args)`` by one classical RK4 step of length ``h``.
+
+    Parameters
+    ----------
+    f : callable
+        Right-hand side ``f(t, x, *args)`` returning a float ndarray shaped like ``x``.
+    t : float
+        Time at the start of the step, s.
+    x : array_like
+        State at ``t``; any shape ``f`` accepts (leading batch dimensions allowed).
+    h : float
+        Step length, s (may be zero; negative steps integrate backwards).
+    *args
+        Extra arguments passed unchanged to ``f`` (held inputs, parameters).
+
+    Returns
+    -------
+    ndarray
+        The state at ``t + h``.
+    """
+    x = np.asarray(x, dtype=float)
+    half = 0.5 * h
+    k1 = f(t, x, *args)
+    k2 = f(t + half, x + half * k1, *args)
+    k3 = f(t + half, x + half * k2, *args)
+    k4 = f(t + h, x + h * k3, *args)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def rk4_advance(f: Callable[..., ArrayLike], t0: float, x0: ArrayLike, duration: float,
+                n_substeps: int, *args) -> NDArray[np.float64]:
+    """Advance ``x' = f(t, x, *args)`` over ``[t0, t0 + duration]`` in ``n_substeps`` RK4 steps.
+
+    The step is ``h = duration / n_substeps`` and step ``k`` starts at ``t0 + k h``.
+
+    Raises
+    ------
+    IntegratorError
+        If ``n_substeps`` is not a positive integer or ``duration`` is not finite.
+    """
+    if isinstance(n_substeps, bool) or not isinstance(n_substeps, (int, np.integer)) \
+            or n_substeps < 1:
+        raise IntegratorError(f'n_substeps must be a positive integer, got {n_substeps!r}')
+    if not np.isfinite(duration):
+        raise IntegratorError(f'duration must be finite, got {duration}')
+    h = float(duration) / int(n_substeps)
+    x = np.asarray(x0, dtype=float)
+    for k in range(int(n_substeps)):
+        x = rk4_step(f, t0 + k * h, x, h, *args)
+    return x
