@@ -8,7 +8,10 @@
 #   type         ROS interface type, package/msg/Name (std_msgs and common_interfaces only)
 #   publishers   roles that publish it (a role is the node's default name)
 #   subscribers  roles whose subscription takes part in the lockstep barrier
-#                (the recorder is added automatically for every topic with record: true)
+#                (the recorder is added automatically for every topic with record: true);
+#                only the roles running in a given scenario count
+#
+# Each layer adds its roles and topics in a file of its own beside this one (same format).
 #   qos          reliability, durability, history, depth
 #   record       written to the bag by the recorder
 #   lockstep     counted by the lockstep barrier (every data topic is; infrastructure is not)
@@ -16,12 +19,23 @@
 #                in header.stamp (simulation time, the /clock of the tick it was sampled in)
 schema_version: 1
 
+# Roles: module/class run the node (python -m <module>, or <class> in-process); enabled_by names a
+# scenario field that must be true for the role to run (always-on roles have none).
 roles:
   sim_driver: "orchestrator: publishes /clock one tick at a time and the scenario's events"
   recorder: "orchestrator: writes every recorded topic to the rosbag2 (MCAP) directory"
-  plant: "truth dynamics, sensors"
-  network: "the radio link, both directions: delay (ticks) and seeded drops"
-  controller: "inertia-scaled PD law on the received measurement"
+  plant:
+    description: "truth dynamics, sensors"
+    module: spacecraft_nodes.nodes.plant_node
+    class: PlantNode
+  network:
+    description: "the radio link, both directions: delay (ticks) and seeded drops"
+    module: spacecraft_nodes.nodes.network_node
+    class: NetworkNode
+  controller:
+    description: "inertia-scaled PD law on the received measurement"
+    module: spacecraft_nodes.nodes.controller_node
+    class: ControllerNode
 
 qos_profiles:
   lockstep: {reliability: reliable, durability: volatile, history: keep_last, depth: 1000}

@@ -2,9 +2,15 @@
 
 The JSON document (``--json``) has a stable schema, ``spacecraft_nodes.analysis/1``, documented
 in ``docs/analysis.md``; fields are only ever added.  Units are in the field names.
+
+Each layer contributes a section through :data:`SECTIONS`: ``(key, "module:function")`` where
+``function(run: RunData) -> dict | None`` returns the section (``None``: not applicable to this
+run, the key is then left out).  Text lines for the human summary come from
+:data:`TEXT_FORMATTERS` the same way.
 """
 from __future__ import annotations
 
+import importlib
 import math
 
 import numpy as np
@@ -64,6 +70,19 @@ def analyze(bag_path) -> dict:
     return analyze_run(read_bag(bag_path))
 
 
+def _load(ref: str):
+    module, func = ref.split(':')
+    return getattr(importlib.import_module(module), func)
+
+
+# (key, "module:function") of every analysis section, in document order.
+SECTIONS = [
+    ('control', 'spacecraft_nodes.analysis:control_metrics'),
+]
+# "module:function" taking the whole document and returning extra summary lines.
+TEXT_FORMATTERS: list[str] = []
+
+
 def analyze_run(run: RunData) -> dict:
     """The analysis document of an already loaded run."""
     scenario = run.scenario
@@ -77,8 +96,11 @@ def analyze_run(run: RunData) -> dict:
         'samples': len(truth) if truth is not None else 0,
         'duration_s': float(truth.stamp_s[-1]) if truth is not None and len(truth) else 0.0,
         'messages': dict(sorted(run.counts.items())),
-        'control': control_metrics(run),
     }
+    for key, ref in SECTIONS:
+        section = _load(ref)(run)
+        if section is not None:
+            doc[key] = section
     return doc
 
 
@@ -96,4 +118,6 @@ def format_text(doc: dict) -> str:
                              f"{m['final_error_deg']:>16.2e}")
             else:
                 lines.append(f"{axis:<6} (no reference step)  final attitude {m['final_attitude_deg']:.3f} deg")
+    for ref in TEXT_FORMATTERS:
+        lines.extend(_load(ref)(doc))
     return '\n'.join(lines)

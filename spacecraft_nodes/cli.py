@@ -3,6 +3,11 @@
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft scenarios
+    spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
+
+Layers add subcommands through :data:`SUBCOMMANDS` (modules with ``register(subparsers)``) and
+sweeps through :data:`SWEEPS` (``name -> "module:function"``, ``function(args) -> int``; the
+function prints a table, shows progress on stderr and writes its figure into ``args.out``).
 
 Exit codes: 0 success, 1 a run failed (node died, stall), 2 bad input (one line on stderr naming
 the field or file), 130 interrupted by Ctrl-C (the bag is closed and readable).
@@ -10,12 +15,18 @@ the field or file), 130 interrupted by Ctrl-C (the bag is closed and readable).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 import time
 from pathlib import Path
 
-__all__ = ['main', 'build_parser']
+__all__ = ['main', 'build_parser', 'SWEEPS', 'SUBCOMMANDS']
+
+# sweep name -> ("module:function", one-line description)
+SWEEPS: dict[str, tuple[str, str]] = {}
+# modules whose register(subparsers) adds subcommands
+SUBCOMMANDS: list[str] = []
 
 
 def _err(msg: str) -> int:
@@ -85,6 +96,13 @@ def cmd_scenarios(_args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    if args.name not in SWEEPS:
+        return _err(f'error: unknown sweep {args.name!r}; known: {", ".join(sorted(SWEEPS))}')
+    module, func = SWEEPS[args.name][0].split(':')
+    return getattr(importlib.import_module(module), func)(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='spacecraft', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
@@ -108,6 +126,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     sc = sub.add_parser('scenarios', help='list the shipped scenarios')
     sc.set_defaults(func=cmd_scenarios)
+
+    sw = sub.add_parser('sweep', help='run a parameter sweep: prints a table, writes a figure',
+                        description='sweeps: ' + '; '.join(f'{k}: {v[1]}' for k, v in SWEEPS.items()))
+    sw.add_argument('name', choices=sorted(SWEEPS) or ['(none)'], help='which sweep')
+    sw.add_argument('--out', default='sweeps', metavar='DIR', help='directory for the figure and JSON (default sweeps/)')
+    sw.add_argument('--json', action='store_true', help='print the sweep result as JSON instead of a table')
+    sw.set_defaults(func=cmd_sweep)
+
+    for module in SUBCOMMANDS:
+        importlib.import_module(module).register(sub)
     return parser
 
 
@@ -117,6 +145,11 @@ def main(argv=None) -> int:
         return args.func(args)
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # e.g. `spacecraft analyze BAG | head`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == '__main__':

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'Contract', 'load_contract', 'schema_dir']
+__all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'RoleSpec', 'Contract', 'load_contract', 'schema_dir']
 
 
 class ContractError(ValueError):
@@ -90,9 +90,28 @@ class TopicSpec:
 
 
 @dataclass(frozen=True)
+class RoleSpec:
+    """A node role: what it does, which module runs it and when the orchestrator starts it.
+
+    ``enabled_by`` is a dotted scenario path (e.g. ``uio.enabled``); the role runs when that field
+    is true.  Roles without it always run (graph roles) or live in the orchestrator
+    (``sim_driver``, ``recorder``, which have no ``module``).
+    """
+
+    name: str
+    description: str
+    module: str | None = None
+    node_class: str | None = None
+    enabled_by: str | None = None
+
+    def load_class(self):
+        return getattr(importlib.import_module(self.module), self.node_class)
+
+
+@dataclass(frozen=True)
 class Contract:
     schema_version: int
-    roles: dict
+    roles: dict   # name -> RoleSpec
     topics: dict  # name -> TopicSpec
 
     def topic(self, name: str) -> TopicSpec:
@@ -114,17 +133,40 @@ class Contract:
     def lockstep_topics(self) -> list[TopicSpec]:
         return [t for t in self.topics.values() if t.lockstep]
 
-    def graph_roles(self) -> list[str]:
-        """Roles run as their own node processes (not the orchestrator's driver and recorder)."""
-        return [r for r in self.roles if r not in ('sim_driver', 'recorder')]
+    def graph_roles(self, enabled=None) -> list[str]:
+        """Roles run as node processes (not the orchestrator's driver and recorder).
+
+        ``enabled(path) -> bool`` decides the roles that have ``enabled_by``; without it only the
+        always-on roles are returned.
+        """
+        out = []
+        for name, role in self.roles.items():
+            if role.module is None:
+                continue
+            if role.enabled_by is None or (enabled is not None and enabled(role.enabled_by)):
+                out.append(name)
+        return out
 
 
-def _parse(raw: dict, source: str) -> Contract:
+def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contract:
     try:
         profiles = {k: QosSpec(**v) for k, v in raw['qos_profiles'].items()}
-        roles = dict(raw['roles'])
+        roles = {}
+        topic_items = list(raw['topics'].items())
+        for src, doc in [(source, raw), *extra]:
+            for name, spec in (doc.get('roles') or {}).items():
+                if name in roles:
+                    raise ContractError(f'{src}: role {name!r} is defined twice')
+                if isinstance(spec, str):
+                    spec = {'description': spec}
+                roles[name] = RoleSpec(name, spec.get('description', ''), spec.get('module'),
+                                       spec.get('class'), spec.get('enabled_by'))
+            if doc is not raw:
+                topic_items += list((doc.get('topics') or {}).items())
         topics = {}
-        for name, spec in raw['topics'].items():
+        for name, spec in topic_items:
+            if name in topics:
+                raise ContractError(f'{source}: topic {name} is defined twice')
             qos = spec['qos']
             qos = profiles[qos] if isinstance(qos, str) else QosSpec(**qos)
             topic = TopicSpec(
@@ -147,7 +189,17 @@ def _parse(raw: dict, source: str) -> Contract:
 
 @functools.lru_cache(maxsize=None)
 def load_contract(path: str | None = None) -> Contract:
-    """Load (once) and return the topic contract."""
+    """Load (once) and return the topic contract.
+
+    ``topics.yaml`` holds the QoS profiles, the core roles and topics; every other
+    ``msg_schemas/*.yaml`` adds the roles and topics of one layer (same format, no profiles).
+    """
     file = Path(path) if path else schema_dir() / 'topics.yaml'
     with open(file, encoding='utf-8') as fh:
-        return _parse(yaml.safe_load(fh), str(file))
+        raw = yaml.safe_load(fh)
+    extra = []
+    for layer in sorted(file.parent.glob('*.yaml')):
+        if layer.name != file.name:
+            with open(layer, encoding='utf-8') as fh:
+                extra.append((str(layer), yaml.safe_load(fh) or {}))
+    return _parse(raw, str(file), extra)

@@ -33,14 +33,9 @@ from . import __version__
 from .contract import load_contract
 from .scenario import Scenario, node_parameters
 
-__all__ = ['RunResult', 'run_scenario', 'NODE_MODULES', 'graph_environment', 'HEALTH_PERIOD_S']
+__all__ = ['RunResult', 'run_scenario', 'scenario_roles', 'graph_environment', 'HEALTH_PERIOD_S']
 
 HEALTH_PERIOD_S = 0.1
-NODE_MODULES = {
-    'plant': 'spacecraft_nodes.nodes.plant_node',
-    'network': 'spacecraft_nodes.nodes.network_node',
-    'controller': 'spacecraft_nodes.nodes.controller_node',
-}
 
 
 @dataclass
@@ -84,16 +79,17 @@ class _Processes:
     """The node processes of a multi-process run."""
 
     def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict):
+        contract = load_contract()
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         log_dir.mkdir(parents=True, exist_ok=True)
         for role in roles:
             pfile = workdir / f'{role}.params.yaml'
-            pfile.write_text(yaml.safe_dump({role: {'ros__parameters': {**params[role], 'use_sim_time': True}}}))
+            pfile.write_text(yaml.safe_dump({role: {'ros__parameters': params[role]}}))
             self.logs[role] = log_dir / f'{role}.log'
             with open(self.logs[role], 'wb') as log:
                 self.procs[role] = subprocess.Popen(
-                    [sys.executable, '-m', NODE_MODULES[role], '--ros-args',
+                    [sys.executable, '-m', contract.roles[role].module, '--ros-args',
                      '-r', f'__node:={role}', '--params-file', str(pfile)],
                     stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
                     preexec_fn=_die_with_parent)
@@ -129,17 +125,32 @@ class _Processes:
 def _in_process_nodes(params: dict, roles, context):
     from rclpy.parameter import Parameter
 
-    from .nodes.controller_node import ControllerNode
-    from .nodes.network_node import NetworkNode
-    from .nodes.plant_node import PlantNode
-
-    classes = {'plant': PlantNode, 'network': NetworkNode, 'controller': ControllerNode}
+    contract = load_contract()
     nodes = []
     for role in roles:
         overrides = [Parameter(k, value=v) for k, v in params[role].items()]
-        overrides.append(Parameter('use_sim_time', value=True))
-        nodes.append(classes[role](parameter_overrides=overrides, context=context))
+        nodes.append(contract.roles[role].load_class()(parameter_overrides=overrides, context=context))
     return nodes
+
+
+def scenario_roles(scenario: Scenario) -> list[str]:
+    """The graph roles that run for ``scenario`` (always-on ones, plus those it enables)."""
+    def enabled(path: str) -> bool:
+        node = scenario
+        for part in path.split('.'):
+            node = getattr(node, part, None)
+            if node is None:
+                return False
+        return bool(node)
+
+    return load_contract().graph_roles(enabled)
+
+
+def _role_parameters(scenario: Scenario, roles: list[str]) -> dict:
+    """Per-role ROS parameters: the scenario's, plus sim time and the list of running roles."""
+    params = node_parameters(scenario)
+    return {role: {**params.get(role, {}), 'use_sim_time': True, 'graph_roles': list(roles)}
+            for role in roles}
 
 
 def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = False,
@@ -164,8 +175,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     env = graph_environment()
     for key in ('FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION'):
         os.environ.setdefault(key, env[key])
-    roles = load_contract().graph_roles()
-    params = node_parameters(scenario)
+    roles = scenario_roles(scenario)
+    params = _role_parameters(scenario, roles)
     mode = 'in-process' if in_process else 'multi-process'
     custom = {
         'spacecraft_nodes.version': __version__,

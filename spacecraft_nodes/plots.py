@@ -1,6 +1,11 @@
-"""Figures of a recorded run (matplotlib, Agg backend: no display needed)."""
+"""Figures of a recorded run (matplotlib, Agg backend: no display needed).
+
+Each layer registers its figure writers in :data:`FIGURES`: ``"module:function"`` with
+``function(run: RunData, doc: dict, out_dir: Path) -> list[Path]`` (empty if not applicable).
+"""
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import matplotlib
@@ -12,7 +17,7 @@ import numpy as np  # noqa: E402
 from .bag import RunData  # noqa: E402
 from .core.model import AXES  # noqa: E402
 
-__all__ = ['step_response_figure', 'write_plots']
+__all__ = ['step_response_figure', 'step_response_figures', 'write_plots', 'FIGURES']
 
 
 def step_response_figure(run: RunData, control: dict, path: Path) -> Path | None:
@@ -46,12 +51,23 @@ def step_response_figure(run: RunData, control: dict, path: Path) -> Path | None
     return path
 
 
+def step_response_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:
+    if not any('step_deg' in m for m in doc.get('control', {}).values()):
+        return []
+    p = step_response_figure(run, doc['control'], out_dir / 'step_response.png')
+    return [p] if p else []
+
+
+FIGURES = [
+    'spacecraft_nodes.plots:step_response_figures',
+]
+
+
 def write_plots(run: RunData, doc: dict, out_dir: str | Path) -> list[Path]:
     """Write every figure that applies to this run into ``out_dir``; return their paths."""
     out_dir = Path(out_dir)
     written = []
-    if any('step_deg' in m for m in doc.get('control', {}).values()):
-        p = step_response_figure(run, doc['control'], out_dir / 'step_response.png')
-        if p:
-            written.append(p)
+    for ref in FIGURES:
+        module, func = ref.split(':')
+        written += getattr(importlib.import_module(module), func)(run, doc, out_dir)
     return written

@@ -21,62 +21,47 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
+
+from .scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
+                            ScenarioError, Strict, Vec3)
 
 __all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'apply_overrides', 'node_parameters',
-           'shipped_scenarios', 'resolve_scenario_path']
-
-_DEG = math.pi / 180.0
+           'shipped_scenarios', 'resolve_scenario_path', 'ROLE_PARAMETERS']
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot be run; the message is one line naming the file and field."""
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra='forbid', strict=True, frozen=True)
-
-
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
-PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
-Probability = Annotated[float, Field(ge=0.0, le=1.0)]
-
-
-class PlantSpec(_Strict):
+class PlantSpec(Strict):
     model: Literal['linear', 'nonlinear'] = 'linear'
     inertia_kg_m2: PositiveVec3 = [10.0, 12.0, 2.0]
-    sensors: Literal['six', 'nine'] = 'six'
+    sensors: Literal['six', 'nine', 'compact'] = 'six'
     initial_rate_deg_s: Vec3 = [0.0, 0.0, 0.0]
     initial_attitude_deg: Vec3 = [0.0, 0.0, 0.0]
     integration_substeps: Annotated[int, Field(ge=1, le=10000)] = 10
 
 
-class ControllerSpec(_Strict):
+class ControllerSpec(Strict):
     natural_frequency_rad_s: Positive = 0.1
     damping_ratio: Positive = 0.8
     model_inertia_kg_m2: PositiveVec3 = [10.0, 12.0, 2.0]
 
 
-class NoiseSpec(_Strict):
+class NoiseSpec(Strict):
     enabled: bool = True
     gyro_sigma_deg_s: NonNegative = 0.05
     angle_sigma_deg: NonNegative = 0.01
 
 
-class LinkDirectionSpec(_Strict):
+class LinkDirectionSpec(Strict):
     delay_ticks: Annotated[int, Field(ge=0, le=100000)] = 0
     drop_probability: Probability = 0.0
 
 
-class LinkSpec(_Strict):
+class LinkSpec(Strict):
     uplink: LinkDirectionSpec = LinkDirectionSpec()
     downlink: LinkDirectionSpec = LinkDirectionSpec()
 
 
-class ReferenceEvent(_Strict):
+class ReferenceEvent(Strict):
     """From ``t_s`` on, the controller tracks ``attitude_deg`` (roll, pitch, yaw)."""
 
     type: Literal['reference']
@@ -87,7 +72,7 @@ class ReferenceEvent(_Strict):
 Event = Annotated[Union[ReferenceEvent], Field(discriminator='type')]
 
 
-class Scenario(_Strict):
+class Scenario(Strict):
     name: str
     description: str = ''
     duration_s: Positive
@@ -202,34 +187,51 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
         raise ScenarioError(_format_error(source, exc)) from None
 
 
+def _plant_parameters(s: Scenario) -> dict:
+    x0 = [float(v) * DEG for v in s.plant.initial_rate_deg_s] + [float(v) * DEG for v in s.plant.initial_attitude_deg]
+    return {
+        'sample_time_s': float(s.sample_time_s),
+        'model': s.plant.model,
+        'inertia_kg_m2': [float(v) for v in s.plant.inertia_kg_m2],
+        'sensors': s.plant.sensors,
+        'initial_state': x0,
+        'integration_substeps': s.plant.integration_substeps,
+        'noise_enabled': s.noise.enabled,
+        'gyro_noise_sigma_rad_s': s.noise.gyro_sigma_deg_s * DEG,
+        'angle_noise_sigma_rad': s.noise.angle_sigma_deg * DEG,
+        'seed': s.seed,
+    }
+
+
+def _network_parameters(s: Scenario) -> dict:
+    return {
+        'sample_time_s': float(s.sample_time_s),
+        'uplink_delay_ticks': s.link.uplink.delay_ticks,
+        'uplink_drop_probability': float(s.link.uplink.drop_probability),
+        'downlink_delay_ticks': s.link.downlink.delay_ticks,
+        'downlink_drop_probability': float(s.link.downlink.drop_probability),
+        'seed': s.seed,
+    }
+
+
+def _controller_parameters(s: Scenario) -> dict:
+    return {
+        'model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
+        'natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
+        'damping_ratio': float(s.controller.damping_ratio),
+        'sensors': s.plant.sensors,
+    }
+
+
+# role -> function(scenario) -> that node's ROS parameters (SI units).  A layer that adds a role
+# adds its builder here.
+ROLE_PARAMETERS = {
+    'plant': _plant_parameters,
+    'network': _network_parameters,
+    'controller': _controller_parameters,
+}
+
+
 def node_parameters(s: Scenario) -> dict[str, dict]:
     """ROS parameters (SI units) of every node role for scenario ``s``."""
-    x0 = [float(v) * _DEG for v in s.plant.initial_rate_deg_s] + [float(v) * _DEG for v in s.plant.initial_attitude_deg]
-    return {
-        'plant': {
-            'sample_time_s': float(s.sample_time_s),
-            'model': s.plant.model,
-            'inertia_kg_m2': [float(v) for v in s.plant.inertia_kg_m2],
-            'sensors': s.plant.sensors,
-            'initial_state': x0,
-            'integration_substeps': s.plant.integration_substeps,
-            'noise_enabled': s.noise.enabled,
-            'gyro_noise_sigma_rad_s': s.noise.gyro_sigma_deg_s * _DEG,
-            'angle_noise_sigma_rad': s.noise.angle_sigma_deg * _DEG,
-            'seed': s.seed,
-        },
-        'network': {
-            'sample_time_s': float(s.sample_time_s),
-            'uplink_delay_ticks': s.link.uplink.delay_ticks,
-            'uplink_drop_probability': float(s.link.uplink.drop_probability),
-            'downlink_delay_ticks': s.link.downlink.delay_ticks,
-            'downlink_drop_probability': float(s.link.downlink.drop_probability),
-            'seed': s.seed,
-        },
-        'controller': {
-            'model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
-            'natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
-            'damping_ratio': float(s.controller.damping_ratio),
-            'sensors': s.plant.sensors,
-        },
-    }
+    return {role: build(s) for role, build in ROLE_PARAMETERS.items()}

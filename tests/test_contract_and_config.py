@@ -4,7 +4,6 @@ import yaml
 from importlib import resources
 
 from spacecraft_nodes.contract import load_contract
-from spacecraft_nodes.orchestrator import NODE_MODULES
 
 
 def test_contract_types_import_and_roles_are_known():
@@ -19,7 +18,9 @@ def test_contract_types_import_and_roles_are_known():
 
 
 def test_shipped_parameter_files_match_the_nodes_declared_defaults():
-    for role, module in NODE_MODULES.items():
+    contract = load_contract()
+    for role in contract.graph_roles(lambda path: True):
+        module = contract.roles[role].module
         declared = importlib.import_module(module).PARAMETERS
         text = (resources.files('spacecraft_nodes') / 'config' / f'{role}.yaml').read_text()
         params = yaml.safe_load(text)[role]['ros__parameters']

@@ -56,6 +56,12 @@ class LockstepIO:
         self.contract = load_contract()
         if role not in self.contract.roles:
             raise ContractError(f'role {role!r} is not in the contract')
+        if node.has_parameter('graph_roles'):
+            roles = node.get_parameter('graph_roles').value
+        else:
+            roles = node.declare_parameter('graph_roles', self.contract.graph_roles()).value
+        # the roles running in this graph: only their endpoints are waited for
+        self.active_roles = set(roles) | {'sim_driver', 'recorder'}
         self.pub_counts: dict[str, int] = {}
         self.sub_counts: dict[str, int] = {}
         self._pubs: dict[str, _CountingPublisher] = {}
@@ -104,27 +110,25 @@ class LockstepIO:
         return sub
 
     # -- acks -----------------------------------------------------------------------------
+    def _expected_subscribers(self, topic: str) -> int:
+        return sum(r in self.active_roles for r in self.contract.topic(topic).barrier_subscribers)
+
+    def _expected_publishers(self, topic: str) -> int:
+        return sum(r in self.active_roles for r in self.contract.topic(topic).publishers)
+
     def ready(self) -> bool:
-        """All publishers and subscriptions matched what the contract promises."""
-        if self._acks and self._ack_pub.get_subscription_count() < 1:
-            return False
-        for topic, pub in self._pubs.items():
-            if pub.get_subscription_count() < len(self.contract.topic(topic).barrier_subscribers):
-                return False
-        for topic, sub in self._subs.items():
-            if sub.get_publisher_count() < len(self.contract.topic(topic).publishers):
-                return False
-        return True
+        """All publishers and subscriptions matched the running peers the contract promises."""
+        return not self.unmatched() and not (self._acks and self._ack_pub.get_subscription_count() < 1)
 
     def unmatched(self) -> list[str]:
         """Human-readable list of the endpoints still waiting for peers."""
         out = []
         for topic, pub in self._pubs.items():
-            want = len(self.contract.topic(topic).barrier_subscribers)
+            want = self._expected_subscribers(topic)
             if pub.get_subscription_count() < want:
                 out.append(f'{topic}: {pub.get_subscription_count()}/{want} subscribers')
         for topic, sub in self._subs.items():
-            want = len(self.contract.topic(topic).publishers)
+            want = self._expected_publishers(topic)
             if sub.get_publisher_count() < want:
                 out.append(f'{topic}: {sub.get_publisher_count()}/{want} publishers')
         return out
