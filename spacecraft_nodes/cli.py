@@ -26,7 +26,7 @@ __all__ = ['main', 'build_parser', 'SWEEPS', 'SUBCOMMANDS']
 # sweep name -> ("module:function", one-line description)
 SWEEPS: dict[str, tuple[str, str]] = {}
 # modules whose register(subparsers) adds subcommands
-SUBCOMMANDS: list[str] = []
+SUBCOMMANDS: list[str] = ['spacecraft_nodes.inject']
 
 
 def _err(msg: str) -> int:

@@ -15,13 +15,14 @@ Validation is strict: an unknown key, a wrong type or a missing file raises
 from __future__ import annotations
 
 import copy
+import json
 import math
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import yaml
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 
 from .scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
                             ScenarioError, Strict, Vec3)
@@ -69,7 +70,25 @@ class ReferenceEvent(Strict):
     attitude_deg: Vec3
 
 
-Event = Annotated[Union[ReferenceEvent], Field(discriminator='type')]
+class CommandEvent(Strict):
+    """At ``t_s`` the driver relays ``command`` (a live-injection command, see commands.py)."""
+
+    type: Literal['command']
+    t_s: NonNegative
+    command: dict
+
+    @model_validator(mode='after')
+    def _valid_command(self):
+        from .commands import CommandError, parse_command
+
+        try:
+            parse_command(json.dumps(self.command))
+        except CommandError as exc:
+            raise ValueError(f'command: {exc}') from None
+        return self
+
+
+Event = Annotated[Union[ReferenceEvent, CommandEvent], Field(discriminator='type')]
 
 
 class Scenario(Strict):
@@ -110,9 +129,12 @@ def resolve_scenario_path(name_or_path: str) -> Path:
                         f'that name (shipped: {", ".join(shipped_scenarios())})')
 
 
+_EVENT_TAGS = ('reference', 'command')
+
+
 def _format_error(source: str, exc: ValidationError) -> str:
     err = exc.errors()[0]
-    loc = '.'.join(str(p) for p in err['loc'] if not (isinstance(p, str) and p in ('reference',))) or '(top level)'
+    loc = '.'.join(str(p) for p in err['loc'] if p not in _EVENT_TAGS) or '(top level)'
     msg = err['msg']
     if err['type'] == 'extra_forbidden':
         msg = 'unknown field'

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
+from .commands import KINDS, Command, CommandError, parse_command
 from .contract import load_contract
 from .messages import tick_time_ns, to_time, vector3_stamped
 from .nodes.lockstep import LockstepIO
@@ -50,6 +51,10 @@ def schedule_events(scenario) -> list[ScheduledEvent]:
             out.append(ScheduledEvent(tick, '/guidance/attitude_reference',
                                       lambda t_ns, rad=rad: vector3_stamped(t_ns, rad),
                                       f'reference {list(ev.attitude_deg)} deg'))
+        elif ev.type == 'command':
+            cmd, _ = parse_command(json.dumps(ev.command))
+            out.append(ScheduledEvent(tick, f'/{KINDS[cmd.kind].target}/command', cmd,
+                                      f'command {cmd.kind} {cmd.action} {cmd.name}'))
     return sorted(out, key=lambda e: e.tick)
 
 
@@ -79,7 +84,16 @@ class SimDriver(Node):
         self.roles = roles or self.contract.graph_roles()
         self.io = LockstepIO(self, 'sim_driver', acks=False)
         self.pub_clock = self.io.publisher('/clock')
-        self.pubs = {'/guidance/attitude_reference': self.io.publisher('/guidance/attitude_reference')}
+        self.pubs = {t: self.io.publisher(t) for t in
+                     ('/guidance/attitude_reference', '/plant/command', '/network/command')
+                     if self._topic_has_running_subscriber(t)}
+        status = self.contract.topic('/sim/command_status')
+        self.pub_status = self.create_publisher(String, status.name, status.qos.profile())
+        self.sub_command = self.create_subscription(String, '/sim/command', self._on_command,
+                                                    self.contract.topic('/sim/command').qos.profile())
+        self._pending_commands: list = []  # validated live commands waiting for the next tick
+        self.commands_accepted = 0
+        self.commands_rejected = 0
         self.events = schedule_events(scenario)
         self._event_index = 0
         self.acks: dict[str, dict] = {}
@@ -97,6 +111,44 @@ class SimDriver(Node):
         self._pace_timer = None
         self._clock_msg = ClockMsg()
         self._plan = None
+
+    def _topic_has_running_subscriber(self, topic: str) -> bool:
+        return any(r in self.roles for r in self.contract.topic(topic).subscribers)
+
+    # -- live commands ------------------------------------------------------------------------
+    def _status(self, payload: dict) -> None:
+        self.pub_status.publish(String(data=json.dumps(payload, separators=(',', ':'))))
+
+    def _on_command(self, msg: String) -> None:
+        """Validate a live command on receipt; queue it for the next tick or reject it."""
+        base = {}
+        try:
+            cmd, _spec = parse_command(msg.data)
+            base = {'id': cmd.id, 'name': cmd.name, 'kind': cmd.kind, 'action': cmd.action}
+            topic = f'/{KINDS[cmd.kind].target}/command'
+            if topic not in self.pubs:
+                raise CommandError(f'target {KINDS[cmd.kind].target!r} is not running in this graph')
+            if self._phase == 'done':
+                raise CommandError('the run has ended')
+        except CommandError as exc:
+            self.commands_rejected += 1
+            try:
+                raw = json.loads(msg.data)
+                if isinstance(raw, dict):
+                    base = {k: str(raw.get(k))[:64] for k in ('id', 'name', 'kind', 'action') if k in raw}
+            except (ValueError, RecursionError, TypeError):
+                pass
+            self._status({**base, 'status': 'rejected', 'reason': str(exc)})
+            return
+        self.commands_accepted += 1
+        self._pending_commands.append((topic, cmd))
+        tick = max(self.tick + 1, 0)
+        self._status({**base, 'status': 'accepted', 'tick': tick,
+                      't_s': tick_time_ns(tick, self.sample_time_s) * 1e-9})
+
+    def _relay(self, topic: str, cmd, tick: int, t_ns: int) -> None:
+        payload = {**cmd.model_dump(), 'tick': tick, 't_s': t_ns * 1e-9}
+        self.pubs[topic].publish(String(data=json.dumps(payload, separators=(',', ':'))))
 
     # -- readiness --------------------------------------------------------------------------
     def graph_ready(self) -> bool:
@@ -152,7 +204,7 @@ class SimDriver(Node):
                 published += counts(r)[0].get(name, 0)
             for r in subs:
                 got = counts(r)[1].get(name, 0)
-                if got != published:
+                if got < published:  # '>' only if an outsider published on our topic: no stall
                     yield name, r, got, published
 
     def quiescent(self) -> bool:
@@ -194,10 +246,19 @@ class SimDriver(Node):
         published = False
         while self._event_index < len(self.events) and self.events[self._event_index].tick <= nxt:
             ev = self.events[self._event_index]
-            self.pubs[ev.topic].publish(ev.make(t_ns))
+            if isinstance(ev.make, Command):
+                if ev.topic in self.pubs:
+                    self._relay(ev.topic, ev.make, nxt, t_ns)
+            else:
+                self.pubs[ev.topic].publish(ev.make(t_ns))
             self.get_logger().info(f't={t_ns * 1e-9:.3f} s: {ev.label}')
             self._event_index += 1
             published = True
+        for topic, cmd in self._pending_commands:
+            self._relay(topic, cmd, nxt, t_ns)
+            self.get_logger().info(f't={t_ns * 1e-9:.3f} s: live command {cmd.kind} {cmd.action} {cmd.name}')
+            published = True
+        self._pending_commands.clear()
         if published:
             self._phase = 'events'
             self.poll()

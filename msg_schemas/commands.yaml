@@ -1,0 +1,55 @@
+# Live injection: commands, their relay to the nodes and the status answers.
+# The JSON envelope (std_msgs/String.data) is validated by spacecraft_nodes/commands.py:
+#   {"id": str <= 64 chars, "kind": str, "action": "start" | "change" | "stop",
+#    "name": [A-Za-z0-9_.:-]{1,64}, "spec": {...}  (validated by the kind's model; empty for stop)}
+# Kinds (spacecraft inject --help lists them with their spec fields):
+#   link: {direction: uplink|downlink|both, delay_ticks, jitter_ticks, drop_probability,
+#          p_good_to_bad, p_bad_to_good, loss_bad, duplicate_probability}   (target: network)
+#   further kinds are registered by the layers (faults: plant; sensor and stealthy attacks: network).
+roles:
+  commander:
+    description: "any external publisher of commands (spacecraft inject, a user's script); not started by the orchestrator"
+
+topics:
+  /sim/command:
+    type: std_msgs/msg/String
+    publishers: [commander]
+    subscribers: []
+    qos: infrastructure
+    record: true
+    lockstep: false
+    fields:
+      data: "one JSON command (envelope above), at most 16384 bytes; validated on receipt by sim_driver"
+
+  /sim/command_status:
+    type: std_msgs/msg/String
+    publishers: [sim_driver, plant, network]
+    subscribers: []
+    qos: infrastructure
+    record: true
+    lockstep: false
+    fields:
+      data: >-
+        JSON {"id", "name", "kind", "action", "status", ...}: the driver answers every command with
+        "accepted" (with "tick" and "t_s", when it takes effect) or "rejected" (with "reason");
+        the target node then reports "applied" (with "tick") or "failed" (with "reason"), adding "role"
+
+  /plant/command:
+    type: std_msgs/msg/String
+    publishers: [sim_driver]
+    subscribers: [plant]
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      data: "a validated command for the plant, with \"tick\" and \"t_s\" added: applied from that tick on"
+
+  /network/command:
+    type: std_msgs/msg/String
+    publishers: [sim_driver]
+    subscribers: [network]
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      data: "a validated command for the network, with \"tick\" and \"t_s\" added: applied from that tick on"
