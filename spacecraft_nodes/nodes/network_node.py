@@ -15,6 +15,7 @@ from rclpy.node import Node
 from ..core.link import LinkDirection
 from ..core.rng import stream
 from ..messages import stamp_ns
+from .command_port import CommandPort
 from .common import run_node
 from .lockstep import LockstepIO
 
@@ -47,6 +48,22 @@ class NetworkNode(Node):
         self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.io.subscription('/plant/measurement', self.on_plant_measurement)
         self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
+        self.commands = CommandPort(self, self.io, '/network/command')
+        self.commands.register('link', self.on_link_command)
+        self._scenario_link = {'uplink': self.uplink.params, 'downlink': self.downlink.params}
+
+    def on_link_command(self, cmd, spec, tick) -> None:
+        """Live link change (kind ``link``): start/change apply the fields given, stop restores."""
+        directions = ('uplink', 'downlink') if cmd.action == 'stop' or spec.direction == 'both' \
+            else (spec.direction,)
+        for name in directions:
+            link = getattr(self, name)
+            if cmd.action == 'stop':
+                link.params = self._scenario_link[name]
+            else:
+                link.reconfigure(**spec.changes())
+        self.get_logger().info(f'tick {tick}: link {cmd.action} {cmd.name}: '
+                               + ', '.join(f'{d}={getattr(self, d).params}' for d in directions))
 
     def _slot_of(self, msg) -> int:
         return int(round(stamp_ns(msg.header.stamp) / (self.sample_time_s * 1e9)))

@@ -16,6 +16,7 @@ from ..core.plant import make_plant
 from ..core.rng import stream
 from ..core.sensors import sensor_suite
 from ..messages import joint_state, stamp_ns, tick_time_ns, wrench, wrench_torque
+from .command_port import CommandPort
 from .common import run_node
 from .lockstep import LockstepIO
 
@@ -55,6 +56,7 @@ class PlantNode(Node):
         self.pub_applied = self.io.publisher('/plant/torque_applied')
         self.io.subscription('/plant/torque_cmd', self.on_torque)
         self.io.subscription('/clock', self.on_clock)
+        self.commands = CommandPort(self, self.io, '/plant/command')
 
     def on_torque(self, msg) -> None:
         t_ns = stamp_ns(msg.header.stamp)
