@@ -53,8 +53,27 @@ class NoiseSpec(Strict):
 
 
 class LinkDirectionSpec(Strict):
+    """One direction of the link (core/link.py): latency, jitter, Gilbert-Elliott loss, duplicates.
+
+    ``latency_s`` adds to ``delay_ticks`` (rounded up to whole ticks: the link is slotted); with
+    ``--realtime 1.0`` it is wall time.  ``drop_probability`` is the loss in the Good state (the
+    only state unless ``p_good_to_bad > 0``).
+    """
+
     delay_ticks: Annotated[int, Field(ge=0, le=100000)] = 0
+    latency_s: NonNegative = 0.0
+    jitter_ticks: Annotated[int, Field(ge=0, le=100000)] = 0
     drop_probability: Probability = 0.0
+    p_good_to_bad: Probability = 0.0
+    p_bad_to_good: Probability = 1.0
+    loss_bad: Probability = 1.0
+    duplicate_probability: Probability = 0.0
+
+    @model_validator(mode='after')
+    def _consistent(self):
+        if self.p_good_to_bad > 0 and self.p_bad_to_good == 0:
+            raise ValueError('p_bad_to_good must be > 0 when p_good_to_bad > 0 (the Bad state would never end)')
+        return self
 
 
 class LinkSpec(Strict):
@@ -225,15 +244,24 @@ def _plant_parameters(s: Scenario) -> dict:
     }
 
 
-def _network_parameters(s: Scenario) -> dict:
+def _link_parameters(d: LinkDirectionSpec, sample_time_s: float) -> dict:
     return {
-        'sample_time_s': float(s.sample_time_s),
-        'uplink_delay_ticks': s.link.uplink.delay_ticks,
-        'uplink_drop_probability': float(s.link.uplink.drop_probability),
-        'downlink_delay_ticks': s.link.downlink.delay_ticks,
-        'downlink_drop_probability': float(s.link.downlink.drop_probability),
-        'seed': s.seed,
+        'delay_ticks': d.delay_ticks + int(math.ceil(d.latency_s / sample_time_s - 1e-9)),
+        'jitter_ticks': d.jitter_ticks,
+        'drop_probability': float(d.drop_probability),
+        'p_good_to_bad': float(d.p_good_to_bad),
+        'p_bad_to_good': float(d.p_bad_to_good),
+        'loss_bad': float(d.loss_bad),
+        'duplicate_probability': float(d.duplicate_probability),
     }
+
+
+def _network_parameters(s: Scenario) -> dict:
+    out = {'sample_time_s': float(s.sample_time_s), 'seed': s.seed}
+    for name in ('uplink', 'downlink'):
+        for k, v in _link_parameters(getattr(s.link, name), s.sample_time_s).items():
+            out[f'{name}_{k}'] = v
+    return out
 
 
 def _controller_parameters(s: Scenario) -> dict:

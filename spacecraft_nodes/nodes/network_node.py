@@ -11,22 +11,25 @@ the previous interval.  Messages are forwarded unchanged (same stamp).
 from __future__ import annotations
 
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
-from ..core.link import LinkDirection
+from ..core.link import LinkDirection, LinkParameters
 from ..core.rng import stream
 from ..messages import stamp_ns
 from .command_port import CommandPort
 from .common import run_node
 from .lockstep import LockstepIO
 
-__all__ = ['NetworkNode', 'main', 'PARAMETERS']
+__all__ = ['NetworkNode', 'main', 'PARAMETERS', 'LINK_STATS_NAMES']
 
+LINK_STATS_NAMES = [f'{d}_{k}' for d in ('uplink', 'downlink')
+                    for k in ('offered', 'delivered', 'dropped', 'duplicated', 'reordered',
+                              'in_flight', 'mean_latency_ticks', 'bad_state')]
+
+_LINK_DEFAULTS = LinkParameters()
 PARAMETERS = {
     'sample_time_s': 0.1,
-    'uplink_delay_ticks': 0,
-    'uplink_drop_probability': 0.0,
-    'downlink_delay_ticks': 0,
-    'downlink_drop_probability': 0.0,
+    **{f'{d}_{k}': v for d in ('uplink', 'downlink') for k, v in _LINK_DEFAULTS.as_dict().items()},
     'seed': 0,
 }
 
@@ -37,15 +40,16 @@ class NetworkNode(Node):
         p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
         self.sample_time_s = float(p['sample_time_s'])
         seed = int(p['seed'])
-        self.uplink = LinkDirection(int(p['uplink_delay_ticks']), float(p['uplink_drop_probability']),
-                                    stream(seed, 'network/uplink'))
-        self.downlink = LinkDirection(int(p['downlink_delay_ticks']), float(p['downlink_drop_probability']),
-                                      stream(seed, 'network/downlink'))
+        self.uplink, self.downlink = (
+            LinkDirection(params=LinkParameters(**{k: p[f'{d}_{k}'] for k in _LINK_DEFAULTS.as_dict()}),
+                          rng=stream(seed, f'network/{d}'))
+            for d in ('uplink', 'downlink'))
         self.slot = -1
 
         self.io = LockstepIO(self, role)
         self.pub_to_controller = self.io.publisher('/controller/measurement')
         self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
+        self.pub_link_stats = self.io.publisher('/network/link_stats')
         self.io.subscription('/plant/measurement', self.on_plant_measurement)
         self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
         self.commands = CommandPort(self, self.io, '/network/command')
@@ -68,6 +72,17 @@ class NetworkNode(Node):
     def _slot_of(self, msg) -> int:
         return int(round(stamp_ns(msg.header.stamp) / (self.sample_time_s * 1e9)))
 
+    def publish_link_stats(self, stamp) -> None:
+        """Cumulative statistics of both directions (one message per slot, see msg_schemas/link.yaml)."""
+        values = []
+        for d in (self.uplink, self.downlink):
+            s = d.stats
+            values += [s.offered, s.delivered, s.dropped, s.duplicated, s.reordered, d.in_flight,
+                       s.mean_latency_ticks, float(d.bad_state)]
+        msg = JointState(name=LINK_STATS_NAMES, position=values)
+        msg.header.stamp = stamp
+        self.pub_link_stats.publish(msg)
+
     def on_plant_measurement(self, msg) -> None:
         self.slot = max(self.slot, self._slot_of(msg))
         for m in self.downlink.release(self.slot):
@@ -75,6 +90,7 @@ class NetworkNode(Node):
         self.uplink.offer(self.slot, msg)
         for m in self.uplink.release(self.slot):
             self.pub_to_controller.publish(m)
+        self.publish_link_stats(msg.header.stamp)
 
     def on_torque_cmd(self, msg) -> None:
         self.downlink.offer(self.slot, msg)

@@ -148,3 +148,25 @@ def test_nodes_publish_only_what_the_contract_lists(tmp_path):
         ex.shutdown()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_realistic_link_jitter_burst_loss_duplication_with_published_statistics(tmp_path):
+    s, res = _run(tmp_path, overrides=[
+        'duration_s=60', 'noise.enabled=true',
+        'link.uplink.jitter_ticks=2', 'link.uplink.p_good_to_bad=0.05', 'link.uplink.p_bad_to_good=0.3',
+        'link.uplink.duplicate_probability=0.1', 'link.downlink.latency_s=0.25'])
+    run = read_bag(res.bag_dir)
+    stats = run.get('/network/link_stats')
+    assert len(stats) == s.n_ticks
+    last = dict(zip(stats.columns, stats.values[-1]))
+    assert last['uplink_offered'] == s.n_ticks
+    assert last['uplink_delivered'] == res.messages['/controller/measurement']
+    assert last['uplink_dropped'] > 0 and last['uplink_duplicated'] > 0 and last['uplink_reordered'] > 0
+    assert 0 <= last['uplink_mean_latency_ticks'] <= 2
+    # latency_s = 0.25 s rounds up to 3 ticks on the downlink
+    cmd = run.get('/plant/torque_cmd')
+    np.testing.assert_allclose(cmd.log_s - cmd.stamp_s >= 0.3 - 1e-9, True)
+    # the controller ignores duplicates and stale samples: one command per distinct fresh sample
+    meas = run.get('/controller/measurement')
+    assert res.messages['/controller/torque_cmd'] < len(meas)
+    assert np.all(np.diff(run.get('/controller/torque_cmd').stamp_s) > 0)
