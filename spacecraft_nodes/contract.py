@@ -74,6 +74,7 @@ class TopicSpec:
     lockstep: bool
     infrastructure: bool = False
     fields: dict = field(default_factory=dict, compare=False, hash=False)
+    enabled_by: str | None = None  # scenario path; the topic exists only when it is true
 
     @property
     def barrier_subscribers(self) -> tuple[str, ...]:
@@ -133,6 +134,11 @@ class Contract:
     def lockstep_topics(self) -> list[TopicSpec]:
         return [t for t in self.topics.values() if t.lockstep]
 
+    def active_topics(self, enabled=None) -> list[TopicSpec]:
+        """Topics that exist in a run: those without ``enabled_by``, or whose field is true."""
+        return [t for t in self.topics.values()
+                if t.enabled_by is None or (enabled is not None and enabled(t.enabled_by))]
+
     def graph_roles(self, enabled=None) -> list[str]:
         """Roles run as node processes (not the orchestrator's driver and recorder).
 
@@ -177,6 +183,7 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                 lockstep=bool(spec.get('lockstep', True)),
                 infrastructure=bool(spec.get('infrastructure', False)),
                 fields=dict(spec.get('fields', {})),
+                enabled_by=spec.get('enabled_by'),
             )
             for role in topic.publishers + topic.subscribers:
                 if role not in roles:

@@ -33,7 +33,7 @@ from . import __version__
 from .contract import load_contract
 from .scenario import Scenario, node_parameters
 
-__all__ = ['RunResult', 'run_scenario', 'scenario_roles', 'graph_environment', 'HEALTH_PERIOD_S']
+__all__ = ['RunResult', 'run_scenario', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
 
 HEALTH_PERIOD_S = 0.1
 
@@ -48,6 +48,7 @@ class RunResult:
     messages: dict = field(default_factory=dict)
     error: str = ''
     mode: str = 'multi-process'
+    failure_detection_s: float | None = None  # kill_after_ticks only: time from kill to detection
 
     @property
     def ok(self) -> bool:
@@ -133,8 +134,8 @@ def _in_process_nodes(params: dict, roles, context):
     return nodes
 
 
-def scenario_roles(scenario: Scenario) -> list[str]:
-    """The graph roles that run for ``scenario`` (always-on ones, plus those it enables)."""
+def scenario_enables(scenario: Scenario):
+    """``enabled(path)``: is the scenario field at dotted ``path`` true (``enabled_by`` rules)."""
     def enabled(path: str) -> bool:
         node = scenario
         for part in path.split('.'):
@@ -143,7 +144,17 @@ def scenario_roles(scenario: Scenario) -> list[str]:
                 return False
         return bool(node)
 
-    return load_contract().graph_roles(enabled)
+    return enabled
+
+
+def scenario_roles(scenario: Scenario) -> list[str]:
+    """The graph roles that run for ``scenario`` (always-on ones, plus those it enables)."""
+    return load_contract().graph_roles(scenario_enables(scenario))
+
+
+def scenario_topics(scenario: Scenario) -> list[str]:
+    """The contract topics that exist in a run of ``scenario``."""
+    return [t.name for t in load_contract().active_topics(scenario_enables(scenario))]
 
 
 def _role_parameters(scenario: Scenario, roles: list[str]) -> dict:
@@ -187,7 +198,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = EventsExecutor(context=context)
-    recorder = Recorder(bag_dir, custom, context=context)
+    recorder = Recorder(bag_dir, custom, topics=scenario_topics(scenario), context=context)
     procs = None
     nodes = []
     workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
@@ -195,7 +206,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     interrupted = False
     t_start = time.monotonic()
     try:
-        driver = SimDriver(scenario, recorder, realtime, roles, context=context)
+        driver = SimDriver(scenario, recorder, realtime, roles, topics=scenario_topics(scenario), context=context)
         executor.add_node(driver)
         executor.add_node(recorder)
         if in_process:
@@ -229,6 +240,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
             f'running {scenario.name!r}: {scenario.n_ticks} ticks of {scenario.sample_time_s} s')
 
         # 2. run
+        killed_at = None
         t_run = time.monotonic()
         driver.start()
         next_health = time.monotonic() + HEALTH_PERIOD_S
@@ -242,9 +254,12 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                 for role, tick in list(kill_after_ticks.items()):
                     if driver.tick >= tick:
                         procs.procs[role].kill()
+                        killed_at = time.monotonic()
                         kill_after_ticks.pop(role)
             err = failed()
             if err:
+                if killed_at is not None:
+                    result.failure_detection_s = time.monotonic() - killed_at
                 raise _RunFailure(err)
             if now - driver.last_progress > stall_timeout_s and not driver.finished:
                 raise _RunFailure(f'graph stalled at tick {driver.tick} for {stall_timeout_s:.0f} s: '

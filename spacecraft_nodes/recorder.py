@@ -26,7 +26,8 @@ TYPESTORE = Stores.ROS2_KILTED
 
 
 class Recorder(Node):
-    def __init__(self, bag_dir: str | Path, custom_data: dict[str, str] | None = None, **node_kwargs):
+    def __init__(self, bag_dir: str | Path, custom_data: dict[str, str] | None = None,
+                 topics: list[str] | None = None, **node_kwargs):
         super().__init__('recorder', **node_kwargs)
         self.contract = load_contract()
         self.bag_dir = Path(bag_dir)
@@ -39,7 +40,8 @@ class Recorder(Node):
         self.io = LockstepIO(self, 'recorder', acks=False)
         self._connections = {}
         self._order = {}
-        for i, topic in enumerate(self.contract.recorded()):
+        recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
+        for i, topic in enumerate(recorded):
             self._connections[topic.name] = self.writer.add_connection(
                 topic.name, topic.type, typestore=typestore,
                 offered_qos_profiles=[topic.qos.rosbags_qos()])

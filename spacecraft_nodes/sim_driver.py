@@ -71,7 +71,7 @@ class SimDriver(Node):
     """
 
     def __init__(self, scenario, recorder=None, realtime: float | None = None,
-                 roles: list[str] | None = None, **node_kwargs):
+                 roles: list[str] | None = None, topics: list[str] | None = None, **node_kwargs):
         super().__init__('sim_driver', **node_kwargs)
         self.contract = load_contract()
         self.scenario = scenario
@@ -82,6 +82,7 @@ class SimDriver(Node):
             raise ValueError(f'realtime factor must be > 0, got {realtime}')
         self.realtime = realtime
         self.roles = roles or self.contract.graph_roles()
+        self.topics = set(topics) if topics is not None else None  # None: every topic
         self.io = LockstepIO(self, 'sim_driver', acks=False)
         self.pub_clock = self.io.publisher('/clock')
         self.pubs = {t: self.io.publisher(t) for t in
@@ -189,6 +190,8 @@ class SimDriver(Node):
             active = set(self.roles) | {'sim_driver'} | ({'recorder'} if self.recorder else set())
             self._plan = []
             for t in self.contract.lockstep_topics():
+                if self.topics is not None and t.name not in self.topics:
+                    continue
                 pubs = tuple(r for r in t.publishers if r in active)
                 subs = tuple(r for r in t.barrier_subscribers if r in active)
                 if pubs and subs:
