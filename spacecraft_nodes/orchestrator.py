@@ -166,11 +166,13 @@ def _role_parameters(scenario: Scenario, roles: list[str]) -> dict:
 
 def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = False,
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
-                 stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None) -> RunResult:
+                 stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
+                 roles: list[str] | None = None, replay=None, extra_custom: dict | None = None) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
 
     ``kill_after_ticks`` (``{role: tick}``, multi-process only) kills a node with SIGKILL once the
-    run has reached that tick: the fault-injection hook of the failure tests.
+    run has reached that tick: the fault-injection hook of the failure tests.  ``roles`` and
+    ``replay`` (a :class:`~spacecraft_nodes.replay.ReplaySource`) are used by :func:`replay_bag`.
     """
     import rclpy
     from rclpy.experimental import EventsExecutor
@@ -186,19 +188,21 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     env = graph_environment()
     for key in ('FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION'):
         os.environ.setdefault(key, env[key])
-    roles = scenario_roles(scenario)
+    roles = roles if roles is not None else scenario_roles(scenario)
     params = _role_parameters(scenario, roles)
-    mode = 'in-process' if in_process else 'multi-process'
+    mode = ('replay ' if replay is not None else '') + ('in-process' if in_process else 'multi-process')
     custom = {
         'spacecraft_nodes.version': __version__,
         'spacecraft_nodes.scenario': scenario.to_yaml(),
         'spacecraft_nodes.mode': mode,
+        **(extra_custom or {}),
     }
+    topics = scenario_topics(scenario)
 
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = EventsExecutor(context=context)
-    recorder = Recorder(bag_dir, custom, topics=scenario_topics(scenario), context=context)
+    recorder = Recorder(bag_dir, custom, topics=topics, roles=roles, context=context)
     procs = None
     nodes = []
     workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
@@ -206,7 +210,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     interrupted = False
     t_start = time.monotonic()
     try:
-        driver = SimDriver(scenario, recorder, realtime, roles, topics=scenario_topics(scenario), context=context)
+        driver = SimDriver(scenario, recorder, realtime, roles, topics=topics, replay=replay, context=context)
         executor.add_node(driver)
         executor.add_node(recorder)
         if in_process:

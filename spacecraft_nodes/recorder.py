@@ -27,7 +27,7 @@ TYPESTORE = Stores.ROS2_KILTED
 
 class Recorder(Node):
     def __init__(self, bag_dir: str | Path, custom_data: dict[str, str] | None = None,
-                 topics: list[str] | None = None, **node_kwargs):
+                 topics: list[str] | None = None, roles: list[str] | None = None, **node_kwargs):
         super().__init__('recorder', **node_kwargs)
         self.contract = load_contract()
         self.bag_dir = Path(bag_dir)
@@ -38,6 +38,8 @@ class Recorder(Node):
         self.writer.open()
         self._closed = False
         self.io = LockstepIO(self, 'recorder', acks=False)
+        if roles is not None:
+            self.io.active_roles = set(roles) | {'sim_driver', 'recorder'}
         self._connections = {}
         self._order = {}
         recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]

@@ -71,7 +71,8 @@ class SimDriver(Node):
     """
 
     def __init__(self, scenario, recorder=None, realtime: float | None = None,
-                 roles: list[str] | None = None, topics: list[str] | None = None, **node_kwargs):
+                 roles: list[str] | None = None, topics: list[str] | None = None, replay=None,
+                 **node_kwargs):
         super().__init__('sim_driver', **node_kwargs)
         self.contract = load_contract()
         self.scenario = scenario
@@ -84,7 +85,11 @@ class SimDriver(Node):
         self.roles = roles or self.contract.graph_roles()
         self.topics = set(topics) if topics is not None else None  # None: every topic
         self.io = LockstepIO(self, 'sim_driver', acks=False)
+        self.io.active_roles = set(self.roles) | {'sim_driver', 'recorder'}
         self.pub_clock = self.io.publisher('/clock')
+        # replay: recorded messages re-published tick by tick in place of the roles not running
+        self.replay = replay
+        self.replay_pubs = {t: self.io.publisher(t, as_replayer=True) for t in (replay.topics if replay else ())}
         self.pubs = {t: self.io.publisher(t) for t in
                      ('/guidance/attitude_reference', '/plant/command', '/network/command')
                      if self._topic_has_running_subscriber(t)}
@@ -193,6 +198,8 @@ class SimDriver(Node):
                 if self.topics is not None and t.name not in self.topics:
                     continue
                 pubs = tuple(r for r in t.publishers if r in active)
+                if t.name in self.replay_pubs:
+                    pubs = ('sim_driver',)
                 subs = tuple(r for r in t.barrier_subscribers if r in active)
                 if pubs and subs:
                     self._plan.append((t.name, pubs, subs))
@@ -257,6 +264,10 @@ class SimDriver(Node):
             self.get_logger().info(f't={t_ns * 1e-9:.3f} s: {ev.label}')
             self._event_index += 1
             published = True
+        if self.replay is not None:
+            for topic, data in self.replay.messages_at(t_ns):
+                self.replay_pubs[topic].publish(data)
+                published = True
         for topic, cmd in self._pending_commands:
             self._relay(topic, cmd, nxt, t_ns)
             self.get_logger().info(f't={t_ns * 1e-9:.3f} s: live command {cmd.kind} {cmd.action} {cmd.name}')

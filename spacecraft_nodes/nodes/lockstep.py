@@ -78,9 +78,12 @@ class LockstepIO:
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- topics ---------------------------------------------------------------------------
-    def publisher(self, topic: str) -> _CountingPublisher:
+    def publisher(self, topic: str, *, as_replayer: bool = False) -> _CountingPublisher:
+        """A counted publisher of a contract topic.  ``as_replayer`` (the driver in replay mode)
+        may publish any recorded lockstep topic, in place of its absent publisher."""
         spec = self.contract.topic(topic)
-        if self.role not in spec.publishers:
+        allowed = spec.record and spec.lockstep if as_replayer else self.role in spec.publishers
+        if not allowed:
             raise ContractError(f'the contract does not let role {self.role!r} publish {topic}')
         pub = self.node.create_publisher(spec.msg_class(), topic, spec.qos.profile())
         self.pub_counts[topic] = 0
