@@ -1,0 +1,141 @@
+"""Residual-to-alarm detector (spacecraft_nodes.core.detector)."""
+import math
+
+import numpy as np
+import pytest
+
+from spacecraft_nodes.core.detector import (Detector, DetectorError, DetectorParameters,
+                                            confirmed_residual, false_alarm_rate, robust_sigma,
+                                            thresholds_from_noise)
+from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.core.uio import channel_noise_sigma
+
+TS = 0.1
+SIGMA = channel_noise_sigma(sensor_suite('six'))  # 0.05 deg/s gyros, 0.01 deg angles
+
+
+def feed(detector, residuals, t0=0.0):
+    events = []
+    for k, r in enumerate(residuals):
+        events += detector.update(t0 + k * TS, r)
+    return events
+
+
+def test_threshold_rule_k_sigma_with_floor():
+    np.testing.assert_allclose(thresholds_from_noise([1.0, 2.0], 4.0), [4.0, 8.0])
+    np.testing.assert_allclose(thresholds_from_noise([1.0, 0.0], 4.0, floor=5.0), [5.0, 5.0])
+    np.testing.assert_allclose(thresholds_from_noise([1.0, 2.0], 3.0, floor=[0.0, 7.0]), [3.0, 7.0])
+    with pytest.raises(DetectorError, match='zero'):
+        thresholds_from_noise([1.0, 0.0])
+    with pytest.raises(DetectorError, match='finite'):
+        thresholds_from_noise([1.0, float('nan')])
+    with pytest.raises(DetectorError, match='floor'):
+        thresholds_from_noise([1.0], floor=-1.0)
+
+
+def test_false_alarm_numbers_behind_the_defaults():
+    p = math.erfc(4 / math.sqrt(2))
+    assert p == pytest.approx(6.334e-5, rel=1e-3)
+    assert false_alarm_rate(4.0, 2, 6000, 6) == pytest.approx(36000 * p**2)
+    assert false_alarm_rate(4.0, 2, 6000, 6) < 2e-4
+    assert false_alarm_rate(4.0, 1, 6000, 6) > 2.0      # without confirmation: ~2 per 10 min
+    assert false_alarm_rate(5.0, 1, 6000, 6) == pytest.approx(0.0206, rel=0.01)
+
+
+def test_confirmation_needs_consecutive_exceedances():
+    det = Detector.from_noise([1.0, 1.0])  # mu = 4
+    events = feed(det, [[5, 0], [0, 0], [5, 0], [0, 0]])
+    assert events == [] and not det.active.any()
+    events = feed(det, [[5, 0], [5, 0]], t0=1.0)
+    assert [(e.kind, e.channel, e.t_s, e.onset_s) for e in events] == [('alarm', 0, 1.1, 1.0)]
+    assert det.isolated == (0,) and det.isolated_names == ('0',)
+
+
+def test_isolation_latching_and_clear_event():
+    det = Detector.from_noise([1.0, 1.0, 1.0], DetectorParameters(clear_hold_s=1.0),
+                              channel_names=['a', 'b', 'c'])
+    events = feed(det, [[0, 9, 0]] * 3 + [[0, 9, 9]] * 3)
+    assert [(e.kind, e.channel_name) for e in events] == [('alarm', 'b'), ('alarm', 'c')]
+    assert det.isolated == (1, 2)
+    # residual of b back below mu: cleared only after 1 s of quiet (11 samples: 0.0 .. 1.0 s)
+    events = feed(det, [[0, 0, 9]] * 10, t0=10.0)
+    assert events == [] and det.isolated == (1, 2)
+    events = det.update(11.0, [0, 0, 9])
+    assert [(e.kind, e.channel_name, e.onset_s) for e in events] == [('cleared', 'b', 10.0)]
+    assert det.isolated == (2,)
+    assert det.latched.tolist() == [False, True, True]
+    det.reset()
+    assert not det.latched.any() and not det.active.any()
+
+
+def test_an_intermittent_fault_with_short_off_phase_keeps_one_alarm():
+    det = Detector.from_noise([1.0])  # clear hold 2 s
+    pattern = ([[9]] * 10 + [[0]] * 10) * 5  # 1 s on, 1 s off
+    events = feed(det, pattern)
+    assert [e.kind for e in events] == ['alarm']
+    events = feed(det, [[0]] * 25, t0=20.0)
+    assert [e.kind for e in events] == ['cleared']
+
+
+def test_ten_minutes_of_noise_raise_no_alarm_but_would_without_confirmation():
+    rng = np.random.default_rng(2024)
+    residuals = rng.standard_normal((6000, 6)) * SIGMA
+    det = Detector.from_noise(SIGMA)
+    assert feed(det, residuals) == []
+    assert np.all(confirmed_residual(residuals).max(axis=0) < det.thresholds)
+    eager = Detector.from_noise(SIGMA, DetectorParameters(confirm_samples=1))
+    assert len(feed(eager, residuals)) >= 1
+
+
+def test_confirmation_costs_one_sample_on_a_six_sigma_bias():
+    """A 0.3 deg/s bias on a 0.05 deg/s gyro: alarm at the 2nd faulty sample in ~95 % of cases."""
+    rng = np.random.default_rng(5)
+    delays = []
+    for _ in range(400):
+        det = Detector.from_noise([1.0])
+        r = 6.0 + rng.standard_normal(10)
+        delays.append(next(k for k in range(10) if det.update(k * TS, [r[k]])))
+    delays = np.array(delays)
+    assert np.mean(delays == 1) > 0.93 and delays.max() <= 4
+
+
+def test_confirmed_residual_is_the_statistic_the_detector_thresholds():
+    rng = np.random.default_rng(9)
+    r = rng.standard_normal((500, 3)) * 1.5
+    c = confirmed_residual(r, 2)
+    np.testing.assert_allclose(c[1:], np.minimum(np.abs(r[1:]), np.abs(r[:-1])))
+    det = Detector.from_noise([1.0] * 3)
+    alarmed = {e.channel for e in feed(det, r) if e.kind == 'alarm'}
+    assert alarmed == set(np.flatnonzero(c.max(axis=0) > 4.0))
+
+
+def test_robust_sigma_ignores_outliers():
+    rng = np.random.default_rng(1)
+    r = rng.standard_normal((4000, 2)) * [0.5, 2.0]
+    r[::100] = 1e3
+    np.testing.assert_allclose(robust_sigma(r), [0.5, 2.0], rtol=0.05)
+
+
+def test_nan_means_no_sample_and_bad_input_is_rejected():
+    det = Detector.from_noise([1.0, 1.0])
+    feed(det, [[5, 0], [float('nan'), 0], [5, 0]])
+    assert det.isolated == (0,)  # the NaN sample neither confirmed nor broke the run
+    with pytest.raises(DetectorError, match='infinite'):
+        det.update(1.0, [float('inf'), 0])
+    with pytest.raises(DetectorError, match='shape'):
+        det.update(1.0, [0, 0, 0])
+    with pytest.raises(DetectorError, match='backwards'):
+        det.update(0.0, [0, 0])
+    with pytest.raises(DetectorError):
+        DetectorParameters(confirm_samples=0)
+    with pytest.raises(DetectorError):
+        DetectorParameters(k_sigma=float('nan'))
+    with pytest.raises(DetectorError, match='names'):
+        Detector([1.0, 1.0], channel_names=['a'])
+
+
+def test_event_as_dict():
+    det = Detector.from_noise([1.0], DetectorParameters(confirm_samples=1), channel_names=['g'])
+    (event,) = det.update(0.5, [-7.0])
+    assert event.as_dict() == dict(t_s=0.5, channel=0, channel_name='g', kind='alarm',
+                                   residual=-7.0, threshold=4.0, onset_s=0.5)
