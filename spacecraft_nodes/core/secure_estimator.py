@@ -527,6 +527,37 @@ class SecureStateEstimator:
         self._k += 1
         return self._decode(pi)
 
+    def predict(self, u: ArrayLike | None = None) -> None:
+        """Bridge a lost measurement ``y(k)``: every observer predicts without correction,
+        ``x_hat_J(k) = A x_hat_J(k-1) + B u(k-1)``.
+
+        This is the policy for a sample the link dropped: the bank stays aligned with the sample
+        clock (the next :meth:`step` processes ``y(k+1)`` with ``u(k)``), no score or decision is
+        produced for ``k``, and the decoder's tie-breaking memory ``sigma(k-1)`` is kept.  Before
+        the first :meth:`step` there is nothing to propagate (the common prior ``x_hat(0)``
+        applies to whichever sample arrives first), so calling it then is an error.
+
+        Raises
+        ------
+        SecureEstimatorError
+            Before the first sample, or if ``u`` is not ``m`` finite numbers.
+        """
+        if self._k == 0:
+            raise SecureEstimatorError('predict() bridges a lost sample between two measurements; '
+                                       'call step() with the first measurement before it')
+        if u is None:
+            u = self._u0
+        else:
+            u = np.asarray(u, dtype=float)
+            if u.shape != (self.n_inputs,) or not np.isfinite(u).all():
+                raise SecureEstimatorError(f'u must be {self.n_inputs} finite inputs (the input '
+                                           f'applied since the previous sample), got {u.tolist()}')
+        X, X_next = self._X, self._X_next
+        np.matmul(X, self.A.T, out=X_next)
+        X_next += self.B @ u
+        self._X, self._X_next = X_next, X
+        self._k += 1
+
     def _update(self, y: NDArray, u: NDArray) -> None:
         X, X_next = self._X, self._X_next
         if self._k == 0:             # x_hat_J(0) = (I - L_J C_J) x_hat(0) + L_J y_J(0)

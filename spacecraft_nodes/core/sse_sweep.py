@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -386,8 +386,12 @@ class SSESweepResult:
 
 
 def sweep_sse_bias(config: SSEBiasSweepConfig = SSEBiasSweepConfig(),
-                   model: AttitudeModel | None = None) -> SSESweepResult:
+                   model: AttitudeModel | None = None,
+                   progress: Callable[[int, int, SweepRow], None] | None = None) -> SSESweepResult:
     """Run every case of the deterministic bias sweep (see the module docstring).
+
+    ``progress(done, total, row)``, if given, is called after every run (e.g. to show a progress
+    indication; ``total`` is the number of runs of the whole sweep).
 
     Raises
     ------
@@ -399,6 +403,7 @@ def sweep_sse_bias(config: SSEBiasSweepConfig = SSEBiasSweepConfig(),
     cases = default_sweep_cases() if config.cases is None else config.cases
     estimators: dict[str, SecureStateEstimator] = {}
     rows = []
+    total = sum(len(case.magnitudes) for case in cases)
     for case in cases:
         try:
             suite = sensor_suite(case.suite)
@@ -427,4 +432,6 @@ def sweep_sse_bias(config: SSEBiasSweepConfig = SSEBiasSweepConfig(),
                 angle_error_rms_deg=err.angles_deg, rate_error_rms_deg_s=err.rates_deg_s,
                 channel_error_rms=channel_rms,
                 predicted_isolable=isolable))
+            if progress is not None:
+                progress(len(rows), total, rows[-1])
     return SSESweepResult(tuple(rows), config)
