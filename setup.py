@@ -29,6 +29,10 @@ setup(
             'plant_node = spacecraft_nodes.nodes.plant_node:main',
             'network_node = spacecraft_nodes.nodes.network_node:main',
             'controller_node = spacecraft_nodes.nodes.controller_node:main',
+            'secure_estimator_node = spacecraft_nodes.nodes.secure_estimator_node:main',
+            'encoding_detector_node = spacecraft_nodes.nodes.encoding_detector_node:main',
+            'uio_node = spacecraft_nodes.nodes.uio_node:main',            # issue 3
+            'detector_node = spacecraft_nodes.nodes.detector_node:main',  # issue 3
         ],
     },
 )

@@ -15,6 +15,7 @@
 #   qos          reliability, durability, history, depth
 #   record       written to the bag by the recorder
 #   lockstep     counted by the lockstep barrier (every data topic is; infrastructure is not)
+#   enabled_by   optional scenario path (e.g. encoding.enabled): the topic exists only when true
 #   fields       what each field carries, with its unit; every sample carries its sample time
 #                in header.stamp (simulation time, the /clock of the tick it was sampled in)
 schema_version: 1
@@ -70,7 +71,7 @@ topics:
   /plant/measurement:
     type: sensor_msgs/msg/JointState
     publishers: [plant]
-    subscribers: [network]
+    subscribers: [network, uio]
     qos: lockstep
     record: true
     lockstep: true
@@ -83,7 +84,7 @@ topics:
   /controller/measurement:
     type: sensor_msgs/msg/JointState
     publishers: [network]
-    subscribers: [controller]
+    subscribers: [controller, secure_estimator]
     qos: lockstep
     record: true
     lockstep: true
@@ -91,12 +92,13 @@ topics:
       header.stamp: "sample time t_k of the plant's sample (unchanged by the link)"
       header.frame_id: "sensor suite name"
       name: "as /plant/measurement"
-      position: "as /plant/measurement, after the link (delayed, possibly dropped)"
+      position: "as /plant/measurement plus the sensor attacks of /network/attack_truth, after the link (delayed, possibly dropped)"
+      encoding: "with the Lemma-1 attacker (encoding.yaml), plus y_a of /network/stealthy_attack"
 
   /controller/torque_cmd:
     type: geometry_msgs/msg/WrenchStamped
     publishers: [controller]
-    subscribers: [network]
+    subscribers: [network, secure_estimator]
     qos: lockstep
     record: true
     lockstep: true
@@ -107,6 +109,7 @@ topics:
       wrench.torque.y: "pitch torque command, N m"
       wrench.torque.z: "yaw torque command, N m"
       wrench.force: "unused, zero"
+      encoding: "with encoding.enabled, the encoded u_tx = (1 + eps xi_hat) u (encoding.yaml)"
 
   /plant/torque_cmd:
     type: geometry_msgs/msg/WrenchStamped
@@ -118,17 +121,19 @@ topics:
     fields:
       header.stamp: "as /controller/torque_cmd (unchanged by the link)"
       wrench.torque: "as /controller/torque_cmd, after the link, N m"
+      encoding: "with the Lemma-1 attacker, plus u_a of /network/stealthy_attack (encoding.yaml)"
 
   /plant/torque_applied:
     type: geometry_msgs/msg/WrenchStamped
     publishers: [plant]
-    subscribers: []
+    subscribers: [uio]
     qos: lockstep
     record: true
     lockstep: true
     fields:
       header.stamp: "start t_k of the interval [t_k, t_k+1) over which the torque was held"
       wrench.torque: "torque actually applied by the wheels over that interval (zero-order hold), N m"
+      encoding: "with encoding.enabled, the decoded u_rx = /plant/torque_cmd / (1 + eps xi) (encoding.yaml)"
 
   /plant/state_truth:
     type: sensor_msgs/msg/JointState
@@ -144,7 +149,7 @@ topics:
 
   /sim/ack:
     type: std_msgs/msg/String
-    publishers: [plant, network, controller]
+    publishers: [plant, network, controller, secure_estimator, encoding_detector, uio, detector]
     subscribers: [sim_driver]
     qos: infrastructure
     record: false
@@ -157,7 +162,7 @@ topics:
 
   /rosout:
     type: rcl_interfaces/msg/Log
-    publishers: [sim_driver, recorder, plant, network, controller]
+    publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]
     subscribers: []
     qos: infrastructure
     record: false
@@ -168,7 +173,7 @@ topics:
 
   /parameter_events:
     type: rcl_interfaces/msg/ParameterEvent
-    publishers: [sim_driver, recorder, plant, network, controller]
+    publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]
     subscribers: []
     qos: infrastructure
     record: false

@@ -78,9 +78,17 @@ def _load(ref: str):
 # (key, "module:function") of every analysis section, in document order.
 SECTIONS = [
     ('control', 'spacecraft_nodes.analysis:control_metrics'),
+    ('secure_estimation', 'spacecraft_nodes.analysis_sse:secure_estimation_metrics'),
+    ('encoding', 'spacecraft_nodes.analysis_encoding:encoding_section'),
+    ('alarms', 'spacecraft_nodes.analysis_encoding:alarms_section'),
 ]
+SECTIONS.append(('fault_diagnosis', 'spacecraft_nodes.analysis_faults:fault_diagnosis_section'))  # issue 3
 # "module:function" taking the whole document and returning extra summary lines.
-TEXT_FORMATTERS: list[str] = []
+TEXT_FORMATTERS: list[str] = [
+    'spacecraft_nodes.analysis_sse:secure_estimation_text',
+    'spacecraft_nodes.analysis_encoding:encoding_text',
+]
+TEXT_FORMATTERS.append('spacecraft_nodes.analysis_faults:fault_diagnosis_text')  # issue 3
 
 
 def analyze_run(run: RunData) -> dict:

@@ -25,8 +25,20 @@ __all__ = ['main', 'build_parser', 'SWEEPS', 'SUBCOMMANDS']
 
 # sweep name -> ("module:function", one-line description)
 SWEEPS: dict[str, tuple[str, str]] = {}
+SWEEPS['sse-bias'] = ('spacecraft_nodes.cli_sse:cmd_sweep_sse_bias',
+                      'deterministic sensor-bias sweep of the secure state estimator (six, nine, compact)')
 # modules whose register(subparsers) adds subcommands
-SUBCOMMANDS: list[str] = ['spacecraft_nodes.inject']
+SUBCOMMANDS: list[str] = ['spacecraft_nodes.inject', 'spacecraft_nodes.replay']
+SUBCOMMANDS.append('spacecraft_nodes.cli_sse')
+# issue 5: nonlinear encoding (sweeps_encoding.py, compare.py)
+SWEEPS['epsilon'] = ('spacecraft_nodes.sweeps_encoding:epsilon',
+                     'encoding depth eps: peak residual and detection delay of the Lemma-1 attack')
+SWEEPS['attack-magnitude'] = ('spacecraft_nodes.sweeps_encoding:attack_magnitude',
+                              'Lemma-1 attack magnitude r_a: peak attitude deviation, linear fit and R^2')
+SUBCOMMANDS.append('spacecraft_nodes.compare')
+# issue 3: fault diagnosis (sweeps_faults.py)
+SWEEPS['inertia'] = ('spacecraft_nodes.sweeps_faults:inertia',
+                     'true inertia (1+delta) I_nom, delta -60..+60 %: stability, settling, worst fault-free UIO residual vs mu')
 
 
 def _err(msg: str) -> int:

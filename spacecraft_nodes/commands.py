@@ -78,6 +78,17 @@ KINDS: dict[str, KindSpec] = {
     'link': KindSpec('network', 'spacecraft_nodes.commands:LinkChange',
                      'change latency, jitter, loss, duplication of the link (action start/change; stop restores the scenario link)'),
 }
+# issue 3: sensor faults on the plant (scenario_faults.FaultSpec; applied by nodes/fault_layer.py)
+KINDS['fault'] = KindSpec('plant', 'spacecraft_nodes.scenario_faults:FaultSpec',
+                          'sensor fault on the plant: type bias|drift|stuck|noise|intermittent, sensor '
+                          '(1-based number or name), magnitude in the channel unit (bias_deg_s, bias_deg, ...); '
+                          'start/change act from the tick relayed, stop ends it')
+# issue 4: sensor attacks on the link (scenario_sse.SensorAttackSpec; nodes/sensor_attack_layer.py)
+KINDS['sensor_attack'] = KindSpec('network', 'spacecraft_nodes.scenario_sse:SensorAttackSpec',
+                                  'additive sensor attack on the uplink: type bias|ramp|sinusoid, sensor '
+                                  '(1-based number or name), bias_deg|bias_deg_s, slope_deg_per_s|'
+                                  'slope_deg_s_per_s, amplitude_deg|amplitude_deg_s + frequency_hz; '
+                                  'start/change act from the tick relayed, stop ends it')
 
 
 def _model(kind: str):

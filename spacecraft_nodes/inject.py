@@ -17,9 +17,8 @@ import sys
 import time
 import uuid
 
-import yaml
-
 from .commands import KINDS, CommandError, parse_command
+from .scenario import parse_value
 
 __all__ = ['register', 'build_command', 'send_command']
 
@@ -37,10 +36,7 @@ def build_command(kind, action, name, spec_json=None, sets=(), command_id=None) 
         if '=' not in item:
             raise CommandError(f'--set {item!r}: expected field=value')
         key, raw = item.split('=', 1)
-        try:
-            spec[key.strip()] = yaml.safe_load(raw)
-        except yaml.YAMLError:
-            spec[key.strip()] = raw
+        spec[key.strip()] = parse_value(raw)
     return json.dumps({'id': command_id or uuid.uuid4().hex[:8], 'kind': kind, 'action': action,
                        'name': name, 'spec': spec})
 

@@ -36,6 +36,12 @@ from .scenario import Scenario, node_parameters
 __all__ = ['RunResult', 'run_scenario', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
 
 HEALTH_PERIOD_S = 0.1
+DISCOVERY_SETTLE_S = 0.5
+# A graph refuses to run beside another on its ROS domain if it sees the other's /clock within
+# this long after it started (discovery between processes takes ~0.1 s, but 2.5-3 s in about a
+# third of cold starts, measured here); an older graph keeps running.  A run shorter than that
+# can finish before it notices: give concurrent runs their own ROS_DOMAIN_ID.
+OTHER_GRAPH_WINDOW_S = 5.0
 
 
 @dataclass
@@ -232,9 +238,10 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
 
         # 1. readiness
         deadline = time.monotonic() + ready_timeout_s
-        while not driver.graph_ready():
+        # also give discovery DISCOVERY_SETTLE_S to reveal another graph on this domain
+        while not driver.graph_ready() or time.monotonic() - t_start < DISCOVERY_SETTLE_S:
             executor.spin_once(timeout_sec=0.02)
-            err = failed()
+            err = failed() or _other_graph(driver)
             if err:
                 raise _RunFailure(err)
             if time.monotonic() > deadline:
@@ -260,7 +267,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                         procs.procs[role].kill()
                         killed_at = time.monotonic()
                         kill_after_ticks.pop(role)
-            err = failed()
+            err = failed() or (_other_graph(driver) if now - t_start < OTHER_GRAPH_WINDOW_S else '')
             if err:
                 if killed_at is not None:
                     result.failure_detection_s = time.monotonic() - killed_at
@@ -308,3 +315,12 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
 
 class _RunFailure(RuntimeError):
     pass
+
+
+def _other_graph(driver) -> str:
+    """Another lockstep driver on this ROS domain would interleave its /clock with ours."""
+    if driver.count_publishers('/clock') > 1:
+        return (f'another spacecraft graph (a second /clock publisher) is running on '
+                f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}; give this run its own domain, '
+                f'e.g. ROS_DOMAIN_ID=7 spacecraft run ...')
+    return ''

@@ -60,7 +60,10 @@ def step_response_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:
 
 FIGURES = [
     'spacecraft_nodes.plots:step_response_figures',
+    'spacecraft_nodes.analysis_sse:secure_estimation_figures',
+    'spacecraft_nodes.analysis_encoding:encoding_figures',
 ]
+FIGURES.append('spacecraft_nodes.analysis_faults:fault_diagnosis_figures')  # issue 3
 
 
 def write_plots(run: RunData, doc: dict, out_dir: str | Path) -> list[Path]:

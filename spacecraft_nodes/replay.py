@@ -1,9 +1,9 @@
 """``spacecraft replay BAG``: feed a recorded run through the estimator and detector nodes only.
 
 The plant, the link and the controller are not started.  The lockstep driver re-publishes, tick
-by tick, the recorded messages those absent roles had published and the running roles subscribe
-to (e.g. ``/controller/measurement`` and ``/controller/torque_cmd``), serialised bytes exactly as
-recorded, at the tick they were logged in; the estimators and detectors run on identical data,
+by tick, every recorded message those absent roles had published (the running roles' inputs such
+as ``/controller/measurement`` and ``/controller/torque_cmd``, and the ground truth the analysis
+scores against), serialised bytes exactly as recorded, at the tick they were logged in; the estimators and detectors run on identical data,
 so two detector settings (``--set``) or two implementations can be compared sample for sample.
 The output is a new bag holding the replayed inputs and the new outputs; the input bag's path is
 kept in its ``custom_data`` (``spacecraft_nodes.replay_of``).
@@ -80,11 +80,12 @@ def replay_bag(bag: str | Path, out_bag: str | Path, *, roles: list[str] | None 
         raise ReplayError(f'{bag}: the recorded scenario ran no estimator or detector; name them with --roles')
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     in_bag = {t['topic_metadata']['name'] for t in meta['topics_with_message_count'] if t['message_count'] > 0}
+    # every recorded message of the absent roles: the inputs of the running roles, and the ground
+    # truth (true state, injected faults and attacks) that the analysis of the new bag scores against
     topics = [t.name for t in contract.lockstep_topics()
               if t.record and t.name in in_bag and 'sim_driver' not in t.publishers
-              and not set(t.publishers) & set(roles)
-              and set(t.subscribers) & set(roles)]
-    if not topics:
+              and not set(t.publishers) & set(roles)]
+    if not any(set(contract.topic(t).subscribers) & set(roles) for t in topics):
         raise ReplayError(f'{bag}: nothing recorded that {roles} subscribe to')
     source = ReplaySource(bag, topics)
     return run_scenario(scenario, out_bag, in_process=in_process, roles=roles, replay=source, log=log,

@@ -15,6 +15,7 @@ Validation is strict: an unknown key, a wrong type or a missing file raises
 from __future__ import annotations
 
 import copy
+import importlib
 import json
 import math
 from importlib import resources
@@ -26,6 +27,10 @@ from pydantic import Field, ValidationError, model_validator
 
 from .scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
                             ScenarioError, Strict, Vec3)
+from .scenario_sse import (ScheduledSensorAttack, SecureEstimatorSpec, network_attack_parameters,
+                           secure_estimator_parameters)
+from . import scenario_encoding as _enc  # issue 5: nonlinear-encoding layer sections
+from . import scenario_faults as _flt  # issue 3: sensor faults, UIO, detector sections
 
 __all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'apply_overrides', 'node_parameters',
            'shipped_scenarios', 'resolve_scenario_path', 'ROLE_PARAMETERS']
@@ -109,6 +114,14 @@ class CommandEvent(Strict):
 
 Event = Annotated[Union[ReferenceEvent, CommandEvent], Field(discriminator='type')]
 
+# "module:function" checks run on every validated Scenario, each raising a pydantic
+# ValidationError located at the offending field.  A layer with cross-section rules adds its own.
+SCENARIO_CHECKS: list[str] = [
+    'spacecraft_nodes.scenario_sse:check_scenario',
+    'spacecraft_nodes.scenario_encoding:check_encoding_layer',
+    'spacecraft_nodes.scenario_faults:check_fault_layer',
+]
+
 
 class Scenario(Strict):
     name: str
@@ -121,6 +134,26 @@ class Scenario(Strict):
     noise: NoiseSpec = NoiseSpec()
     link: LinkSpec = LinkSpec()
     events: list[Event] = []
+    secure_estimator: SecureEstimatorSpec = SecureEstimatorSpec()
+    sensor_attacks: list[ScheduledSensorAttack] = []
+    # issue 5, nonlinear encoding (scenario_encoding.py): all off by default
+    observer: _enc.ObserverSpec = _enc.ObserverSpec()
+    chua: _enc.ChuaSpec = _enc.ChuaSpec()
+    encoding: _enc.EncodingSpec = _enc.EncodingSpec()
+    stealthy_attack: _enc.StealthyAttackSpec = _enc.StealthyAttackSpec()
+    encoding_detector: _enc.EncodingDetectorSpec = _enc.EncodingDetectorSpec()
+    # issue 3, fault diagnosis (scenario_faults.py): no faults, UIO and detector off by default
+    faults: list[_flt.ScheduledFault] = []
+    uio: _flt.UioSpec = _flt.UioSpec()
+    detector: _flt.DetectorSpec = _flt.DetectorSpec()
+
+    @model_validator(mode='after')
+    def _cross_field_checks(self):
+        # each layer's checks that need several sections (e.g. attacks against the sensor suite)
+        for ref in SCENARIO_CHECKS:
+            module, func = ref.split(':')
+            getattr(importlib.import_module(module), func)(self)
+        return self
 
     @property
     def n_ticks(self) -> int:
@@ -189,6 +222,20 @@ def _set_path(data: dict, dotted: str, value, source: str) -> None:
                                 f'{".".join(parts[:i])} is not a mapping')
 
 
+def parse_value(raw: str):
+    """A ``--set`` value: YAML scalar/flow syntax, plus numbers YAML 1.1 reads as text (``1e-3``)."""
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ''
+    except yaml.YAMLError:
+        return raw
+    if isinstance(value, str):
+        try:
+            return float(value) if value.strip().lower() not in ('nan', 'inf', '-inf', 'infinity') else value
+        except ValueError:
+            return value
+    return value
+
+
 def apply_overrides(data: dict, overrides: list[str], source: str = '<scenario>') -> dict:
     """Return a copy of the raw scenario mapping with ``key=value`` overrides applied."""
     data = copy.deepcopy(data)
@@ -196,11 +243,7 @@ def apply_overrides(data: dict, overrides: list[str], source: str = '<scenario>'
         if '=' not in item:
             raise ScenarioError(f'scenario error: --set {item!r}: expected key=value')
         key, raw = item.split('=', 1)
-        try:
-            value = yaml.safe_load(raw) if raw.strip() else ''
-        except yaml.YAMLError:
-            value = raw
-        _set_path(data, key.strip(), value, source)
+        _set_path(data, key.strip(), parse_value(raw), source)
     return data
 
 
@@ -241,6 +284,8 @@ def _plant_parameters(s: Scenario) -> dict:
         'gyro_noise_sigma_rad_s': s.noise.gyro_sigma_deg_s * DEG,
         'angle_noise_sigma_rad': s.noise.angle_sigma_deg * DEG,
         'seed': s.seed,
+        **_enc.plant_parameters(s),  # continuous-time plant, master circuit, decoder (issue 5)
+        **_flt.plant_parameters(s),  # sensor faults and their ground truth (issue 3)
     }
 
 
@@ -261,6 +306,8 @@ def _network_parameters(s: Scenario) -> dict:
     for name in ('uplink', 'downlink'):
         for k, v in _link_parameters(getattr(s.link, name), s.sample_time_s).items():
             out[f'{name}_{k}'] = v
+    out.update(network_attack_parameters(s))  # sensor attacks (scenario_sse)
+    out.update(_enc.network_parameters(s))  # Lemma-1 stealthy attacker (scenario_encoding)
     return out
 
 
@@ -270,6 +317,7 @@ def _controller_parameters(s: Scenario) -> dict:
         'natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
         'damping_ratio': float(s.controller.damping_ratio),
         'sensors': s.plant.sensors,
+        **_enc.controller_parameters(s),  # observer, slave circuit, encoder (issue 5)
     }
 
 
@@ -279,6 +327,10 @@ ROLE_PARAMETERS = {
     'plant': _plant_parameters,
     'network': _network_parameters,
     'controller': _controller_parameters,
+    'secure_estimator': secure_estimator_parameters,
+    'encoding_detector': _enc.encoding_detector_parameters,
+    'uio': _flt.uio_parameters,            # issue 3 (scenario_faults.py)
+    'detector': _flt.detector_parameters,
 }
 
 

@@ -90,9 +90,13 @@ class SimDriver(Node):
         # replay: recorded messages re-published tick by tick in place of the roles not running
         self.replay = replay
         self.replay_pubs = {t: self.io.publisher(t, as_replayer=True) for t in (replay.topics if replay else ())}
+        # a publisher for each driver topic a running role subscribes to - or the recorder records:
+        # it waits for one (a replay runs no controller/plant/network); commands and scheduled
+        # command events are relayed only to running targets (_topic_has_running_subscriber)
         self.pubs = {t: self.io.publisher(t) for t in
                      ('/guidance/attitude_reference', '/plant/command', '/network/command')
-                     if self._topic_has_running_subscriber(t)}
+                     if self._topic_has_running_subscriber(t)
+                     or (recorder is not None and (self.topics is None or t in self.topics))}
         status = self.contract.topic('/sim/command_status')
         self.pub_status = self.create_publisher(String, status.name, status.qos.profile())
         self.sub_command = self.create_subscription(String, '/sim/command', self._on_command,
@@ -132,7 +136,7 @@ class SimDriver(Node):
             cmd, _spec = parse_command(msg.data)
             base = {'id': cmd.id, 'name': cmd.name, 'kind': cmd.kind, 'action': cmd.action}
             topic = f'/{KINDS[cmd.kind].target}/command'
-            if topic not in self.pubs:
+            if topic not in self.pubs or not self._topic_has_running_subscriber(topic):
                 raise CommandError(f'target {KINDS[cmd.kind].target!r} is not running in this graph')
             if self._phase == 'done':
                 raise CommandError('the run has ended')
@@ -257,7 +261,7 @@ class SimDriver(Node):
         while self._event_index < len(self.events) and self.events[self._event_index].tick <= nxt:
             ev = self.events[self._event_index]
             if isinstance(ev.make, Command):
-                if ev.topic in self.pubs:
+                if ev.topic in self.pubs and self._topic_has_running_subscriber(ev.topic):
                     self._relay(ev.topic, ev.make, nxt, t_ns)
             else:
                 self.pubs[ev.topic].publish(ev.make(t_ns))

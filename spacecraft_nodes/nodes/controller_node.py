@@ -5,6 +5,12 @@ the six-sensor suite) and publishes ``u = -K (x - x_ref)`` stamped with the samp
 ``x_ref`` holds the latest ``/guidance/attitude_reference`` (zero rates).  A sample older than
 one already used is ignored (documented policy for reordered or late samples); a tick with no
 sample produces no command, and the plant holds the last torque.
+
+Continuous-time mode (issue 5, ``observer_enabled``, :mod:`.encoding_layer`): the continuous
+observer ``x_hat' = A x_hat + B u + L (y - C x_hat)`` and ``u = -K x_hat``, the slave Chua circuit
+driven only by the received ``/controller/chua_sync`` (paired with the measurement by stamp) and the
+encoder ``u_tx = (1 + eps xi_hat) u``; publishes ``/controller/residual`` and ``/controller/estimate``.
+It regulates to the origin (the attitude reference is not used in this mode).
 """
 from __future__ import annotations
 
@@ -15,6 +21,7 @@ from ..core.control import pd_gains, pd_torque
 from ..core.sensors import sensor_suite
 from ..messages import joint_values, stamp_ns, vector3_values, wrench
 from .common import run_node
+from .encoding_layer import CONTROLLER_PARAMETERS as _ENCODING_PARAMETERS, ControllerEncoding
 from .lockstep import LockstepIO
 
 __all__ = ['ControllerNode', 'main', 'PARAMETERS']
@@ -25,6 +32,7 @@ PARAMETERS = {
     'damping_ratio': 0.8,
     'sensors': 'six',
 }
+PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: continuous-time observer mode, slave circuit, encoder
 
 
 class ControllerNode(Node):
@@ -41,6 +49,8 @@ class ControllerNode(Node):
         self.pub_cmd = self.io.publisher('/controller/torque_cmd')
         self.io.subscription('/guidance/attitude_reference', self.on_reference)
         self.io.subscription('/controller/measurement', self.on_measurement)
+        # issue 5 (encoding_layer.py): observer_enabled switches to the continuous-time mode
+        self.encoding = ControllerEncoding(self, p)
 
     def on_reference(self, msg) -> None:
         ref = vector3_values(msg)
@@ -50,6 +60,9 @@ class ControllerNode(Node):
         self.x_ref[3:] = ref
 
     def on_measurement(self, msg) -> None:
+        if self.encoding.enabled:  # issue 5: observer + PD on x_hat, slave circuit, encoder
+            self.encoding.on_measurement(msg)
+            return
         t_ns = stamp_ns(msg.header.stamp)
         y = joint_values(msg)
         if t_ns <= self._last_stamp_ns:

@@ -4,6 +4,15 @@ On ``/clock`` tick ``k`` it integrates ``x(k-1) -> x(k)`` under the torque held 
 interval (the newest command received, zero-order hold), then publishes the true state and the
 sensor sample ``y(k) = C x(k) + n(k)``.  Torque commands are latched when they arrive; a command
 older (by stamp) than the one already held is ignored.
+
+Nonlinear encoding (issue 5, :mod:`.encoding_layer`): with ``continuous_time`` the linear plant is
+integrated with RK4 sub-steps between ticks (the observer's map), the master Chua circuit publishes
+``xi(t_k)`` on ``/plant/chua_sync`` after each sample, and each command is decoded,
+``u_rx = u / (1 + eps xi)``, with the ``xi`` of its stamp, the guard ``eps |xi| <= guard`` enforced.
+
+Sensor faults (issue 3, :mod:`.fault_layer`): the scheduled and live faults corrupt the sample,
+``y(k) = C x(k) + n(k) + D_f a(k)`` (the measurement, not the motion), and ``/plant/fault_truth``
+records ``a(k)`` for every sample; live faults arrive as commands of kind ``fault``.
 """
 from __future__ import annotations
 
@@ -18,6 +27,8 @@ from ..core.sensors import sensor_suite
 from ..messages import joint_state, stamp_ns, tick_time_ns, wrench, wrench_torque
 from .command_port import CommandPort
 from .common import run_node
+from .encoding_layer import PLANT_PARAMETERS as _ENCODING_PARAMETERS, PlantEncoding
+from .fault_layer import PLANT_PARAMETERS as _FAULT_PARAMETERS, PlantFaults
 from .lockstep import LockstepIO
 
 __all__ = ['PlantNode', 'main', 'PARAMETERS']
@@ -34,6 +45,8 @@ PARAMETERS = {
     'angle_noise_sigma_rad': float(np.deg2rad(0.01)),
     'seed': 0,
 }
+PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: continuous-time plant, master Chua circuit, decoder
+PARAMETERS.update(_FAULT_PARAMETERS)  # issue 3: sensor faults (faults_json) and their ground truth
 
 
 class PlantNode(Node):
@@ -57,6 +70,10 @@ class PlantNode(Node):
         self.io.subscription('/plant/torque_cmd', self.on_torque)
         self.io.subscription('/clock', self.on_clock)
         self.commands = CommandPort(self, self.io, '/plant/command')
+        # issue 5 (encoding_layer.py): may replace self.plant by the RK4 continuous-time plant
+        self.encoding = PlantEncoding(self, p)
+        # issue 3 (fault_layer.py): sensor faults on the measurement, /plant/fault_truth, kind 'fault'
+        self.faults = PlantFaults(self, p)
 
     def on_torque(self, msg) -> None:
         t_ns = stamp_ns(msg.header.stamp)
@@ -65,6 +82,9 @@ class PlantNode(Node):
             return  # stale (reordered) command: keep the newer one
         if not np.all(np.isfinite(u)):
             self.get_logger().error(f'rejected torque command with non-finite value {u.tolist()}')
+            return
+        u = self.encoding.decode(t_ns, u)  # issue 5: u_rx = u / (1 + eps xi); identity when off
+        if u is None:
             return
         self.u_held = u
         self._u_stamp_ns = t_ns
@@ -80,12 +100,15 @@ class PlantNode(Node):
             # driver; the loop only makes a skipped tick explicit rather than silently wrong)
             self.pub_applied.publish(wrench(tick_time_ns(self._tick, self.sample_time_s), self.u_held))
             self.plant.step(self.u_held)
+            self.encoding.advance()  # issue 5: master Chua circuit over the same period
             self._tick += 1
         self._tick = tick
         x = self.plant.x
         y = self.suite.C @ x + self.noise.sample()
+        y = self.faults.apply(t_ns, y)  # issue 3: + D_f a(k), ground truth on /plant/fault_truth
         self.pub_truth.publish(joint_state(t_ns, STATE_NAMES, x))
         self.pub_meas.publish(joint_state(t_ns, self.suite.channel_names, y, self.suite.name))
+        self.encoding.publish_sample(t_ns)  # issue 5: xi(t_k) on /plant/chua_sync
 
 
 def main(args=None):

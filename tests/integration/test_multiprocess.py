@@ -13,7 +13,7 @@ import pytest
 
 from spacecraft_nodes.analysis import analyze
 from spacecraft_nodes.bag import read_bag
-from spacecraft_nodes.orchestrator import run_scenario
+from spacecraft_nodes.orchestrator import OTHER_GRAPH_WINDOW_S, run_scenario
 from spacecraft_nodes.scenario import load_scenario
 
 
@@ -72,3 +72,27 @@ def test_ctrl_c_closes_the_bag(tmp_path):
     doc = json.loads(subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'analyze', str(bag), '--json'],
                                     capture_output=True, text=True, timeout=60, check=True).stdout)
     assert doc['samples'] == len(run.get('/plant/state_truth'))
+
+
+def test_a_second_graph_on_the_same_domain_is_refused(tmp_path):
+    first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process',
+                              '--set', 'duration_s=100000', '--bag', str(tmp_path / 'first'), '--realtime', '5'],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(first.stderr.readline, '')), daemon=True).start()
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not any('running' in ln for ln in lines):
+            time.sleep(0.05)
+        # the first graph must be older than the window in which a graph yields to another
+        time.sleep(OTHER_GRAPH_WINDOW_S + 0.5)
+        # paced so that it is still running when discovery (up to ~3 s) reveals the first graph
+        res = run_scenario(load_scenario('step_response', ['duration_s=1000']), tmp_path / 'second',
+                           in_process=True, realtime=100.0, log=lambda m: None, ready_timeout_s=20)
+        assert res.exit_code == 1, ''.join(lines)
+        assert 'another spacecraft graph' in res.error and 'ROS_DOMAIN_ID' in res.error
+        assert first.poll() is None, 'the older graph must keep running'
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=60)
+    assert first.returncode == 130
