@@ -39,6 +39,9 @@ SUBCOMMANDS.append('spacecraft_nodes.compare')
 # issue 3: fault diagnosis (sweeps_faults.py)
 SWEEPS['inertia'] = ('spacecraft_nodes.sweeps_faults:inertia',
                      'true inertia (1+delta) I_nom, delta -60..+60 %: stability, settling, worst fault-free UIO residual vs mu')
+# issue 6: the radio link (sweeps_link.py)
+SWEEPS['loss'] = ('spacecraft_nodes.sweeps_link:loss',
+                  'uplink loss rate (i.i.d. and bursty): how secure estimation and fault detection degrade')
 
 
 def _err(msg: str) -> int:
