@@ -27,7 +27,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError
 
-from .scenario_base import Strict
+from .scenario_base import Strict, one_line_error
 
 __all__ = ['CommandError', 'Command', 'KINDS', 'parse_command', 'validate_spec', 'MAX_COMMAND_BYTES',
            'LinkChange', 'KindSpec']
@@ -96,14 +96,6 @@ def _model(kind: str):
     return getattr(importlib.import_module(module), cls)
 
 
-def _reason(exc: ValidationError, prefix: str) -> str:
-    err = exc.errors()[0]
-    loc = '.'.join(str(p) for p in err['loc']) or '(top level)'
-    msg = 'unknown field' if err['type'] == 'extra_forbidden' else err['msg']
-    got = '' if err['type'] in ('missing', 'extra_forbidden') else f' (got {str(err.get("input"))[:60]!r})'
-    return f'{prefix}{loc}: {msg}{got}'
-
-
 def validate_spec(kind: str, spec: dict) -> Any:
     """Validate ``spec`` with the model of ``kind``; raise :class:`CommandError` with the reason."""
     if kind not in KINDS:
@@ -111,7 +103,7 @@ def validate_spec(kind: str, spec: dict) -> Any:
     try:
         return _model(kind).model_validate(spec)
     except ValidationError as exc:
-        raise CommandError(_reason(exc, 'spec.')) from None
+        raise CommandError(one_line_error(exc, 'spec.')) from None
     except (TypeError, ValueError) as exc:  # model validators raising plain errors
         raise CommandError(f'spec: {exc}') from None
 
@@ -138,7 +130,7 @@ def parse_command(text: str | bytes) -> tuple[Command, Any]:
     try:
         cmd = Command.model_validate(raw)
     except ValidationError as exc:
-        raise CommandError(_reason(exc, '')) from None
+        raise CommandError(one_line_error(exc)) from None
     if cmd.kind not in KINDS:
         raise CommandError(f'kind: unknown kind {cmd.kind!r}; known: {", ".join(sorted(KINDS))}')
     if cmd.action == 'stop':

@@ -26,7 +26,7 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from .scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
-                            ScenarioError, Strict, Vec3)
+                            ScenarioError, Strict, Vec3, one_line_error)
 from .scenario_sse import (ScheduledSensorAttack, SecureEstimatorSpec, network_attack_parameters,
                            secure_estimator_parameters)
 from . import scenario_encoding as _enc  # issue 5: nonlinear-encoding layer sections
@@ -184,18 +184,6 @@ def resolve_scenario_path(name_or_path: str) -> Path:
 _EVENT_TAGS = ('reference', 'command')
 
 
-def _format_error(source: str, exc: ValidationError) -> str:
-    err = exc.errors()[0]
-    loc = '.'.join(str(p) for p in err['loc'] if p not in _EVENT_TAGS) or '(top level)'
-    msg = err['msg']
-    if err['type'] == 'extra_forbidden':
-        msg = 'unknown field'
-    detail = f'{msg} (got {err["input"]!r})' if err['type'] not in ('missing', 'extra_forbidden') else msg
-    more = len(exc.errors()) - 1
-    suffix = f' [and {more} more error{"s" if more > 1 else ""}]' if more else ''
-    return f'scenario error: {source}: {loc}: {detail}{suffix}'
-
-
 def _set_path(data: dict, dotted: str, value, source: str) -> None:
     parts = dotted.split('.')
     node = data
@@ -268,7 +256,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
     try:
         return Scenario.model_validate(raw)
     except ValidationError as exc:
-        raise ScenarioError(_format_error(source, exc)) from None
+        raise ScenarioError(one_line_error(exc, f'scenario error: {source}: ', _EVENT_TAGS, more=True)) from None
 
 
 def _plant_parameters(s: Scenario) -> dict:

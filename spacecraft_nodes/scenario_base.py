@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 __all__ = ['ScenarioError', 'Strict', 'Finite', 'NonNegative', 'Positive', 'Probability', 'Vec3',
-           'PositiveVec3', 'DEG']
+           'PositiveVec3', 'DEG', 'one_line_error']
 
 DEG = math.pi / 180.0
 
@@ -32,3 +32,19 @@ Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
+
+
+def one_line_error(exc: ValidationError, prefix: str = '', skip=(), more: bool = False) -> str:
+    """``<prefix>field.path: message (got value)`` of the first error, on one line.
+
+    ``skip`` drops location parts (e.g. the tags of a discriminated union); ``more`` appends
+    ``[and N more errors]``.  The offending value is shown truncated to 60 characters.
+    """
+    errors = exc.errors()
+    err = errors[0]
+    loc = '.'.join(str(p) for p in err['loc'] if p not in skip) or '(top level)'
+    msg = 'unknown field' if err['type'] == 'extra_forbidden' else err['msg']
+    got = '' if err['type'] in ('missing', 'extra_forbidden') else f' (got {repr(err.get("input"))[:60]})'
+    extra = len(errors) - 1
+    suffix = f' [and {extra} more error{"s" if extra > 1 else ""}]' if more and extra else ''
+    return f'{prefix}{loc}: {msg}{got}{suffix}'

@@ -80,12 +80,13 @@ detector get SI parameters (:func:`uio_parameters`, :func:`detector_parameters`)
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any, Literal, Sequence
+from typing import Annotated, Any, ClassVar, Literal, Sequence
 
 from pydantic import Field, PlainValidator, ValidationError, model_validator
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic_core import PydanticCustomError
 
-from .scenario_base import DEG, Finite, NonNegative, Positive, Strict
+from .scenario_base import DEG, Finite, NonNegative, Positive, Strict, one_line_error
+from .scenario_signals import ChannelSignalSpec, fail, known_channel_units
 
 __all__ = ['FaultSpec', 'ScheduledFault', 'UioSpec', 'DetectorSpec', 'FAULT_TYPES',
            'MAGNITUDE_FIELDS', 'check_fault_layer', 'check_faults', 'faults_json',
@@ -101,29 +102,11 @@ MAGNITUDE_FIELDS = {
     'noise': ('noise_sigma_deg', 'noise_sigma_deg_s'),
     'intermittent': ('bias_deg', 'bias_deg_s'),
 }
-_OTHER_FIELDS = {'bias': (), 'drift': (), 'stuck': (), 'noise': (),
-                 'intermittent': ('period_s', 'duty_cycle')}
+# the other fields of each fault type (all required)
+REQUIRED_FIELDS = {'intermittent': ('period_s', 'duty_cycle')}
 # magnitude field -> SI unit of the channels it is meant for
 _CHANNEL_UNIT = {'bias_deg': 'rad', 'bias_deg_s': 'rad/s', 'drift_deg_per_s': 'rad',
                  'drift_deg_s_per_s': 'rad/s', 'noise_sigma_deg': 'rad', 'noise_sigma_deg_s': 'rad/s'}
-_ALL_TYPE_FIELDS = tuple(dict.fromkeys(f for t in FAULT_TYPES
-                                       for f in MAGNITUDE_FIELDS[t] + _OTHER_FIELDS[t]))
-
-
-def _fail(loc: Sequence, message: str, value: Any, kind: str = 'sensor_fault'):
-    """Raise a one-error ValidationError at ``loc`` (pydantic prefixes the outer location)."""
-    raise ValidationError.from_exception_data('sensor fault', [InitErrorDetails(
-        type=PydanticCustomError(kind, message), loc=tuple(loc), input=value)])
-
-
-def _known_channel_units() -> dict[str, str]:
-    from .core.sensors import SENSOR_SUITES, sensor_suite
-
-    out = {}
-    for name in SENSOR_SUITES:
-        suite = sensor_suite(name)
-        out.update(zip(suite.channel_names, suite.units))
-    return out
 
 
 def _sensor_ref(value):
@@ -131,9 +114,9 @@ def _sensor_ref(value):
             (isinstance(value, int) and value < 1) or (isinstance(value, str) and not value):
         raise PydanticCustomError('sensor_ref', 'a sensor is one 1-based sensor number or a '
                                   'channel name (e.g. gyro_q)')
-    if isinstance(value, str) and value not in _known_channel_units():
+    if isinstance(value, str) and value not in known_channel_units():
         raise PydanticCustomError('sensor_ref', f'unknown sensor channel {value!r}; channels: '
-                                  f'{", ".join(_known_channel_units())}')
+                                  f'{", ".join(known_channel_units())}')
     return value
 
 
@@ -141,7 +124,7 @@ SensorRef = Annotated[Any, PlainValidator(_sensor_ref, json_schema_input_type=in
 DutyCycle = Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)]
 
 
-class FaultSpec(Strict):
+class FaultSpec(ChannelSignalSpec):
     """One sensor fault (see the module docstring); ``start_s`` optional (live: "now")."""
 
     type: Literal['bias', 'drift', 'stuck', 'noise', 'intermittent']
@@ -157,39 +140,22 @@ class FaultSpec(Strict):
     period_s: Positive | None = None
     duty_cycle: DutyCycle | None = None
 
+    NOUN: ClassVar[str] = 'fault'
+    MAGNITUDE_FIELDS: ClassVar[dict] = MAGNITUDE_FIELDS
+    REQUIRED_FIELDS: ClassVar[dict] = REQUIRED_FIELDS
+    CHANNEL_UNIT: ClassVar[dict] = _CHANNEL_UNIT
+
     @model_validator(mode='after')
     def _fields_of_the_type(self):
-        kind = self.type
-        allowed = MAGNITUDE_FIELDS[kind] + _OTHER_FIELDS[kind]
-        for name in _ALL_TYPE_FIELDS:
-            value = getattr(self, name)
-            if value is not None and name not in allowed:
-                _fail((name,), f'not a field of a {kind} fault (its fields: '
-                      f'{", ".join(allowed) or "none besides sensor, start_s, end_s"})', value)
-        given = [f for f in MAGNITUDE_FIELDS[kind] if getattr(self, f) is not None]
-        if MAGNITUDE_FIELDS[kind] and not given:
-            a, b = MAGNITUDE_FIELDS[kind]
-            _fail((a,), f'a {kind} fault needs {a} (channels in rad: angle, summation, compact) '
-                  f'or {b} (rate gyros, rad/s)', None, 'missing')
-        if len(given) > 1:
-            _fail((given[1],), f'give only one of {given[0]} and {given[1]}', getattr(self, given[1]))
-        for name in _OTHER_FIELDS[kind]:
-            if getattr(self, name) is None:
-                _fail((name,), f'an {kind} fault needs {name}', None, 'missing')
+        self.check_type_fields()
         field = self.magnitude_field
         if field is not None and isinstance(self.sensor, str):
-            unit = _known_channel_units()[self.sensor]
+            unit = known_channel_units()[self.sensor]
             if unit != _CHANNEL_UNIT[field]:
-                _fail((field,), self._unit_message(self.sensor, unit, field), getattr(self, field))
-        if self.end_s is not None and self.start_s is not None and not self.end_s > self.start_s:
-            _fail(('end_s',), f'must be later than start_s ({self.start_s})', self.end_s)
+                fail((field,), self._unit_message(self.sensor, unit, field), getattr(self, field))
         return self
 
     # ------------------------------------------------------------------ helpers
-    @property
-    def magnitude_field(self) -> str | None:
-        return next((f for f in MAGNITUDE_FIELDS[self.type] if getattr(self, f) is not None), None)
-
     def _unit_message(self, channel: str, unit: str, field: str) -> str:
         other = next(f for f in MAGNITUDE_FIELDS[self.type] if f != field)
         return f'sensor {channel} measures {unit}; give {other} instead'
@@ -202,12 +168,12 @@ class FaultSpec(Strict):
         try:
             index = suite.index(self.sensor)
         except KeyError as exc:
-            _fail((*loc, 'sensor'), str(exc.args[0]), self.sensor)
+            fail((*loc, 'sensor'), str(exc.args[0]), self.sensor)
         field = self.magnitude_field
         if field is not None:
             unit = suite.units[index]
             if unit != _CHANNEL_UNIT[field]:
-                _fail((*loc, field), self._unit_message(
+                fail((*loc, field), self._unit_message(
                     f'{index + 1} ({suite.channel_names[index]})', unit, field), getattr(self, field))
         return index
 
@@ -280,7 +246,7 @@ def check_fault_layer(s) -> None:
     if s.uio.enabled or s.detector.enabled:
         for name in ('gyro_sigma_deg_s', 'angle_sigma_deg'):
             if not getattr(s.noise, name) > 0:
-                _fail(('noise', name), 'must be > 0 with the uio or the detector enabled: it is '
+                fail(('noise', name), 'must be > 0 with the uio or the detector enabled: it is '
                       'the noise model of the observer and of the thresholds mu = k_sigma sigma '
                       '(it is used even when noise.enabled is false)', getattr(s.noise, name))
 
@@ -289,14 +255,6 @@ def faults_json(faults: Sequence[FaultSpec]) -> str:
     """The fault list as the plant's ``faults_json`` parameter (scenario fields)."""
     return json.dumps([f.model_dump(mode='json', exclude_none=True) for f in faults],
                       separators=(',', ':'))
-
-
-def _one_line(exc: ValidationError, prefix: str = '') -> str:
-    err = exc.errors()[0]
-    loc = '.'.join(str(p) for p in err['loc']) or '(top level)'
-    msg = 'unknown field' if err['type'] == 'extra_forbidden' else err['msg']
-    got = '' if err['type'] in ('missing', 'extra_forbidden') else f' (got {err.get("input")!r})'
-    return f'{prefix}{loc}: {msg}{got}'
 
 
 def parse_faults_json(text: str, suite):
@@ -317,7 +275,7 @@ def parse_faults_json(text: str, suite):
         try:
             faults.append(ScheduledFault.model_validate(item).to_fault(suite))
         except ValidationError as exc:
-            errors.append(_one_line(exc, f'faults.{i}.'))
+            errors.append(one_line_error(exc, f'faults.{i}.'))
         except ValueError as exc:          # core FaultError
             errors.append(f'faults.{i}: {exc}')
     return faults, errors

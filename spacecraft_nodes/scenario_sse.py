@@ -61,12 +61,13 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Annotated, Any, Literal, Sequence
+from typing import Annotated, Any, ClassVar, Literal, Sequence
 
 from pydantic import Field, PlainValidator, ValidationError, model_validator
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic_core import PydanticCustomError
 
-from .scenario_base import DEG, Finite, NonNegative, Positive, Strict, Vec3
+from .scenario_base import DEG, Finite, NonNegative, Positive, Strict, Vec3, one_line_error
+from .scenario_signals import ChannelSignalSpec, fail
 
 __all__ = ['SecureEstimatorSpec', 'SensorAttackSpec', 'ScheduledSensorAttack', 'ATTACK_TYPES',
            'MAGNITUDE_FIELDS', 'check_scenario', 'check_sensor_attacks',
@@ -81,18 +82,12 @@ MAGNITUDE_FIELDS = {
     'sinusoid': ('amplitude_deg', 'amplitude_deg_s'),
     'replay': (),
 }
-_OTHER_FIELDS = {'bias': (), 'ramp': (), 'sinusoid': ('frequency_hz', 'phase_deg'),
-                 'replay': ('record_start_s', 'record_end_s')}
+# the other fields of each attack type
+REQUIRED_FIELDS = {'sinusoid': ('frequency_hz',), 'replay': ('record_start_s', 'record_end_s')}
+OPTIONAL_FIELDS = {'sinusoid': ('phase_deg',)}
 # magnitude field -> SI unit of the channels it is meant for
 _CHANNEL_UNIT = {'bias_deg': 'rad', 'bias_deg_s': 'rad/s', 'slope_deg_per_s': 'rad',
                  'slope_deg_s_per_s': 'rad/s', 'amplitude_deg': 'rad', 'amplitude_deg_s': 'rad/s'}
-_ALL_TYPE_FIELDS = tuple(f for t in ATTACK_TYPES for f in MAGNITUDE_FIELDS[t] + _OTHER_FIELDS[t])
-
-
-def _fail(loc: Sequence, message: str, value: Any, kind: str = 'sensor_attack'):
-    """Raise a one-error ValidationError at ``loc`` (pydantic prefixes the outer location)."""
-    raise ValidationError.from_exception_data('sensor attack', [InitErrorDetails(
-        type=PydanticCustomError(kind, message), loc=tuple(loc), input=value)])
 
 
 def _sensor_ref(value):
@@ -112,7 +107,7 @@ def _sensor_ref(value):
 SensorRef = Annotated[Any, PlainValidator(_sensor_ref, json_schema_input_type=int | str | list[int | str])]
 
 
-class SensorAttackSpec(Strict):
+class SensorAttackSpec(ChannelSignalSpec):
     """One additive sensor attack (see the module docstring); ``start_s`` optional ("now")."""
 
     type: Literal['bias', 'ramp', 'sinusoid', 'replay']
@@ -130,36 +125,22 @@ class SensorAttackSpec(Strict):
     record_start_s: NonNegative | None = None
     record_end_s: NonNegative | None = None
 
+    NOUN: ClassVar[str] = 'attack'
+    MAGNITUDE_FIELDS: ClassVar[dict] = MAGNITUDE_FIELDS
+    REQUIRED_FIELDS: ClassVar[dict] = REQUIRED_FIELDS
+    OPTIONAL_FIELDS: ClassVar[dict] = OPTIONAL_FIELDS
+    CHANNEL_UNIT: ClassVar[dict] = _CHANNEL_UNIT
+
     @model_validator(mode='after')
     def _fields_of_the_type(self):
-        kind = self.type
-        allowed = MAGNITUDE_FIELDS[kind] + _OTHER_FIELDS[kind]
-        for name in _ALL_TYPE_FIELDS:
-            value = getattr(self, name)
-            if value is not None and name not in allowed:
-                _fail((name,), f'not a field of a {kind} attack (its fields: '
-                      f'{", ".join(allowed) or "none besides sensor, start_s, end_s"})', value)
-        given = [f for f in MAGNITUDE_FIELDS[kind] if getattr(self, f) is not None]
-        if MAGNITUDE_FIELDS[kind] and not given:
-            a, b = MAGNITUDE_FIELDS[kind]
-            _fail((a,), f'a {kind} attack needs {a} (channels in rad: angle, summation, compact) '
-                  f'or {b} (rate gyros, rad/s)', None, 'missing')
-        if len(given) > 1:
-            _fail((given[1],), f'give only one of {given[0]} and {given[1]}', getattr(self, given[1]))
-        if kind == 'sinusoid' and self.frequency_hz is None:
-            _fail(('frequency_hz',), 'a sinusoid attack needs frequency_hz', None, 'missing')
-        if kind == 'replay':
-            for name in ('record_start_s', 'record_end_s'):
-                if getattr(self, name) is None:
-                    _fail((name,), f'a replay attack needs {name}', None, 'missing')
+        self.check_type_fields()
+        if self.type == 'replay':
             if not self.record_end_s > self.record_start_s:
-                _fail(('record_end_s',), f'must be later than record_start_s '
-                      f'({self.record_start_s})', self.record_end_s)
+                fail(('record_end_s',), f'must be later than record_start_s '
+                     f'({self.record_start_s})', self.record_end_s)
             if self.start_s is not None and self.record_end_s > self.start_s:
-                _fail(('record_end_s',), f'the replayed window must be recorded before it is '
-                      f'played: record_end_s is after start_s ({self.start_s})', self.record_end_s)
-        if self.end_s is not None and self.start_s is not None and not self.end_s > self.start_s:
-            _fail(('end_s',), f'must be later than start_s ({self.start_s})', self.end_s)
+                fail(('record_end_s',), f'the replayed window must be recorded before it is '
+                     f'played: record_end_s is after start_s ({self.start_s})', self.record_end_s)
         return self
 
     # ------------------------------------------------------------------ suite-dependent
@@ -167,10 +148,6 @@ class SensorAttackSpec(Strict):
     def sensors(self) -> tuple:
         """The sensor references as a tuple (numbers and/or names)."""
         return tuple(self.sensor) if isinstance(self.sensor, list) else (self.sensor,)
-
-    @property
-    def magnitude_field(self) -> str | None:
-        return next((f for f in MAGNITUDE_FIELDS[self.type] if getattr(self, f) is not None), None)
 
     def check_against(self, suite, loc: Sequence = (), sample_time_s: float | None = None
                       ) -> tuple[int, ...]:
@@ -186,9 +163,9 @@ class SensorAttackSpec(Strict):
             try:
                 numbers.append(suite.index(ref) + 1)
             except KeyError as exc:
-                _fail(where, str(exc.args[0]), ref)
+                fail(where, str(exc.args[0]), ref)
         if len(set(numbers)) != len(numbers):
-            _fail((*loc, 'sensor'), 'the same sensor is listed twice (by number and by name)',
+            fail((*loc, 'sensor'), 'the same sensor is listed twice (by number and by name)',
                   self.sensor)
         field = self.magnitude_field
         if field is not None:
@@ -197,12 +174,12 @@ class SensorAttackSpec(Strict):
                 unit = suite.units[i - 1]
                 if unit != want:
                     other = next(f for f in MAGNITUDE_FIELDS[self.type] if f != field)
-                    _fail((*loc, field), f'sensor {i} ({suite.channel_names[i - 1]}) measures '
+                    fail((*loc, field), f'sensor {i} ({suite.channel_names[i - 1]}) measures '
                           f'{unit}; give {other} instead', getattr(self, field))
         if self.type == 'replay' and sample_time_s:
             first = math.ceil(self.record_start_s / sample_time_s - 1e-9) * sample_time_s
             if not first < self.record_end_s - 1e-9:
-                _fail((*loc, 'record_end_s'), f'the window [{self.record_start_s}, '
+                fail((*loc, 'record_end_s'), f'the window [{self.record_start_s}, '
                       f'{self.record_end_s}) s holds no sample (Ts = {sample_time_s} s)',
                       self.record_end_s)
         return tuple(numbers)
@@ -288,10 +265,10 @@ def check_scenario(s) -> None:
         try:
             report = analyze_suite_observability(suite, est.attacks)
         except ObservabilityError as exc:
-            _fail(('secure_estimator', 'attacks'), str(exc), est.attacks)
+            fail(('secure_estimator', 'attacks'), str(exc), est.attacks)
         if not report.candidates:
             cli_name = _CLI_SUITE_NAMES.get(suite.name, suite.name)
-            _fail(('secure_estimator', 'attacks'),
+            fail(('secure_estimator', 'attacks'),
                   f"M = {est.attacks} is infeasible for the '{suite.name}' suite: no observable "
                   f'{report.level1_size}-sensor subset contains an observable '
                   f'{report.level2_size}-sensor subset (see spacecraft observability --sensors '
@@ -302,15 +279,6 @@ def sensor_attacks_json(attacks: Sequence[SensorAttackSpec]) -> str:
     """The attack list as the network's ``sensor_attacks_json`` parameter (scenario fields)."""
     return json.dumps([a.model_dump(mode='json', exclude_none=True) for a in attacks],
                       separators=(',', ':'))
-
-
-def one_line_error(exc: ValidationError, prefix: str = '') -> str:
-    """``field.path: message (got value)`` of the first error, on one line."""
-    err = exc.errors()[0]
-    loc = '.'.join(str(p) for p in err['loc']) or '(top level)'
-    msg = 'unknown field' if err['type'] == 'extra_forbidden' else err['msg']
-    got = '' if err['type'] in ('missing', 'extra_forbidden') else f' (got {err.get("input")!r})'
-    return f'{prefix}{loc}: {msg}{got}'
 
 
 def parse_sensor_attacks_json(text: str, suite, sample_time_s: float | None = None):

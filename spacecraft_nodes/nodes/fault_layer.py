@@ -33,6 +33,7 @@ from ..commands import CommandError
 from ..core.faults import FAULT_STREAM, FaultError, FaultSchedule
 from ..core.rng import stream
 from ..messages import joint_state, tick_time_ns
+from ..scenario_base import one_line_error
 from ..scenario_faults import parse_faults_json
 
 __all__ = ['PLANT_PARAMETERS', 'PlantFaults']
@@ -41,13 +42,6 @@ PLANT_PARAMETERS = {
     'faults_json': '[]',
     'publish_fault_truth': False,
 }
-
-
-def _one_line(exc: ValidationError) -> str:
-    err = exc.errors()[0]
-    loc = '.'.join(str(p) for p in err['loc']) or '(top level)'
-    got = '' if err['type'] in ('missing', 'extra_forbidden') else f' (got {err.get("input")!r})'
-    return f'spec.{loc}: {err["msg"]}{got}'
 
 
 class PlantFaults:
@@ -100,7 +94,7 @@ class PlantFaults:
         try:
             fault = spec.to_fault(self.suite, start_s=t_s)
         except ValidationError as exc:     # suite-dependent: sensor number, unit of the channel
-            raise CommandError(_one_line(exc)) from None
+            raise CommandError(one_line_error(exc, 'spec.')) from None
         except FaultError as exc:
             raise CommandError(f'spec: {exc}') from None
         return FaultSchedule((fault,), self.suite.size)

@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
 
-from spacecraft_nodes.core.control import pd_gains
 from spacecraft_nodes.core.link import LinkDirection
 from spacecraft_nodes.core.loop import simulate_loop
 from spacecraft_nodes.core.model import AttitudeModel, ModelError
