@@ -34,7 +34,7 @@ topics:
   /secure_estimator/state:
     type: sensor_msgs/msg/JointState
     publishers: [secure_estimator]
-    subscribers: []
+    subscribers: [controller]   # fed back with controller.state_source: secure_estimate
     qos: lockstep
     record: true
     lockstep: true

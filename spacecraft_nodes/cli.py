@@ -107,7 +107,7 @@ def cmd_scenarios(_args) -> int:
     from .scenario import load_scenario, shipped_scenarios
 
     for name in shipped_scenarios():
-        print(f'{name:<28} {load_scenario(name).description}')
+        print(f'{name:<30} {load_scenario(name).description}')
     return 0
 
 

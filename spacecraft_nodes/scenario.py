@@ -46,9 +46,14 @@ class PlantSpec(Strict):
 
 
 class ControllerSpec(Strict):
+    """The PD law.  ``state_source``: what it feeds back — the least-squares state of the received
+    measurement (``measurement``) or the secure estimate x_hat (``secure_estimate``, needs
+    ``secure_estimator.enabled``): the loop is then defended, not only monitored."""
+
     natural_frequency_rad_s: Positive = 0.1
     damping_ratio: Positive = 0.8
     model_inertia_kg_m2: PositiveVec3 = [10.0, 12.0, 2.0]
+    state_source: Literal['measurement', 'secure_estimate'] = 'measurement'
 
 
 class NoiseSpec(Strict):
@@ -305,6 +310,7 @@ def _controller_parameters(s: Scenario) -> dict:
         'natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
         'damping_ratio': float(s.controller.damping_ratio),
         'sensors': s.plant.sensors,
+        'state_source': s.controller.state_source,
         **_enc.controller_parameters(s),  # observer, slave circuit, encoder (issue 5)
     }
 

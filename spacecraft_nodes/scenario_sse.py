@@ -257,6 +257,9 @@ def check_scenario(s) -> None:
     the secure estimator can be built for."""
     check_sensor_attacks(s.sensor_attacks, s.plant.sensors, s.sample_time_s)
     est = s.secure_estimator
+    if s.controller.state_source == 'secure_estimate' and not est.enabled:
+        fail(('controller', 'state_source'), 'secure_estimate needs secure_estimator.enabled: true',
+             s.controller.state_source)
     if est.enabled:
         from .core.observability import ObservabilityError, analyze_suite_observability
         from .core.sensors import sensor_suite

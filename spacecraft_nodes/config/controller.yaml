@@ -9,7 +9,7 @@ controller:
     natural_frequency_rad_s: 0.1
     damping_ratio: 0.8
     sensors: six
-    # issue 5 (nodes/encoding_layer.py): continuous-time observer mode, slave Chua circuit, encoder
+    state_source: measurement
     sample_time_s: 0.1
     observer_enabled: false
     observer_poles_rad_s:

@@ -11,6 +11,10 @@ observer ``x_hat' = A x_hat + B u + L (y - C x_hat)`` and ``u = -K x_hat``, the 
 driven only by the received ``/controller/chua_sync`` (paired with the measurement by stamp) and the
 encoder ``u_tx = (1 + eps xi_hat) u``; publishes ``/controller/residual`` and ``/controller/estimate``.
 It regulates to the origin (the attitude reference is not used in this mode).
+
+Defended mode (``state_source: secure_estimate``): the PD law acts on the secure estimator's
+``/secure_estimator/state`` x_hat(k) (paired by stamp) instead of the measurement, so an attack the
+estimator rejects does not steer the craft either.
 """
 from __future__ import annotations
 
@@ -31,6 +35,7 @@ PARAMETERS = {
     'natural_frequency_rad_s': 0.1,
     'damping_ratio': 0.8,
     'sensors': 'six',
+    'state_source': 'measurement',
 }
 PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: continuous-time observer mode, slave circuit, encoder
 
@@ -49,6 +54,14 @@ class ControllerNode(Node):
         self.pub_cmd = self.io.publisher('/controller/torque_cmd')
         self.io.subscription('/guidance/attitude_reference', self.on_reference)
         self.io.subscription('/controller/measurement', self.on_measurement)
+        # defended loop: feed back the secure estimate instead of the measurement (issue 4)
+        self.state_source = p['state_source']
+        if self.state_source not in ('measurement', 'secure_estimate'):
+            raise ValueError(f"state_source must be 'measurement' or 'secure_estimate', got {self.state_source!r}")
+        if 'secure_estimator' in self.io.active_roles:
+            self.io.subscription('/secure_estimator/state', self.on_secure_estimate)
+        elif self.state_source == 'secure_estimate':
+            raise ValueError('state_source secure_estimate needs the secure_estimator role running')
         # issue 5 (encoding_layer.py): observer_enabled switches to the continuous-time mode
         self.encoding = ControllerEncoding(self, p)
 
@@ -63,17 +76,25 @@ class ControllerNode(Node):
         if self.encoding.enabled:  # issue 5: observer + PD on x_hat, slave circuit, encoder
             self.encoding.on_measurement(msg)
             return
+        if self.state_source == 'measurement':
+            self._control(msg, self.suite.size, lambda y: self.C_pinv @ y, 'measurement')
+
+    def on_secure_estimate(self, msg) -> None:
+        if self.state_source == 'secure_estimate':
+            self._control(msg, 6, lambda x: x, 'secure estimate')
+
+    def _control(self, msg, size: int, to_state, what: str) -> None:
+        """``u = -K (x - x_ref)`` for a fresh, well-formed sample; stamped with its sample time."""
         t_ns = stamp_ns(msg.header.stamp)
-        y = joint_values(msg)
+        v = joint_values(msg)
         if t_ns <= self._last_stamp_ns:
             return
-        if y.shape != (self.suite.size,) or not np.all(np.isfinite(y)):
-            self.get_logger().error(f'rejected measurement at t={t_ns * 1e-9:.3f} s: expected '
-                                    f'{self.suite.size} finite values, got {y.tolist()}')
+        if v.shape != (size,) or not np.all(np.isfinite(v)):
+            self.get_logger().error(f'rejected {what} at t={t_ns * 1e-9:.3f} s: expected '
+                                    f'{size} finite values, got {v.tolist()}')
             return
         self._last_stamp_ns = t_ns
-        u = pd_torque(self.K, self.C_pinv @ y, self.x_ref)
-        self.pub_cmd.publish(wrench(t_ns, u))
+        self.pub_cmd.publish(wrench(t_ns, pd_torque(self.K, to_state(v), self.x_ref)))
 
 
 def main(args=None):
