@@ -1,9 +1,13 @@
-"""The ``spacecraft`` command: run scenarios, analyse bags.
+"""The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft scenarios
     spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
+    spacecraft inject KIND ACTION NAME [--set field=value ...]   (a running graph)
+    spacecraft replay BAG [--roles ...] [--set key=value ...]
+    spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
+    spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
 
 Layers add subcommands through :data:`SUBCOMMANDS` (modules with ``register(subparsers)``) and
 sweeps through :data:`SWEEPS` (``name -> "module:function"``, ``function(args) -> int``; the
