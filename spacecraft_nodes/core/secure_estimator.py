@@ -497,14 +497,17 @@ class SecureStateEstimator:
             raise SecureEstimatorError(f'y contains NaN or Inf at rows '
                                        f'{np.flatnonzero(~np.isfinite(y)).tolist()}; drop or '
                                        'replace the sample before decoding')
+        return y, self._check_u(u)
+
+    def _check_u(self, u: ArrayLike | None) -> NDArray:
+        """``u(k-1)`` as an array (zeros if omitted); m finite numbers or an error."""
         if u is None:
-            u = self._u0
-        else:
-            u = np.asarray(u, dtype=float)
-            if u.shape != (self.n_inputs,) or not np.isfinite(u).all():
-                raise SecureEstimatorError(f'u must be {self.n_inputs} finite inputs (the input '
-                                           f'applied since the previous sample), got {u.tolist()}')
-        return y, u
+            return self._u0
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.n_inputs,) or not np.isfinite(u).all():
+            raise SecureEstimatorError(f'u must be {self.n_inputs} finite inputs (the input '
+                                       f'applied since the previous sample), got {u.tolist()}')
+        return u
 
     def step(self, y: ArrayLike, u: ArrayLike | None = None) -> SecureEstimate:
         """Process the measurement ``y(k)`` given the input ``u(k-1)`` applied since ``k-1``.
@@ -545,13 +548,7 @@ class SecureStateEstimator:
         if self._k == 0:
             raise SecureEstimatorError('predict() bridges a lost sample between two measurements; '
                                        'call step() with the first measurement before it')
-        if u is None:
-            u = self._u0
-        else:
-            u = np.asarray(u, dtype=float)
-            if u.shape != (self.n_inputs,) or not np.isfinite(u).all():
-                raise SecureEstimatorError(f'u must be {self.n_inputs} finite inputs (the input '
-                                           f'applied since the previous sample), got {u.tolist()}')
+        u = self._check_u(u)
         X, X_next = self._X, self._X_next
         np.matmul(X, self.A.T, out=X_next)
         X_next += self.B @ u

@@ -127,50 +127,47 @@ def _magnitudes(value: Any, n: int, name: str) -> tuple[float, ...]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class BiasAttack(SensorAttack):
-    """Constant offset ``a(t) = magnitude`` (SI, one number or one per channel)."""
+class _MagnitudeAttack(SensorAttack):
+    """An attack scaled by ``magnitude``: one SI number, or one per channel (validated here)."""
 
-    kind: ClassVar[str] = 'bias'
     magnitude: float | tuple[float, ...]
 
     def __post_init__(self):
         super().__post_init__()
         object.__setattr__(self, 'magnitude',
                            _magnitudes(self.magnitude, len(self.channels), 'magnitude'))
+
+
+@dataclass(frozen=True, kw_only=True)
+class BiasAttack(_MagnitudeAttack):
+    """Constant offset ``a(t) = magnitude`` (SI, one number or one per channel)."""
+
+    kind: ClassVar[str] = 'bias'
 
     def offsets(self, t_s, y_clean):
         return np.asarray(self.magnitude)
 
 
 @dataclass(frozen=True, kw_only=True)
-class RampAttack(SensorAttack):
+class RampAttack(_MagnitudeAttack):
     """Ramp ``a(t) = magnitude (t - start_s)``; ``magnitude`` is the slope (SI unit per s)."""
 
     kind: ClassVar[str] = 'ramp'
-    magnitude: float | tuple[float, ...]
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, 'magnitude',
-                           _magnitudes(self.magnitude, len(self.channels), 'magnitude'))
 
     def offsets(self, t_s, y_clean):
         return np.asarray(self.magnitude) * (t_s - self.start_s)
 
 
 @dataclass(frozen=True, kw_only=True)
-class SinusoidAttack(SensorAttack):
+class SinusoidAttack(_MagnitudeAttack):
     """``a(t) = magnitude sin(2 pi frequency_hz (t - start_s) + phase_rad)``."""
 
     kind: ClassVar[str] = 'sinusoid'
-    magnitude: float | tuple[float, ...]
     frequency_hz: float
     phase_rad: float = 0.0
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, 'magnitude',
-                           _magnitudes(self.magnitude, len(self.channels), 'magnitude'))
         f = _finite(self.frequency_hz, 'frequency_hz')
         if f < 0:
             raise SensorAttackError(f'frequency_hz must be >= 0, got {f}')
