@@ -97,8 +97,9 @@ class Attacker:
         self.pubs = {t: self.node.create_publisher(String, t, qos)
                      for t in ('/sim/command', '/plant/command', '/network/command')}
         self.answers = []
-        self.node.create_subscription(String, '/sim/command_status', lambda m: self.answers.append(json.loads(m.data)),
-                                      c.topic('/sim/command_status').qos.profile())
+        self.status_sub = self.node.create_subscription(
+            String, '/sim/command_status', lambda m: self.answers.append(json.loads(m.data)),
+            c.topic('/sim/command_status').qos.profile())
         self.ex = EventsExecutor(context=self.ctx)
         self.ex.add_node(self.node)
 
@@ -121,8 +122,12 @@ def graph(tmp_path_factory):
     lines = []
     threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True).start()
     attacker = Attacker()
+    # every peer matched, both ways (volatile topics lose what is sent before the match):
+    # /sim/command -> driver + recorder, /plant|network/command -> the node + recorder,
+    # and the answers <- driver, plant, network
     ok = attacker.wait(lambda: any('running' in ln for ln in lines)
-                       and all(p.get_subscription_count() > 0 for p in attacker.pubs.values()), 60)
+                       and all(p.get_subscription_count() >= 2 for p in attacker.pubs.values())
+                       and attacker.status_sub.get_publisher_count() >= 3, 60)
     assert ok, ''.join(lines)
     yield proc, attacker, bag, lines
     attacker.close()
