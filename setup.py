@@ -26,13 +26,13 @@ setup(
     entry_points={
         'console_scripts': [
             'spacecraft = spacecraft_nodes.cli:main',
-            'plant_node = spacecraft_nodes.nodes.plant_node:main',
-            'network_node = spacecraft_nodes.nodes.network_node:main',
-            'controller_node = spacecraft_nodes.nodes.controller_node:main',
-            'secure_estimator_node = spacecraft_nodes.nodes.secure_estimator_node:main',
-            'encoding_detector_node = spacecraft_nodes.nodes.encoding_detector_node:main',
-            'uio_node = spacecraft_nodes.nodes.uio_node:main',            # issue 3
-            'detector_node = spacecraft_nodes.nodes.detector_node:main',  # issue 3
+            'plant_node = spacecraft_nodes.graph.plant_node:main',
+            'network_node = spacecraft_nodes.graph.network_node:main',
+            'controller_node = spacecraft_nodes.graph.controller_node:main',
+            'secure_estimator_node = spacecraft_nodes.secure_estimation.secure_estimator_node:main',
+            'encoding_detector_node = spacecraft_nodes.encoding.detector_node:main',
+            'uio_node = spacecraft_nodes.fault_diagnosis.uio_node:main',            # issue 3
+            'detector_node = spacecraft_nodes.fault_diagnosis.detector_node:main',  # issue 3
         ],
     },
 )

@@ -1,5 +1,5 @@
 # Live injection: commands, their relay to the nodes and the status answers.
-# The JSON envelope (std_msgs/String.data) is validated by spacecraft_nodes/commands.py:
+# The JSON envelope (std_msgs/String.data) is validated by spacecraft_nodes/graph/commands.py:
 #   {"id": str <= 64 chars, "kind": str, "action": "start" | "change" | "stop",
 #    "name": [A-Za-z0-9_.:-]{1,64}, "spec": {...}  (validated by the kind's model; empty for stop)}
 # Kinds (spacecraft inject --help lists them with their spec fields):

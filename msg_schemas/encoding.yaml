@@ -12,7 +12,7 @@ roles:
     description: >-
       latching alarm on the continuous-time observer's residual ||y - C x_hat|| against mu
       (mu calibrated in a trusted window after the encoding starts, or fixed)
-    module: spacecraft_nodes.nodes.encoding_detector_node
+    module: spacecraft_nodes.encoding.detector_node
     class: EncodingDetectorNode
     enabled_by: encoding_detector.enabled
 

@@ -22,14 +22,14 @@ roles:
       unknown-input observer for sensor faults (bank of two known-input Kalman-gain observers,
       core/uio.py) on the plant's measurement and the torque the plant held: state estimate,
       fault reconstruction a_hat per channel, residual
-    module: spacecraft_nodes.nodes.uio_node
+    module: spacecraft_nodes.fault_diagnosis.uio_node
     class: UioNode
     enabled_by: uio.enabled
   detector:
     description: >-
       per-channel alarms on residuals (mu_i = k_sigma sigma_i, confirmation, isolation, latching,
       clear events; core/detector.py), from one or more configured residual sources
-    module: spacecraft_nodes.nodes.detector_node
+    module: spacecraft_nodes.fault_diagnosis.detector_node
     class: DetectorNode
     enabled_by: detector.enabled
 

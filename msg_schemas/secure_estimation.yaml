@@ -8,7 +8,7 @@ roles:
     description: >-
       secure state estimation under sensor attacks (Chong-Wakaiki-Hespanha observer bank and
       argmin-pi decoder) on the measurement the controller receives and the torque commands
-    module: spacecraft_nodes.nodes.secure_estimator_node
+    module: spacecraft_nodes.secure_estimation.secure_estimator_node
     class: SecureEstimatorNode
     enabled_by: secure_estimator.enabled
 

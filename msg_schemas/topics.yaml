@@ -1,7 +1,7 @@
 # The topic contract of the spacecraft_nodes graph.
 #
 # Nodes, the recorder, the analysis and the tests all read this file
-# (spacecraft_nodes/contract.py).  A node may publish only what is listed here under its role;
+# (spacecraft_nodes/graph/contract.py).  A node may publish only what is listed here under its role;
 # tests/integration/test_contract.py fails otherwise.
 #
 # Per topic:
@@ -27,15 +27,15 @@ roles:
   recorder: "orchestrator: writes every recorded topic to the rosbag2 (MCAP) directory"
   plant:
     description: "truth dynamics, sensors"
-    module: spacecraft_nodes.nodes.plant_node
+    module: spacecraft_nodes.graph.plant_node
     class: PlantNode
   network:
     description: "the radio link, both directions: delay (ticks) and seeded drops"
-    module: spacecraft_nodes.nodes.network_node
+    module: spacecraft_nodes.graph.network_node
     class: NetworkNode
   controller:
     description: "inertia-scaled PD law on the received measurement"
-    module: spacecraft_nodes.nodes.controller_node
+    module: spacecraft_nodes.graph.controller_node
     class: ControllerNode
 
 qos_profiles:

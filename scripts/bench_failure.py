@@ -22,7 +22,7 @@ def main() -> int:
     os.environ.setdefault('ROS_DOMAIN_ID', str(50 + os.getpid() % 40))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     from spacecraft_nodes.bag import read_bag
-    from spacecraft_nodes.orchestrator import run_scenario, scenario_roles
+    from spacecraft_nodes.run.orchestrator import run_scenario, scenario_roles
     from spacecraft_nodes.scenario import load_scenario
 
     s = load_scenario('step_response', ['duration_s=600'])

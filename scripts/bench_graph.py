@@ -31,7 +31,7 @@ def main() -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
     from spacecraft_nodes.core.loop import simulate_loop
-    from spacecraft_nodes.orchestrator import run_scenario
+    from spacecraft_nodes.run.orchestrator import run_scenario
     from spacecraft_nodes.scenario import load_scenario, node_parameters
 
     s = load_scenario('step_response', [f'duration_s={args.duration_s}', 'noise.enabled=true'])

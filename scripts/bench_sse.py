@@ -44,7 +44,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from spacecraft_nodes.core.model import AttitudeModel  # noqa: E402
-from spacecraft_nodes.core.secure_estimator import (  # noqa: E402
+from spacecraft_nodes.secure_estimation.core.secure_estimator import (  # noqa: E402
     LoopSecureStateEstimator, SecureEstimatorError, SecureStateEstimator)
 from spacecraft_nodes.core.sensors import sensor_suite  # noqa: E402
 

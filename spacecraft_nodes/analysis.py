@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
-from .bag import RunData, read_bag
-from .core.model import AXES
-from .core.step_metrics import step_metrics
+from spacecraft_nodes.bag import RunData, read_bag
+from spacecraft_nodes.core.model import AXES
+from spacecraft_nodes.core.step_metrics import step_metrics
 
 __all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'format_text']
 
@@ -78,17 +78,17 @@ def _load(ref: str):
 # (key, "module:function") of every analysis section, in document order.
 SECTIONS = [
     ('control', 'spacecraft_nodes.analysis:control_metrics'),
-    ('secure_estimation', 'spacecraft_nodes.analysis_sse:secure_estimation_metrics'),
-    ('encoding', 'spacecraft_nodes.analysis_encoding:encoding_section'),
-    ('alarms', 'spacecraft_nodes.analysis_encoding:alarms_section'),
+    ('secure_estimation', 'spacecraft_nodes.secure_estimation.analysis:secure_estimation_metrics'),
+    ('encoding', 'spacecraft_nodes.encoding.analysis:encoding_section'),
+    ('alarms', 'spacecraft_nodes.encoding.analysis:alarms_section'),
 ]
-SECTIONS.append(('fault_diagnosis', 'spacecraft_nodes.analysis_faults:fault_diagnosis_section'))  # issue 3
+SECTIONS.append(('fault_diagnosis', 'spacecraft_nodes.fault_diagnosis.analysis:fault_diagnosis_section'))  # issue 3
 # "module:function" taking the whole document and returning extra summary lines.
 TEXT_FORMATTERS: list[str] = [
-    'spacecraft_nodes.analysis_sse:secure_estimation_text',
-    'spacecraft_nodes.analysis_encoding:encoding_text',
+    'spacecraft_nodes.secure_estimation.analysis:secure_estimation_text',
+    'spacecraft_nodes.encoding.analysis:encoding_text',
 ]
-TEXT_FORMATTERS.append('spacecraft_nodes.analysis_faults:fault_diagnosis_text')  # issue 3
+TEXT_FORMATTERS.append('spacecraft_nodes.fault_diagnosis.analysis:fault_diagnosis_text')  # issue 3
 
 
 def analyze_run(run: RunData) -> dict:

@@ -77,7 +77,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> RunData:
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore
 
-    from .recorder import TYPESTORE
+    from spacecraft_nodes.run.recorder import TYPESTORE
 
     path = Path(path)
     if not (path / 'metadata.yaml').is_file():

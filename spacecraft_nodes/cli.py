@@ -29,22 +29,22 @@ __all__ = ['main', 'build_parser', 'SWEEPS', 'SUBCOMMANDS']
 
 # sweep name -> ("module:function", one-line description)
 SWEEPS: dict[str, tuple[str, str]] = {}
-SWEEPS['sse-bias'] = ('spacecraft_nodes.cli_sse:cmd_sweep_sse_bias',
+SWEEPS['sse-bias'] = ('spacecraft_nodes.secure_estimation.cli:cmd_sweep_sse_bias',
                       'deterministic sensor-bias sweep of the secure state estimator (six, nine, compact)')
 # modules whose register(subparsers) adds subcommands
-SUBCOMMANDS: list[str] = ['spacecraft_nodes.inject', 'spacecraft_nodes.replay']
-SUBCOMMANDS.append('spacecraft_nodes.cli_sse')
+SUBCOMMANDS: list[str] = ['spacecraft_nodes.run.inject', 'spacecraft_nodes.run.replay']
+SUBCOMMANDS.append('spacecraft_nodes.secure_estimation.cli')
 # issue 5: nonlinear encoding (sweeps_encoding.py, compare.py)
-SWEEPS['epsilon'] = ('spacecraft_nodes.sweeps_encoding:epsilon',
+SWEEPS['epsilon'] = ('spacecraft_nodes.encoding.cli:epsilon',
                      'encoding depth eps: peak residual and detection delay of the Lemma-1 attack')
-SWEEPS['attack-magnitude'] = ('spacecraft_nodes.sweeps_encoding:attack_magnitude',
+SWEEPS['attack-magnitude'] = ('spacecraft_nodes.encoding.cli:attack_magnitude',
                               'Lemma-1 attack magnitude r_a: peak attitude deviation, linear fit and R^2')
-SUBCOMMANDS.append('spacecraft_nodes.compare')
+SUBCOMMANDS.append('spacecraft_nodes.encoding.compare')
 # issue 3: fault diagnosis (sweeps_faults.py)
-SWEEPS['inertia'] = ('spacecraft_nodes.sweeps_faults:inertia',
+SWEEPS['inertia'] = ('spacecraft_nodes.fault_diagnosis.cli:inertia',
                      'true inertia (1+delta) I_nom, delta -60..+60 %: stability, settling, worst fault-free UIO residual vs mu')
 # issue 6: the radio link (sweeps_link.py)
-SWEEPS['loss'] = ('spacecraft_nodes.sweeps_link:loss',
+SWEEPS['loss'] = ('spacecraft_nodes.run.link_sweep:loss',
                   'uplink loss rate (i.i.d. and bursty): how secure estimation and fault detection degrade')
 
 
@@ -58,9 +58,9 @@ def _default_bag(name: str) -> Path:
 
 
 def cmd_run(args) -> int:
-    from .analysis import analyze, format_text
-    from .orchestrator import run_scenario
-    from .scenario import ScenarioError, load_scenario
+    from spacecraft_nodes.analysis import analyze, format_text
+    from spacecraft_nodes.run.orchestrator import run_scenario
+    from spacecraft_nodes.scenario import ScenarioError, load_scenario
 
     try:
         scenario = load_scenario(args.scenario, args.set, args.seed)
@@ -86,8 +86,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from .analysis import analyze_run, format_text
-    from .bag import BagError, read_bag
+    from spacecraft_nodes.analysis import analyze_run, format_text
+    from spacecraft_nodes.bag import BagError, read_bag
 
     try:
         run = read_bag(args.bag)
@@ -95,7 +95,7 @@ def cmd_analyze(args) -> int:
         return _err(f'error: {exc}')
     doc = analyze_run(run)
     if args.plots:
-        from .plots import write_plots
+        from spacecraft_nodes.plots import write_plots
 
         doc['figures'] = [str(p) for p in write_plots(run, doc, args.plots)]
     if args.json:
@@ -108,7 +108,7 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_scenarios(_args) -> int:
-    from .scenario import load_scenario, shipped_scenarios
+    from spacecraft_nodes.scenario import load_scenario, shipped_scenarios
 
     for name in shipped_scenarios():
         print(f'{name:<30} {load_scenario(name).description}')

@@ -14,8 +14,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .bag import RunData  # noqa: E402
-from .core.model import AXES  # noqa: E402
+from spacecraft_nodes.bag import RunData  # noqa: E402
+from spacecraft_nodes.core.model import AXES  # noqa: E402
 
 __all__ = ['step_response_figure', 'step_response_figures', 'write_plots', 'FIGURES']
 
@@ -60,10 +60,10 @@ def step_response_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:
 
 FIGURES = [
     'spacecraft_nodes.plots:step_response_figures',
-    'spacecraft_nodes.analysis_sse:secure_estimation_figures',
-    'spacecraft_nodes.analysis_encoding:encoding_figures',
+    'spacecraft_nodes.secure_estimation.analysis:secure_estimation_figures',
+    'spacecraft_nodes.encoding.analysis:encoding_figures',
 ]
-FIGURES.append('spacecraft_nodes.analysis_faults:fault_diagnosis_figures')  # issue 3
+FIGURES.append('spacecraft_nodes.fault_diagnosis.analysis:fault_diagnosis_figures')  # issue 3
 
 
 def write_plots(run: RunData, doc: dict, out_dir: str | Path) -> list[Path]:

@@ -25,12 +25,12 @@ from typing import Annotated, Literal, Union
 import yaml
 from pydantic import Field, ValidationError, model_validator
 
-from .scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
+from spacecraft_nodes.scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
                             ScenarioError, Strict, Vec3, one_line_error)
-from .scenario_sse import (ScheduledSensorAttack, SecureEstimatorSpec, network_attack_parameters,
+from spacecraft_nodes.secure_estimation.scenario import (ScheduledSensorAttack, SecureEstimatorSpec, network_attack_parameters,
                            secure_estimator_parameters)
-from . import scenario_encoding as _enc  # issue 5: nonlinear-encoding layer sections
-from . import scenario_faults as _flt  # issue 3: sensor faults, UIO, detector sections
+from spacecraft_nodes.encoding import scenario as _enc  # issue 5: nonlinear-encoding layer sections
+from spacecraft_nodes.fault_diagnosis import scenario as _flt  # issue 3: sensor faults, UIO, detector sections
 
 __all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'apply_overrides', 'node_parameters',
            'shipped_scenarios', 'resolve_scenario_path', 'ROLE_PARAMETERS']
@@ -108,7 +108,7 @@ class CommandEvent(Strict):
 
     @model_validator(mode='after')
     def _valid_command(self):
-        from .commands import CommandError, parse_command
+        from spacecraft_nodes.graph.commands import CommandError, parse_command
 
         try:
             parse_command(json.dumps(self.command))
@@ -122,9 +122,9 @@ Event = Annotated[Union[ReferenceEvent, CommandEvent], Field(discriminator='type
 # "module:function" checks run on every validated Scenario, each raising a pydantic
 # ValidationError located at the offending field.  A layer with cross-section rules adds its own.
 SCENARIO_CHECKS: list[str] = [
-    'spacecraft_nodes.scenario_sse:check_scenario',
-    'spacecraft_nodes.scenario_encoding:check_encoding_layer',
-    'spacecraft_nodes.scenario_faults:check_fault_layer',
+    'spacecraft_nodes.secure_estimation.scenario:check_scenario',
+    'spacecraft_nodes.encoding.scenario:check_encoding_layer',
+    'spacecraft_nodes.fault_diagnosis.scenario:check_fault_layer',
 ]
 
 

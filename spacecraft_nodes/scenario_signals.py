@@ -14,7 +14,7 @@ from typing import Any, ClassVar, Sequence
 from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from .scenario_base import Strict
+from spacecraft_nodes.scenario_base import Strict
 
 __all__ = ['fail', 'known_channel_units', 'ChannelSignalSpec']
 
@@ -27,7 +27,7 @@ def fail(loc: Sequence, message: str, value: Any, kind: str = 'channel_signal'):
 
 def known_channel_units() -> dict[str, str]:
     """Channel name -> SI unit, over every sensor suite."""
-    from .core.sensors import SENSOR_SUITES, sensor_suite
+    from spacecraft_nodes.core.sensors import SENSOR_SUITES, sensor_suite
 
     out = {}
     for name in SENSOR_SUITES:

@@ -2,7 +2,7 @@
 # this per run from the scenario; use it with: ros2 run spacecraft_nodes network_node --ros-args --params-file <this file>
 # Exception to SI: sensor_attacks_json holds the scenario's sensor_attacks list as JSON, with its
 # degree-based fields (e.g. [{"type": "bias", "sensor": 4, "start_s": 40.0, "bias_deg": 5.0}]),
-# validated by spacecraft_nodes/scenario_sse.py - the same schema as a live attack command.
+# validated by spacecraft_nodes/secure_estimation/scenario.py - the same schema as a live attack command.
 network:
   ros__parameters:
     sample_time_s: 0.1

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .model import ModelError, _inertia_vector
+from spacecraft_nodes.core.model import ModelError, _inertia_vector
 
 __all__ = ['NATURAL_FREQUENCY_RAD_S', 'DAMPING_RATIO', 'pd_gains', 'closed_loop_matrix',
            'pd_torque']

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import pd_gains, pd_torque
-from .noise import SensorNoise, channel_sigmas
-from .plant import make_plant
-from .rng import stream
-from .sensors import sensor_suite
+from spacecraft_nodes.core.control import pd_gains, pd_torque
+from spacecraft_nodes.core.noise import SensorNoise, channel_sigmas
+from spacecraft_nodes.core.plant import make_plant
+from spacecraft_nodes.core.rng import stream
+from spacecraft_nodes.core.sensors import sensor_suite
 
 __all__ = ['LoopResult', 'simulate_loop']
 

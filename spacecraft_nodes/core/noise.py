@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .sensors import SensorSuite
+from spacecraft_nodes.core.sensors import SensorSuite
 
 __all__ = ['SensorNoise', 'channel_sigmas']
 

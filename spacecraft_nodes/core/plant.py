@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .integrators import rk4_step
-from .model import SAMPLE_TIME_S, AttitudeModel, ModelError, _inertia_vector
+from spacecraft_nodes.core.integrators import rk4_step
+from spacecraft_nodes.core.model import SAMPLE_TIME_S, AttitudeModel, ModelError, _inertia_vector
 
 __all__ = ['LinearPlant', 'NonlinearPlant', 'make_plant', 'PLANT_MODELS', 'euler_rigid_body']
 

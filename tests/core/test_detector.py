@@ -8,7 +8,7 @@ from spacecraft_nodes.core.detector import (Detector, DetectorError, DetectorPar
                                             confirmed_residual, false_alarm_rate, robust_sigma,
                                             thresholds_from_noise)
 from spacecraft_nodes.core.sensors import sensor_suite
-from spacecraft_nodes.core.uio import channel_noise_sigma
+from spacecraft_nodes.fault_diagnosis.core.uio import channel_noise_sigma
 
 TS = 0.1
 SIGMA = channel_noise_sigma(sensor_suite('six'))  # 0.05 deg/s gyros, 0.01 deg angles

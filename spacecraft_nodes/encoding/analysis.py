@@ -1,0 +1,285 @@
+"""Analysis of the nonlinear-encoding layer (issue 5), from the bag only.
+
+Sections of ``spacecraft analyze --json`` (registered in :data:`spacecraft_nodes.analysis.SECTIONS`;
+definitions in ``docs/analysis.md`` and :mod:`spacecraft_nodes.encoding.core.metrics`):
+
+* ``encoding`` (:func:`encoding_section`, ``None`` for runs without the layer): synchronisation
+  of the slave (``/plant/chua_sync`` against ``xi_hat`` of ``/controller/estimate``), the
+  controller's residual around the injection of the stealthy attack (``/controller/residual``,
+  the attack start from ``/network/stealthy_attack``), the detector's ``mu`` and detection delay
+  (``/encoding_detector/alarm``), the guard activity, and the attack's effect (``encoding.attack``:
+  the true target angle drifts, the deceived estimate does not).
+* ``alarms`` (:func:`alarms_section`): for every recorded ``/<name>/alarm`` topic with an
+  ``alarm`` channel, the times at which the alarm latched (rising edges), keyed by ``<name>``.
+
+Every series is paired with the others by its ``header.stamp`` (sample time), never by position.
+Two bags (encoded against unencoded) are compared by :mod:`spacecraft_nodes.encoding.compare`.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from spacecraft_nodes.bag import RunData, Series
+from spacecraft_nodes.encoding.core import metrics as em
+from spacecraft_nodes.core.model import AXES
+
+__all__ = ['encoding_section', 'alarms_section', 'encoding_text', 'encoding_figures',
+           'paired', 'stamp_keys', 'attack_start_s']
+
+_ANGLES = ('phi', 'theta', 'psi')
+SYNC_THRESHOLD = 1e-2
+SYNC_FIGURE_S = 2.0
+
+
+def stamp_keys(series: Series) -> np.ndarray:
+    """Integer microseconds of each sample's stamp (the pairing key; sample times are >= 1 us apart)."""
+    return np.round(series.stamp_s * 1e6).astype(np.int64)
+
+
+def paired(*series: Series):
+    """``(t_s, [index arrays])`` of the stamps common to all ``series`` (first occurrence each)."""
+    keys = [stamp_keys(s) for s in series]
+    common = keys[0]
+    for k in keys[1:]:
+        common = np.intersect1d(common, k)
+    common = np.unique(common)
+    idx = []
+    for k in keys:
+        uniq, first = np.unique(k, return_index=True)
+        idx.append(first[np.searchsorted(uniq, common)])
+    return common * 1e-6, idx
+
+
+def _nonempty(run: RunData, topic: str) -> Series | None:
+    """The topic's series in stamp order, one sample per stamp (the first recorded), or None.
+
+    Stamps may arrive out of order (link jitter) or twice (duplication); every metric here wants
+    a strictly increasing sample time.
+    """
+    s = run.get(topic)
+    if s is None or not len(s):
+        return None
+    keys = stamp_keys(s)
+    if np.all(np.diff(keys) > 0):
+        return s
+    _, first = np.unique(keys, return_index=True)
+    return Series(s.topic, s.stamp_s[first], s.log_s[first], s.values[first], s.columns)
+
+
+def _f(v):
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def attack_start_s(run: RunData) -> float | None:
+    """First sample at which the Lemma-1 attacker is active (``/network/stealthy_attack``)."""
+    truth = _nonempty(run, '/network/stealthy_attack')
+    if truth is None:
+        return None
+    active = np.flatnonzero(truth.column('active') > 0.5)
+    return None if active.size == 0 else float(truth.stamp_s[active[0]])
+
+
+def _first_time_always_below(t, err, level):
+    """First ``t`` from which ``err <= level`` (strictly below for level 0: ``== 0``) holds to the end."""
+    bad = np.flatnonzero(err > level)
+    if bad.size == 0:
+        return float(t[0])
+    if bad[-1] == len(t) - 1:
+        return None
+    return float(t[bad[-1] + 1])
+
+
+def _sync_block(run: RunData) -> dict | None:
+    sync, est = _nonempty(run, '/plant/chua_sync'), _nonempty(run, '/controller/estimate')
+    if sync is None or est is None or 'xi_hat' not in est.columns:
+        return None
+    t, (i, j) = paired(sync, est)
+    if t.size == 0:
+        return None
+    xi, xi_hat = sync.column('xi')[i], est.column('xi_hat')[j]
+    err = np.abs(xi - xi_hat)
+    out = {'sync_error_at_0_3s': None, 'sync_error_at_1s': None,
+           'sync_error_final': _f(np.max(err[t >= t[-1] - em.SYNC_WINDOW_S])),
+           'sync_below_1e_2_from_s': _first_time_always_below(t, err, SYNC_THRESHOLD),
+           'sync_exact_from_s': _first_time_always_below(t, err, 0.0)}
+    for key, at in (('sync_error_at_0_3s', 0.3), ('sync_error_at_1s', 1.0)):
+        try:
+            out[key] = _f(em.sync_error_at(t, xi, xi_hat, at))
+        except em.MetricsError:
+            pass
+    return out
+
+
+def _alarm_record(run: RunData):
+    alarm = _nonempty(run, '/encoding_detector/alarm')
+    if alarm is None:
+        return None
+    return alarm
+
+
+def _residual_block(run: RunData, t_attack: float | None) -> dict:
+    res = _nonempty(run, '/controller/residual')
+    out = {'mu': None, 'residual_max': None, 'residual_floor': None,
+           'residual_peak_after_attack': None, 'residual_jump_decades': None,
+           'residual_peak_over_mu_decades': None, 'detection_delay_s': None,
+           'false_alarms_s': None}
+    if res is None:
+        return out
+    t_r, r = res.stamp_s, res.column('residual')
+    out['residual_max'] = _f(np.max(r))
+    alarm = _alarm_record(run)
+    mu = None
+    if alarm is not None:
+        mus = alarm.column('mu')
+        mus = mus[np.isfinite(mus)]
+        mu = _f(mus[-1]) if mus.size else None
+        out['mu'] = mu
+        out['false_alarms_s'] = em.false_alarm_times(alarm.stamp_s, alarm.column('alarm') > 0.5,
+                                                     t_attack)
+    if t_attack is None:
+        return out
+    meas = _nonempty(run, '/controller/measurement')
+    if meas is not None:
+        t, (i, j) = paired(res, meas)
+        r_p, y = r[i], meas.values[j]
+    else:
+        t, r_p, y = t_r, r, None
+    pre = min(em.PRE_WINDOW_S, t_attack - float(t[0]))
+    if pre > 0:
+        try:
+            out['residual_floor'] = em.residual_floor(t, r_p, t_attack, pre, y)
+            out['residual_jump_decades'] = _f(em.residual_jump_decades(
+                t, r_p, t_attack, pre, em.POST_WINDOW_S, y))
+        except em.MetricsError:
+            pass
+    post = (t_r >= t_attack - 1e-9) & (t_r <= t_attack + em.POST_WINDOW_S + 1e-9)
+    if post.any():
+        peak = float(np.max(r[post]))
+        out['residual_peak_after_attack'] = _f(peak)
+        if mu and peak > 0:
+            out['residual_peak_over_mu_decades'] = _f(math.log10(peak / mu))
+    if alarm is not None:
+        delay = em.detection_delay_s(alarm.stamp_s, alarm.column('alarm') > 0.5, t_attack)
+        out['detection_delay_s'] = None if delay is None else round(float(delay), 9)  # stamps: ns
+    return out
+
+
+def _attack_block(run: RunData, t_attack: float) -> dict | None:
+    truth = _nonempty(run, '/network/stealthy_attack')
+    state = _nonempty(run, '/plant/state_truth')
+    est = _nonempty(run, '/controller/estimate')
+    if truth is None or state is None:
+        return None
+    k0 = int(np.flatnonzero(truth.column('active') > 0.5)[0])
+    u_a0 = np.array([truth.column(c)[k0] for c in ('u_a_x', 'u_a_y', 'u_a_z')])
+    axis = int(np.argmax(np.abs(u_a0)))
+    angle = _ANGLES[axis]
+    out = {'start_s': t_attack, 'target_axis': AXES[axis], 'r_a_n_m': _f(u_a0[axis]),
+           'injected_deviation_deg': _f(np.rad2deg(np.max(np.abs(
+               truth.column(f'x_a_{angle}')[k0:])))),
+           'true_angle_change_deg': None, 'estimate_change_deg': None,
+           'deception_gap_deg': None}
+    post = state.stamp_s >= t_attack - 1e-9
+    theta = state.column(angle)[post]
+    out['true_angle_change_deg'] = _f(np.rad2deg(theta[-1] - theta[0]))
+    if est is not None:
+        t, (i, j) = paired(state, est)
+        keep = t >= t_attack - 1e-9
+        th, th_hat = state.column(angle)[i][keep], est.column(angle)[j][keep]
+        if th.size:
+            out['estimate_change_deg'] = _f(np.rad2deg(th_hat[-1] - th_hat[0]))
+            out['deception_gap_deg'] = _f(np.rad2deg(np.max(np.abs(th - th_hat))))
+    return out
+
+
+def _scenario_encoding(run: RunData) -> dict:
+    s = run.scenario or {}
+    enc = s.get('encoding') or {}
+    return {'enabled': bool(enc.get('enabled', False)), 'eps': enc.get('eps'),
+            'start_s': enc.get('start_s')}
+
+
+def encoding_section(run: RunData) -> dict | None:
+    """The ``encoding`` block (``None`` if the run has neither circuits nor the observer)."""
+    sync = _sync_block(run)
+    if sync is None and _nonempty(run, '/controller/residual') is None:
+        return None
+    t_attack = attack_start_s(run)
+    out = _scenario_encoding(run)
+    out.update(sync or {'sync_error_at_0_3s': None, 'sync_error_at_1s': None,
+                        'sync_error_final': None, 'sync_below_1e_2_from_s': None,
+                        'sync_exact_from_s': None})
+    out['attack_start_s'] = t_attack
+    out.update(_residual_block(run, t_attack))
+    out['encoder_guard_count'] = run.counts.get('/controller/encoding_guard', 0)
+    out['decoder_guard_count'] = run.counts.get('/plant/encoding_guard', 0)
+    out['attack'] = _attack_block(run, t_attack) if t_attack is not None else None
+    return out
+
+
+def alarms_section(run: RunData) -> dict | None:
+    """Latch times (s) of every recorded ``/<name>/alarm`` topic with an ``alarm`` channel."""
+    out = {}
+    for topic, series in sorted(run.series.items()):
+        if not topic.endswith('/alarm') or 'alarm' not in series.columns or not len(series):
+            continue
+        name = topic.strip('/')[:-len('/alarm')] or topic
+        series = _nonempty(run, topic)
+        out[name] = em.alarm_latch_times(series.stamp_s, series.column('alarm') > 0.5)
+    return out or None
+
+
+def _fmt(v, spec='.2e'):
+    return 'n/a' if v is None else format(v, spec)
+
+
+def encoding_text(doc: dict) -> list[str]:
+    """Summary lines for ``spacecraft analyze`` (text mode)."""
+    enc = doc.get('encoding')
+    lines = []
+    if enc:
+        state = f"eps {enc['eps']} from {enc['start_s']} s" if enc.get('enabled') else 'off'
+        lines.append(f"encoding: {state}; sync |xi - xi_hat| {_fmt(enc['sync_error_at_0_3s'])} at "
+                     f"0.3 s, < 1e-2 from {_fmt(enc['sync_below_1e_2_from_s'], '.3f')} s, exact from "
+                     f"{_fmt(enc['sync_exact_from_s'], '.3f')} s; guard clips "
+                     f"{enc['encoder_guard_count']}/{enc['decoder_guard_count']} (encoder/decoder)")
+        a = enc.get('attack')
+        if a:
+            delay = enc['detection_delay_s']
+            lines.append(
+                f"stealthy attack at {a['start_s']:.3f} s ({a['target_axis']}, r_a {a['r_a_n_m']:g} N m): "
+                f"residual jump {_fmt(enc['residual_jump_decades'], '.1f')} decades (peak "
+                f"{_fmt(enc['residual_peak_after_attack'])}, mu {_fmt(enc['mu'])}), "
+                + ('no alarm' if delay is None else f'alarm after {delay:.3f} s')
+                + f"; true {a['target_axis']} {_fmt(a['true_angle_change_deg'], '+.3f')} deg, "
+                  f"estimate {_fmt(a['estimate_change_deg'], '+.3f')} deg")
+        elif enc.get('residual_max') is not None:
+            fa = enc['false_alarms_s']
+            alarms = ('no detector' if fa is None else 'no false alarm' if not fa
+                      else f"false alarms at {', '.join(f'{v:.3f}' for v in fa)} s")
+            lines.append(f"no attack: residual max {_fmt(enc['residual_max'])}, mu {_fmt(enc['mu'])}, "
+                         f"{alarms}")
+    for name, times in (doc.get('alarms') or {}).items():
+        lines.append(f"alarm {name}: " + (', '.join(f'latched at {v:.3f} s' for v in times)
+                                          if times else 'never latched'))
+    return lines
+
+
+def encoding_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:
+    """``encoding_sync.png``: xi and xi_hat overlaid, |xi - xi_hat| on a log scale (first 2 s)."""
+    from spacecraft_nodes.encoding.plots import plot_sync
+
+    sync, est = _nonempty(run, '/plant/chua_sync'), _nonempty(run, '/controller/estimate')
+    if sync is None or est is None or 'xi_hat' not in est.columns:
+        return []
+    t, (i, j) = paired(sync, est)
+    keep = t <= t[0] + SYNC_FIGURE_S   # the acquisition; afterwards the error is exactly 0
+    path = Path(out_dir) / 'encoding_sync.png'
+    plot_sync(t[keep], sync.column('xi')[i][keep], est.column('xi_hat')[j][keep], path=path)
+    return [path]

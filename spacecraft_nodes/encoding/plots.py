@@ -1,0 +1,153 @@
+"""Figures of the encoding layer (matplotlib, Agg; no pyplot global state).
+
+* :func:`plot_sync` -- two panels: ``xi`` and ``xi_hat`` overlaid; ``|xi - xi_hat|`` on a log scale.
+* :func:`plot_encoding_comparison` -- three panels, encoding off against on: residual (log) with
+  ``mu``; the true attitude angle; the controller's (deceived) estimate of it.
+* :func:`plot_epsilon_sweep`, :func:`plot_attack_magnitude_sweep` -- the sweeps.
+
+Every function takes plain arrays or the plain sweep results, returns the
+:class:`matplotlib.figure.Figure` and writes it when ``path`` is given.  Angles are plotted in
+degrees (an edge).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
+
+from spacecraft_nodes.encoding.core.sweep import AttackMagnitudeSweep, EpsilonSweep
+from spacecraft_nodes.core.model import AXES
+
+__all__ = ['plot_sync', 'plot_encoding_comparison', 'plot_epsilon_sweep',
+           'plot_attack_magnitude_sweep']
+
+_TINY = 1e-300  # keeps exact zeros visible at the bottom of a log axis
+
+
+def _figure(n_rows: int, height_in: float) -> Figure:
+    fig = Figure(figsize=(8.0, height_in), layout='constrained')
+    FigureCanvasAgg(fig)
+    fig.subplots(n_rows, 1, sharex=n_rows > 1, squeeze=False)
+    return fig
+
+
+def _save(fig: Figure, path) -> Figure:
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def _log_floor(values: np.ndarray) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    positive = v[v > 0]
+    floor = positive.min() / 10 if positive.size else 1e-18
+    return np.where(v > 0, v, max(floor, _TINY))
+
+
+def plot_sync(t: ArrayLike, xi: ArrayLike, xi_hat: ArrayLike, path=None,
+              threshold: float = 1e-2, t_mark_s: float = 0.3) -> Figure:
+    """Master/slave synchronisation: overlay and log-scale error with the 1e-2 / 0.3 s marks."""
+    t = np.asarray(t, dtype=float)
+    xi = np.asarray(xi, dtype=float)
+    xi_hat = np.asarray(xi_hat, dtype=float)
+    fig = _figure(2, 6.0)
+    top, bottom = fig.axes
+    top.plot(t, xi, label=r'master $\xi$', lw=1.2)
+    top.plot(t, xi_hat, '--', label=r'slave $\hat\xi$', lw=1.0)
+    top.set_ylabel(r'$\xi$, $\hat\xi$')
+    top.legend(loc='upper right')
+    top.set_title('Chua master/slave synchronisation (Pecora-Carroll)')
+    err = np.abs(xi - xi_hat)
+    bottom.semilogy(t, _log_floor(err), lw=1.0, label=r'$|\xi - \hat\xi|$')
+    bottom.axhline(threshold, color='k', ls=':', lw=0.8, label=f'{threshold:g}')
+    bottom.axvline(t[0] + t_mark_s, color='r', ls=':', lw=0.8, label=f'{t_mark_s:g} s')
+    bottom.set_ylabel(r'$|\xi - \hat\xi|$')
+    bottom.set_xlabel('time (s)')
+    bottom.legend(loc='upper right')
+    return _save(fig, path)
+
+
+def plot_encoding_comparison(t: ArrayLike, residual_off: ArrayLike, residual_on: ArrayLike,
+                             mu: float, angle_off_rad: ArrayLike, angle_on_rad: ArrayLike,
+                             estimate_off_rad: ArrayLike, estimate_on_rad: ArrayLike,
+                             t_attack_s: float | None = None, axis_name: str = 'pitch',
+                             path=None) -> Figure:
+    """Encoding off vs on under the same stealthy attack (three panels).
+
+    Residual ``||y - C x_hat||`` on a log scale with ``mu``; the true target angle; the deceived
+    estimate of it.  Angles are given in rad and drawn in degrees.
+    """
+    t = np.asarray(t, dtype=float)
+    fig = _figure(3, 8.0)
+    ax_r, ax_x, ax_e = fig.axes
+    ax_r.semilogy(t, _log_floor(residual_off), label='encoding off (classical)', lw=1.0)
+    ax_r.semilogy(t, _log_floor(residual_on), label='encoding on', lw=1.0)
+    ax_r.axhline(mu, color='k', ls='--', lw=0.8, label=rf'$\mu$ = {mu:.1e}')
+    ax_r.set_ylabel(r'$\|y - C\hat x\|$')
+    ax_r.set_title('Perfectly stealthy attack: encoding off vs on')
+    names = {'roll': r'\phi', 'pitch': r'\theta', 'yaw': r'\psi'}
+    sym = names.get(axis_name, axis_name)
+    ax_x.plot(t, np.rad2deg(angle_off_rad), label='encoding off', lw=1.0)
+    ax_x.plot(t, np.rad2deg(angle_on_rad), '--', label='encoding on', lw=1.0)
+    ax_x.set_ylabel(rf'true ${sym}$ (deg)')
+    ax_e.plot(t, np.rad2deg(estimate_off_rad), label='encoding off', lw=1.0)
+    ax_e.plot(t, np.rad2deg(estimate_on_rad), '--', label='encoding on', lw=1.0)
+    ax_e.set_ylabel(rf'estimate $\hat{sym}$ (deg)')
+    ax_e.set_xlabel('time (s)')
+    for ax in fig.axes:
+        if t_attack_s is not None:
+            ax.axvline(t_attack_s, color='r', ls=':', lw=0.8)
+        ax.legend(loc='best', fontsize='small')
+    return _save(fig, path)
+
+
+def plot_epsilon_sweep(sweep: EpsilonSweep, path=None) -> Figure:
+    """Peak residual and detection delay against ``eps`` (log ``eps``), with the guard boundary."""
+    fig = _figure(2, 6.0)
+    ax_p, ax_d = fig.axes
+    eps = np.asarray(sweep.eps, dtype=float)
+    keep = eps > 0
+    ax_p.loglog(eps[keep], sweep.peak_residual[keep], 'o-', label='peak residual')
+    ax_p.loglog(eps[keep], sweep.mu[keep], 'k--', lw=0.8, label=r'$\mu$')
+    ax_p.set_ylabel(r'peak $\|y - C\hat x\|$')
+    ax_p.set_title(r'Encoding-depth sweep ($\varepsilon$)')
+    delay = np.asarray(sweep.detection_delay_s, dtype=float)
+    detected = keep & np.isfinite(delay)
+    ax_d.loglog(eps[detected], delay[detected], 'o-', label='detection delay')
+    missed = keep & ~np.isfinite(delay)
+    if np.any(missed):
+        ax_d.plot(eps[missed], np.full(missed.sum(), sweep.fast_detection_s * 10), 'rx',
+                  label='not detected')
+    ax_d.axhline(sweep.fast_detection_s, color='k', ls=':', lw=0.8,
+                 label=f'{sweep.fast_detection_s:g} s')
+    ax_d.axhline(sweep.link_period_s, color='g', ls=':', lw=0.8, label='link period')
+    ax_d.set_ylabel('detection delay (s)')
+    ax_d.set_xlabel(r'$\varepsilon$')
+    for ax in fig.axes:
+        ax.axvline(sweep.eps_guard_free, color='r', ls='--', lw=0.8,
+                   label=r'guard limit $0.5/|\xi|_{max}$')
+        ax.axvline(0.15, color='m', ls=':', lw=0.8, label=r'$\varepsilon$ = 0.15')
+        ax.legend(loc='best', fontsize='small')
+    return _save(fig, path)
+
+
+def plot_attack_magnitude_sweep(sweep: AttackMagnitudeSweep, path=None) -> Figure:
+    """Peak attitude deviation against ``r_a`` with the least-squares line and its R^2."""
+    fig = _figure(1, 4.0)
+    (ax,) = fig.axes
+    r_a = np.asarray(sweep.r_a_n_m, dtype=float)
+    dev_deg = np.rad2deg(sweep.peak_attitude_deviation_rad)
+    ax.plot(r_a, dev_deg, 'o', label='peak deviation')
+    grid = np.linspace(0.0, r_a.max(), 50)
+    ax.plot(grid, np.rad2deg(sweep.slope_rad_per_n_m * grid + sweep.intercept_rad), '-',
+            label=f'fit, $R^2$ = {sweep.r_squared:.6f}')
+    axis = sweep.target_axis if isinstance(sweep.target_axis, str) else AXES[sweep.target_axis]
+    ax.set_xlabel(r'$r_a$ (N m)')
+    ax.set_ylabel(f'peak {axis} deviation (deg)')
+    ax.set_title('Attack-magnitude sweep (encoding on)')
+    ax.legend(loc='best')
+    return _save(fig, path)

@@ -1,0 +1,212 @@
+"""The topic contract (``msg_schemas/topics.yaml``) as Python objects.
+
+Every node, the recorder, the orchestrator and the tests read the contract through
+:func:`load_contract`; nothing else hard-codes a topic name, a type or a QoS.
+"""
+from __future__ import annotations
+
+import functools
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+__all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'RoleSpec', 'Contract', 'load_contract', 'schema_dir']
+
+
+class ContractError(ValueError):
+    """The contract file is malformed, or a node used a topic the contract does not give it."""
+
+
+def schema_dir() -> Path:
+    """Directory holding the contract YAML files (inside the package, or the source tree)."""
+    package = Path(__file__).resolve().parents[1]
+    for candidate in (package / 'msg_schemas', package.parent / 'msg_schemas'):
+        if (candidate / 'topics.yaml').is_file():
+            return candidate
+    raise ContractError(f'msg_schemas/topics.yaml not found next to {package}')
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    reliability: str
+    durability: str
+    history: str
+    depth: int
+
+    def profile(self):
+        """The rclpy ``QoSProfile`` (imported lazily: the contract is readable without ROS)."""
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        return QoSProfile(
+            reliability=ReliabilityPolicy[self.reliability.upper()],
+            durability=DurabilityPolicy[self.durability.upper()],
+            history=HistoryPolicy[self.history.upper()],
+            depth=self.depth,
+        )
+
+    def rosbags_qos(self):
+        """The same profile as a ``rosbags`` Qos, for the bag's offered_qos_profiles."""
+        from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                        QosReliability, QosTime)
+
+        infinite = QosTime(0x7FFFFFFF, 0xFFFFFFFF)
+        return Qos(
+            history=QosHistory[self.history.upper()],
+            depth=self.depth,
+            reliability=QosReliability[self.reliability.upper()],
+            durability=QosDurability[self.durability.upper()],
+            deadline=infinite, lifespan=infinite,
+            liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=infinite,
+            avoid_ros_namespace_conventions=False,
+        )
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    name: str
+    type: str
+    publishers: tuple[str, ...]
+    subscribers: tuple[str, ...]
+    qos: QosSpec
+    record: bool
+    lockstep: bool
+    infrastructure: bool = False
+    fields: dict = field(default_factory=dict, compare=False, hash=False)
+    enabled_by: str | None = None  # scenario path; the topic exists only when it is true
+
+    @property
+    def barrier_subscribers(self) -> tuple[str, ...]:
+        """Roles whose receive counts the lockstep barrier waits for (recorder included)."""
+        subs = tuple(self.subscribers)
+        if self.record and 'recorder' not in subs:
+            subs += ('recorder',)
+        return subs
+
+    def msg_class(self):
+        """Import and return the Python message class, e.g. ``sensor_msgs.msg.JointState``."""
+        package, kind, name = self.type.split('/')
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+@dataclass(frozen=True)
+class RoleSpec:
+    """A node role: what it does, which module runs it and when the orchestrator starts it.
+
+    ``enabled_by`` is a dotted scenario path (e.g. ``uio.enabled``); the role runs when that field
+    is true.  Roles without it always run (graph roles) or live in the orchestrator
+    (``sim_driver``, ``recorder``, which have no ``module``).
+    """
+
+    name: str
+    description: str
+    module: str | None = None
+    node_class: str | None = None
+    enabled_by: str | None = None
+
+    def load_class(self):
+        return getattr(importlib.import_module(self.module), self.node_class)
+
+
+@dataclass(frozen=True)
+class Contract:
+    schema_version: int
+    roles: dict   # name -> RoleSpec
+    topics: dict  # name -> TopicSpec
+
+    def topic(self, name: str) -> TopicSpec:
+        try:
+            return self.topics[name]
+        except KeyError:
+            raise ContractError(f'topic {name!r} is not in the contract (msg_schemas/topics.yaml)') from None
+
+    def published_by(self, role: str, *, include_infrastructure: bool = False) -> list[TopicSpec]:
+        return [t for t in self.topics.values() if role in t.publishers
+                and (include_infrastructure or not t.infrastructure)]
+
+    def subscribed_by(self, role: str) -> list[TopicSpec]:
+        return [t for t in self.topics.values() if role in t.barrier_subscribers]
+
+    def recorded(self) -> list[TopicSpec]:
+        return [t for t in self.topics.values() if t.record]
+
+    def lockstep_topics(self) -> list[TopicSpec]:
+        return [t for t in self.topics.values() if t.lockstep]
+
+    def active_topics(self, enabled=None) -> list[TopicSpec]:
+        """Topics that exist in a run: those without ``enabled_by``, or whose field is true."""
+        return [t for t in self.topics.values()
+                if t.enabled_by is None or (enabled is not None and enabled(t.enabled_by))]
+
+    def graph_roles(self, enabled=None) -> list[str]:
+        """Roles run as node processes (not the orchestrator's driver and recorder).
+
+        ``enabled(path) -> bool`` decides the roles that have ``enabled_by``; without it only the
+        always-on roles are returned.
+        """
+        out = []
+        for name, role in self.roles.items():
+            if role.module is None:
+                continue
+            if role.enabled_by is None or (enabled is not None and enabled(role.enabled_by)):
+                out.append(name)
+        return out
+
+
+def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contract:
+    try:
+        profiles = {k: QosSpec(**v) for k, v in raw['qos_profiles'].items()}
+        roles = {}
+        topic_items = list(raw['topics'].items())
+        for src, doc in [(source, raw), *extra]:
+            for name, spec in (doc.get('roles') or {}).items():
+                if name in roles:
+                    raise ContractError(f'{src}: role {name!r} is defined twice')
+                if isinstance(spec, str):
+                    spec = {'description': spec}
+                roles[name] = RoleSpec(name, spec.get('description', ''), spec.get('module'),
+                                       spec.get('class'), spec.get('enabled_by'))
+            if doc is not raw:
+                topic_items += list((doc.get('topics') or {}).items())
+        topics = {}
+        for name, spec in topic_items:
+            if name in topics:
+                raise ContractError(f'{source}: topic {name} is defined twice')
+            qos = spec['qos']
+            qos = profiles[qos] if isinstance(qos, str) else QosSpec(**qos)
+            topic = TopicSpec(
+                name=name, type=spec['type'],
+                publishers=tuple(spec.get('publishers', ())),
+                subscribers=tuple(spec.get('subscribers', ())),
+                qos=qos, record=bool(spec.get('record', True)),
+                lockstep=bool(spec.get('lockstep', True)),
+                infrastructure=bool(spec.get('infrastructure', False)),
+                fields=dict(spec.get('fields', {})),
+                enabled_by=spec.get('enabled_by'),
+            )
+            for role in topic.publishers + topic.subscribers:
+                if role not in roles:
+                    raise ContractError(f'{source}: topic {name}: unknown role {role!r}')
+            topics[name] = topic
+        return Contract(int(raw['schema_version']), roles, topics)
+    except (KeyError, TypeError) as exc:
+        raise ContractError(f'{source}: malformed contract ({exc})') from None
+
+
+@functools.lru_cache(maxsize=None)
+def load_contract(path: str | None = None) -> Contract:
+    """Load (once) and return the topic contract.
+
+    ``topics.yaml`` holds the QoS profiles, the core roles and topics; every other
+    ``msg_schemas/*.yaml`` adds the roles and topics of one layer (same format, no profiles).
+    """
+    file = Path(path) if path else schema_dir() / 'topics.yaml'
+    with open(file, encoding='utf-8') as fh:
+        raw = yaml.safe_load(fh)
+    extra = []
+    for layer in sorted(file.parent.glob('*.yaml')):
+        if layer.name != file.name:
+            with open(layer, encoding='utf-8') as fh:
+                extra.append((str(layer), yaml.safe_load(fh) or {}))
+    return _parse(raw, str(file), extra)

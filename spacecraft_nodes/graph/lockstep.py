@@ -1,0 +1,155 @@
+"""Lockstep plumbing shared by the graph's nodes: contract-checked, counted topics and acks.
+
+The simulation advances one tick at a time.  Each node counts every message it publishes and
+receives on lockstep topics and, after every callback, publishes its cumulative counts on
+``/sim/ack``.  The driver (:mod:`spacecraft_nodes.run.sim_driver`) publishes the next ``/clock`` only
+when, for every lockstep topic, every subscriber has received as many messages as were published:
+the graph is then quiescent, whatever the link dropped, delayed or duplicated.  Because a node
+acks only after its callback's own publications, a message still in flight always shows as an
+unmatched count, so the rule never advances early.
+
+Before the first tick each node repeats a readiness ack (wall-clock timer) once all its
+publishers and subscriptions have matched the peers the contract promises.
+"""
+from __future__ import annotations
+
+import json
+
+from rclpy.clock import Clock, ClockType
+from std_msgs.msg import String
+
+from spacecraft_nodes.graph.contract import ContractError, load_contract
+
+__all__ = ['LockstepIO', 'READY_PERIOD_S']
+
+READY_PERIOD_S = 0.05
+READY_WARN_S = 5.0
+
+
+class _CountingPublisher:
+    __slots__ = ('_pub', '_io', 'topic')
+
+    def __init__(self, pub, io, topic):
+        self._pub, self._io, self.topic = pub, io, topic
+
+    def publish(self, msg) -> None:
+        self._pub.publish(msg)
+        self._io.pub_counts[self.topic] += 1
+
+    def get_subscription_count(self) -> int:
+        return self._pub.get_subscription_count()
+
+
+class LockstepIO:
+    """Creates a node's contract topics and keeps its lockstep accounting.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    role : str
+        The node's role in the contract (``plant``, ``network``, ``controller``, ...).
+    """
+
+    def __init__(self, node, role: str, *, acks: bool = True):
+        self.node = node
+        self.role = role
+        self.contract = load_contract()
+        if role not in self.contract.roles:
+            raise ContractError(f'role {role!r} is not in the contract')
+        if node.has_parameter('graph_roles'):
+            roles = node.get_parameter('graph_roles').value
+        else:
+            roles = node.declare_parameter('graph_roles', self.contract.graph_roles()).value
+        # the roles running in this graph: only their endpoints are waited for
+        self.active_roles = set(roles) | {'sim_driver', 'recorder'}
+        self.pub_counts: dict[str, int] = {}
+        self.sub_counts: dict[str, int] = {}
+        self._pubs: dict[str, _CountingPublisher] = {}
+        self._subs: dict[str, object] = {}
+        self.started = False
+        self.on_received = None  # optional hook called after each counted callback
+        self._acks = acks
+        self._waited = 0
+        if acks:
+            ack = self.contract.topic('/sim/ack')
+            self._ack_pub = node.create_publisher(String, ack.name, ack.qos.profile())
+            self._ack_msg = String()
+            self._ready_timer = node.create_timer(READY_PERIOD_S, self._ready_tick,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # -- topics ---------------------------------------------------------------------------
+    def publisher(self, topic: str, *, as_replayer: bool = False) -> _CountingPublisher:
+        """A counted publisher of a contract topic.  ``as_replayer`` (the driver in replay mode)
+        may publish any recorded lockstep topic, in place of its absent publisher."""
+        spec = self.contract.topic(topic)
+        allowed = spec.record and spec.lockstep if as_replayer else self.role in spec.publishers
+        if not allowed:
+            raise ContractError(f'the contract does not let role {self.role!r} publish {topic}')
+        pub = self.node.create_publisher(spec.msg_class(), topic, spec.qos.profile())
+        self.pub_counts[topic] = 0
+        self._pubs[topic] = _CountingPublisher(pub, self, topic)
+        return self._pubs[topic]
+
+    def subscription(self, topic: str, callback, *, raw: bool = False):
+        spec = self.contract.topic(topic)
+        if self.role not in spec.barrier_subscribers:
+            raise ContractError(f'the contract does not let role {self.role!r} subscribe {topic}')
+        self.sub_counts[topic] = 0
+
+        def counted(msg, _topic=topic, _cb=callback):
+            self.sub_counts[_topic] += 1
+            self.started = True
+            try:
+                _cb(msg)
+            finally:
+                if self._acks:
+                    self.ack()
+                if self.on_received is not None:
+                    self.on_received()
+
+        sub = self.node.create_subscription(spec.msg_class(), topic, counted, spec.qos.profile(),
+                                            raw=raw)
+        self._subs[topic] = sub
+        return sub
+
+    # -- acks -----------------------------------------------------------------------------
+    def _expected_subscribers(self, topic: str) -> int:
+        return sum(r in self.active_roles for r in self.contract.topic(topic).barrier_subscribers)
+
+    def _expected_publishers(self, topic: str) -> int:
+        return sum(r in self.active_roles for r in self.contract.topic(topic).publishers)
+
+    def ready(self) -> bool:
+        """All publishers and subscriptions matched the running peers the contract promises."""
+        return not self.unmatched() and not (self._acks and self._ack_pub.get_subscription_count() < 1)
+
+    def unmatched(self) -> list[str]:
+        """Human-readable list of the endpoints still waiting for peers."""
+        out = []
+        for topic, pub in self._pubs.items():
+            want = self._expected_subscribers(topic)
+            if pub.get_subscription_count() < want:
+                out.append(f'{topic}: {pub.get_subscription_count()}/{want} subscribers')
+        for topic, sub in self._subs.items():
+            want = self._expected_publishers(topic)
+            if sub.get_publisher_count() < want:
+                out.append(f'{topic}: {sub.get_publisher_count()}/{want} publishers')
+        return out
+
+    def ack(self, ready: bool = True) -> None:
+        self._ack_msg.data = json.dumps({'role': self.role, 'ready': ready,
+                                         'pub': self.pub_counts, 'sub': self.sub_counts},
+                                        separators=(',', ':'))
+        self._ack_pub.publish(self._ack_msg)
+
+    def _ready_tick(self) -> None:
+        if self.started:
+            self._ready_timer.cancel()
+            return
+        if self.ready():
+            self.ack(ready=True)
+            return
+        self._waited += 1
+        if self._waited % int(READY_WARN_S / READY_PERIOD_S) == 0:
+            waiting = self.unmatched() or ['/sim/ack: no driver subscribed']
+            self.node.get_logger().warning('waiting for peers: ' + '; '.join(waiting))

@@ -1,0 +1,142 @@
+"""``spacecraft sweep loss``: how detection degrades as the radio link loses samples.
+
+Each point is a full run of the node graph (in-process, lockstep, so every point is exact and
+reproducible) with the uplink losing a fraction ``p`` of the sensor samples, either independently
+(i.i.d.) or in bursts (Gilbert–Elliott with a mean burst of ``BURST_MEAN_SAMPLES`` samples and the
+same mean loss rate), scored by ``spacecraft analyze`` on the bag:
+
+* ``sse_rate_gyro_attack`` (the secure estimator listens after the link): share of post-attack
+  samples decoded correctly, isolation delay, angle error of the secure estimate;
+* ``uio_pitch_gyro_bias`` (the UIO runs on board, on the plant side of the link): detection delay,
+  reconstruction RMSE over the noise floor, false alarms — the control loop degrades through the
+  lossy link, the onboard diagnosis should not.
+
+Prints a table (or JSON with ``--json``), progress on stderr, and writes ``loss_sweep.png`` and
+``loss_sweep.json`` into ``--out``.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+__all__ = ['LOSS_RATES', 'BURST_MEAN_SAMPLES', 'link_overrides', 'run_loss_sweep', 'loss']
+
+LOSS_RATES = (0.0, 0.1, 0.2, 0.3, 0.5)
+BURST_MEAN_SAMPLES = 5.0
+SCENARIOS = ('sse_rate_gyro_attack', 'uio_pitch_gyro_bias')
+
+
+def link_overrides(p: float, bursty: bool) -> list[str]:
+    """Scenario overrides for an uplink losing a fraction ``p`` of the samples."""
+    if p == 0.0:
+        return []
+    if not bursty:
+        return [f'link.uplink.drop_probability={p}']
+    # Gilbert–Elliott, loss only in Bad: mean burst 1/p_bg, stationary loss p_gb/(p_gb+p_bg) = p
+    p_bg = 1.0 / BURST_MEAN_SAMPLES
+    p_gb = p * p_bg / (1.0 - p)
+    return ['link.uplink.drop_probability=0.0', f'link.uplink.p_good_to_bad={p_gb}',
+            f'link.uplink.p_bad_to_good={p_bg}', 'link.uplink.loss_bad=1.0']
+
+
+def _metrics(name: str, doc: dict) -> dict:
+    if name.startswith('sse'):
+        se = doc.get('secure_estimation') or {}
+        err = (se.get('state_error_rms') or {}).get('angles_deg')
+        return {'decoded_correct_fraction': se.get('decoded_correct_fraction'),
+                'isolation_delay_s': se.get('isolation_delay_s'),
+                'angle_error_rms_deg': err}
+    fd = doc.get('fault_diagnosis') or {}
+    ch = (fd.get('channels') or {}).get('gyro_q') or {}
+    return {'detection_delay_s': ch.get('detection_delay_s'),
+            'rmse_over_noise_sigma': ch.get('rmse_over_noise_sigma'),
+            'false_alarms': fd.get('false_alarms')}
+
+
+def run_loss_sweep(rates=LOSS_RATES, scenarios=SCENARIOS, progress=None) -> list[dict]:
+    from spacecraft_nodes.analysis import analyze
+    from spacecraft_nodes.run.orchestrator import run_scenario
+    from spacecraft_nodes.scenario import load_scenario
+
+    rows = []
+    points = [(s, p, b) for s in scenarios for b in (False, True) for p in rates if not (b and p == 0.0)]
+    with tempfile.TemporaryDirectory(prefix='loss_sweep_') as tmp:
+        for i, (name, p, bursty) in enumerate(points):
+            scenario = load_scenario(name, link_overrides(p, bursty))
+            res = run_scenario(scenario, Path(tmp) / f'{i}', in_process=True, log=lambda m: None)
+            if not res.ok:
+                raise RuntimeError(f'{name} at loss {p}: {res.error}')
+            doc = analyze(res.bag_dir)
+            stats = doc.get('messages', {})
+            delivered = stats.get('/controller/measurement', 0) / max(stats.get('/plant/measurement', 1), 1)
+            rows.append({'scenario': name, 'loss': p, 'bursty': bursty,
+                         'delivered_fraction': delivered, **_metrics(name, doc)})
+            if progress:
+                progress(i + 1, len(points), rows[-1])
+    return rows
+
+
+def _fmt(v, spec):
+    return 'n/a' if v is None else format(v, spec)
+
+
+def _table(rows) -> str:
+    lines = []
+    for name in dict.fromkeys(r['scenario'] for r in rows):
+        sub = [r for r in rows if r['scenario'] == name]
+        keys = [k for k in sub[0] if k not in ('scenario', 'loss', 'bursty')]
+        lines.append(f'{name}')
+        lines.append(f"  {'loss':>5} {'kind':>7} " + ' '.join(f'{k:>26}' for k in keys))
+        for r in sub:
+            kind = 'bursty' if r['bursty'] else 'iid'
+            lines.append(f"  {r['loss']:>5.2f} {kind:>7} " + ' '.join(
+                f"{_fmt(r[k], '.4f') if not isinstance(r[k], int) or isinstance(r[k], bool) else r[k]:>26}" for k in keys))
+    return '\n'.join(lines)
+
+
+def _figure(rows, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    panels = [('sse_rate_gyro_attack', 'decoded_correct_fraction', 'SSE: decoded correctly (share)'),
+              ('sse_rate_gyro_attack', 'angle_error_rms_deg', 'SSE: angle error RMS [deg]'),
+              ('uio_pitch_gyro_bias', 'detection_delay_s', 'UIO (on board): detection delay [s]')]
+    fig, axes = plt.subplots(1, len(panels), figsize=(13, 3.8))
+    for ax, (name, key, title) in zip(axes, panels):
+        for bursty, style in ((False, 'o-'), (True, 's--')):
+            pts = [(r['loss'], r[key]) for r in rows if r['scenario'] == name
+                   and (r['bursty'] == bursty or r['loss'] == 0.0) and r[key] is not None]
+            if pts:
+                xs, ys = zip(*sorted(pts))
+                ax.plot(xs, ys, style, label='bursty (Gilbert–Elliott)' if bursty else 'i.i.d.')
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel('uplink loss rate')
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def loss(args) -> int:
+    """CLI entry (``spacecraft sweep loss``)."""
+    def bar(i, n, row):
+        print(f"\r[{'#' * (20 * i // n):<20}] {i}/{n} {row['scenario']} loss={row['loss']:.2f}"
+              f"{' bursty' if row['bursty'] else ''}", end='' if i < n else '\n', file=sys.stderr, flush=True)
+
+    rows = run_loss_sweep(progress=bar)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'loss_sweep.json').write_text(json.dumps(rows, indent=2))
+    _figure(rows, out / 'loss_sweep.png')
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        print(_table(rows))
+        print(f'figure: {out / "loss_sweep.png"}  data: {out / "loss_sweep.json"}')
+    return 0

@@ -1,0 +1,86 @@
+"""Recorder: writes every recorded topic of the contract to a rosbag2 directory (MCAP storage).
+
+Messages arrive serialised (``raw=True`` subscriptions) and go to the bag without being
+deserialised.  Each is logged at the simulation time of the tick it belongs to (the driver calls
+:meth:`Recorder.set_time` before starting a tick), and the messages of one tick are written in a
+fixed order (contract topic order, then arrival order on the topic, which is publish order), so the
+same scenario and seed give the same bag, message for message.
+
+The bag is closed (metadata written) by :meth:`close`, which the orchestrator calls on normal end,
+on a node failure and on Ctrl-C; everything received up to then is kept.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from rclpy.node import Node
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from spacecraft_nodes.graph.contract import load_contract
+from spacecraft_nodes.graph.lockstep import LockstepIO
+
+__all__ = ['Recorder', 'TYPESTORE']
+
+TYPESTORE = Stores.ROS2_KILTED
+
+
+class Recorder(Node):
+    def __init__(self, bag_dir: str | Path, custom_data: dict[str, str] | None = None,
+                 topics: list[str] | None = None, roles: list[str] | None = None, **node_kwargs):
+        super().__init__('recorder', **node_kwargs)
+        self.contract = load_contract()
+        self.bag_dir = Path(bag_dir)
+        typestore = get_typestore(TYPESTORE)
+        self.writer = Writer(self.bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+        for key, value in (custom_data or {}).items():
+            self.writer.set_custom_data(key, value)
+        self.writer.open()
+        self._closed = False
+        self.io = LockstepIO(self, 'recorder', acks=False)
+        if roles is not None:
+            self.io.active_roles = set(roles) | {'sim_driver', 'recorder'}
+        self._connections = {}
+        self._order = {}
+        recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
+        for i, topic in enumerate(recorded):
+            self._connections[topic.name] = self.writer.add_connection(
+                topic.name, topic.type, typestore=typestore,
+                offered_qos_profiles=[topic.qos.rosbags_qos()])
+            self._order[topic.name] = i
+            self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
+                                 raw=True)
+        self.t_ns = 0
+        self._buffer: list[tuple[int, int, str, bytes]] = []
+        self.counts = {t: 0 for t in self._connections}
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if self._closed:
+            return
+        self._buffer.append((self._order[topic], len(self._buffer), topic, data))
+        self.counts[topic] += 1
+
+    def set_time(self, t_ns: int) -> None:
+        """Start a new tick at ``t_ns``: write the previous tick's messages, in fixed order."""
+        self.flush()
+        self.t_ns = int(t_ns)
+
+    def flush(self) -> None:
+        if self._closed or not self._buffer:
+            self._buffer.clear()
+            return
+        for _, _, topic, data in sorted(self._buffer):
+            self.writer.write(self._connections[topic], self.t_ns, bytes(data))
+        self._buffer.clear()
+
+    def close(self) -> None:
+        """Write what is buffered and close the bag (idempotent)."""
+        if self._closed:
+            return
+        self.flush()
+        self._closed = True
+        self.writer.close()
+
+    @property
+    def total_messages(self) -> int:
+        return sum(self.counts.values())

@@ -1,0 +1,118 @@
+"""The network's sensor attacks (issue 4): ``y_i(k) = C_i x(k) + a_i(k)`` on the uplink.
+
+Used by :class:`~spacecraft_nodes.graph.network_node.NetworkNode` (a thin shell around it): every
+plant sample passes :meth:`NetworkSensorAttacks.sensor` before the link's delay and loss.  The
+attacks are :mod:`spacecraft_nodes.secure_estimation.core.sensor_attacks` objects evaluated at the sample's stamp, so
+a run is deterministic; ``/network/attack_truth`` records the ``a_i(k)`` added to every sample.
+
+Sources of attacks:
+
+* the scenario's ``sensor_attacks`` list, as the JSON parameter ``sensor_attacks_json`` (the
+  scenario's degree-based fields, validated by :mod:`spacecraft_nodes.secure_estimation.scenario`): an invalid
+  entry is logged with its field and skipped, the others run;
+* live commands of kind ``sensor_attack`` (``spacecraft inject sensor_attack start NAME --set
+  type=bias --set sensor=4 --set bias_deg=5``): ``start`` adds the attack from the relayed tick (or
+  from the spec's absolute ``start_s``), ``change`` replaces it, ``stop`` removes it.  A replay
+  must be scheduled in the scenario (its recording window has to be observed first).
+
+Parameters: ``sensors`` (the suite the channels refer to), ``sensor_attacks_json``,
+``publish_attack_truth`` (set by the scenario when attacks are scheduled or the secure estimator
+runs; a live attack switches it on).  An attack that fails while running (a replay that recorded
+nothing) is logged and the scenario's attacks are switched off; the node keeps forwarding.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from spacecraft_nodes.graph.commands import CommandError
+from spacecraft_nodes.secure_estimation.core.sensor_attacks import SensorAttackError, SensorAttackSchedule
+from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns
+from spacecraft_nodes.secure_estimation.scenario import live_sensor_attack, parse_sensor_attacks_json
+
+__all__ = ['NetworkSensorAttacks', 'PARAMETERS']
+
+PARAMETERS = {
+    'sensors': 'six',
+    'sensor_attacks_json': '[]',
+    'publish_attack_truth': False,
+}
+
+
+class NetworkSensorAttacks:
+    def __init__(self, node, io, p: dict):
+        self.node = node
+        self.log = node.get_logger()
+        self.sample_time_s = float(p['sample_time_s'])
+        self.pub_truth = io.publisher('/network/attack_truth')
+        self.publish_truth = bool(p['publish_attack_truth'])
+        self.schedule: SensorAttackSchedule | None = None
+        self._scenario_attacks: list = []
+        self._live: dict = {}
+        try:
+            self.suite = sensor_suite(p['sensors'])
+        except KeyError as exc:
+            self.suite = None
+            self.log.error(f'sensor attacks disabled: sensors: {exc.args[0]}')
+            return
+        attacks, errors = parse_sensor_attacks_json(p['sensor_attacks_json'], self.suite,
+                                                    self.sample_time_s)
+        for err in errors:
+            self.log.error(f'sensor attack skipped: {err}')
+        for a in attacks:
+            self.log.info(f'sensor attack scheduled: {a.describe()}')
+        self._scenario_attacks = attacks
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        attacks = self._scenario_attacks + list(self._live.values())
+        self.schedule = SensorAttackSchedule(attacks, self.suite) if attacks else None
+
+    # ------------------------------------------------------------------ samples
+    def sensor(self, msg):
+        """The sample ``msg`` with the active attacks added (a new message if any is non-zero);
+        publishes its ground truth."""
+        if self.suite is None or (self.schedule is None and not self.publish_truth):
+            return msg
+        t_ns = stamp_ns(msg.header.stamp)
+        y = joint_values(msg)
+        a = None
+        if self.schedule is not None and not np.isfinite(y).all():
+            self.log.warning(f'sample at t={t_ns * 1e-9:.3f} s has non-finite values: forwarded '
+                             'without attacks', throttle_duration_sec=10.0)
+        elif self.schedule is not None:
+            try:
+                y_att, a = self.schedule.apply(t_ns * 1e-9, y)
+                if a.any():
+                    msg = joint_state(t_ns, msg.name, y_att, msg.header.frame_id)
+            except SensorAttackError as exc:
+                self.log.error(f"the scenario's sensor attacks are switched off at "
+                               f't={t_ns * 1e-9:.3f} s: {exc}')
+                self._scenario_attacks = []
+                self._rebuild()
+                a = None
+        if self.publish_truth:
+            values = a if a is not None else np.zeros(len(y))
+            self.pub_truth.publish(joint_state(t_ns, msg.name, values, msg.header.frame_id))
+        return msg
+
+    # ------------------------------------------------------------------ live commands
+    def on_command(self, cmd, spec, tick) -> None:
+        """Kind ``sensor_attack`` (spec: :class:`~spacecraft_nodes.secure_estimation.scenario.SensorAttackSpec`)."""
+        if self.suite is None:
+            raise CommandError('sensor attacks are disabled on this network (bad sensors parameter)')
+        if cmd.action == 'stop':
+            if self._live.pop(cmd.name, None) is None:
+                raise CommandError(f'no live sensor attack named {cmd.name!r} is running')
+        else:
+            if cmd.action == 'start' and cmd.name in self._live:
+                raise CommandError(f'a sensor attack named {cmd.name!r} is running already; '
+                                   'use action change')
+            if cmd.action == 'change' and cmd.name not in self._live:
+                raise CommandError(f'no live sensor attack named {cmd.name!r} to change')
+            now_s = tick_time_ns(tick, self.sample_time_s) * 1e-9
+            self._live[cmd.name] = live_sensor_attack(spec, self.suite, now_s)
+            self.publish_truth = True
+        self._rebuild()
+        self.log.info(f'tick {tick}: sensor attack {cmd.action} {cmd.name}'
+                      + ('' if cmd.action == 'stop' else f': {self._live[cmd.name].describe()}'))

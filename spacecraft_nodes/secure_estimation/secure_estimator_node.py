@@ -1,0 +1,121 @@
+"""Secure-estimator node: state reconstruction when up to M unknown sensors are attacked.
+
+Runs :class:`~spacecraft_nodes.secure_estimation.core.secure_estimator.SecureStateEstimator` (a bank of Luenberger
+observers, one per observable (N-M)- and (N-2M)-sensor subset, and the ``argmin pi_S`` decoder;
+Chong, Wakaiki, Hespanha 2015) on what the controller receives, ``/controller/measurement``, and
+on the torque commands ``/controller/torque_cmd``.  For every sample ``y(k)`` it publishes, stamped
+with the sample time ``t_k``:
+
+* ``/secure_estimator/state``             ``x_hat(k)`` (rad/s, rad);
+* ``/secure_estimator/trusted_subset``    ``sigma(k)`` as a 0/1 mask over the sensors;
+* ``/secure_estimator/suspected_sensors`` the sensors left out of ``sigma(k)`` (all zero while the
+  minimum score is a tie);
+* ``/secure_estimator/scores``            every ``pi_S(k)``.
+
+Pairing (:class:`~spacecraft_nodes.secure_estimation.core.stream.SecureEstimatorStream`): samples and commands
+are matched by ``header.stamp`` - a command carries the stamp of the sample it was computed from -
+never by arrival order (within a tick the command may arrive before the sample).  ``y(k)`` is
+processed with ``u(k-1)``, the torque the plant held over ``[t_k-1, t_k)``: the newest command
+stamped at or before ``t_(k-1-d)``, ``d = input_delay_ticks`` (the link's fixed delay, uplink +
+downlink).  Lost samples (link drops): the observers predict without correction through the
+gap and nothing is published for the lost sample; a sample as old as one already processed is
+ignored.  A malformed measurement or command is logged and ignored.
+"""
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+
+from spacecraft_nodes.core.model import STATE_NAMES, AttitudeModel
+from spacecraft_nodes.secure_estimation.core.secure_estimator import ObserverDesign, SecureEstimatorError, SecureStateEstimator
+from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.secure_estimation.core.stream import SecureEstimatorStream
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, wrench_torque
+from spacecraft_nodes.graph.common import run_node
+from spacecraft_nodes.graph.lockstep import LockstepIO
+
+__all__ = ['SecureEstimatorNode', 'main', 'PARAMETERS', 'score_names']
+
+PARAMETERS = {
+    'sample_time_s': 0.1,
+    'sensors': 'six',
+    'model_inertia_kg_m2': [10.0, 12.0, 2.0],
+    'attacks': 1,
+    'decay_radius': 0.9,
+    'process_weight': 1.0,
+    'measurement_weight': 1.0,
+    'ambiguity_tolerance': 1e-9,
+    'initial_state': [0.0] * 6,
+    'input_delay_ticks': 0,
+}
+
+
+def score_names(excluded) -> list[str]:
+    """Names of the ``/secure_estimator/scores`` entries: ``excl_4``, ``excl_1_2``, ..."""
+    return ['excl_' + '_'.join(str(i) for i in ex) for ex in excluded]
+
+
+class SecureEstimatorNode(Node):
+    def __init__(self, role: str = 'secure_estimator', **kwargs):
+        super().__init__(kwargs.pop('node_name', role), **kwargs)
+        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
+        self.suite = sensor_suite(p['sensors'])
+        model = AttitudeModel(tuple(p['model_inertia_kg_m2']), float(p['sample_time_s']))
+        design = ObserverDesign(float(p['decay_radius']), float(p['process_weight']),
+                                float(p['measurement_weight']))
+        x0 = np.asarray(p['initial_state'], dtype=float)
+        self.estimator = SecureStateEstimator.from_suite(
+            self.suite, int(p['attacks']), model, design=design,
+            ambiguity_tolerance=float(p['ambiguity_tolerance']), x_hat0=x0)
+        self.stream = SecureEstimatorStream(self.estimator, float(p['sample_time_s']),
+                                            int(p['input_delay_ticks']), x0)
+        self.names = list(self.suite.channel_names)
+        self.score_names = score_names(self.estimator.excluded)
+        # 0/1 masks over the sensors for every candidate subset, precomputed
+        self._trusted = np.zeros((len(self.estimator.subsets), self.suite.size))
+        for j, S in enumerate(self.estimator.subsets):
+            self._trusted[j, [i - 1 for i in S]] = 1.0
+        self._zeros = [0.0] * self.suite.size
+        self.get_logger().info(
+            f"secure estimator: suite '{self.suite.name}', M = {self.estimator.attacks}, "
+            f'{len(self.estimator.subsets)} candidate subsets, {self.estimator.n_observers} observers')
+
+        self.io = LockstepIO(self, role)
+        self.pub_state = self.io.publisher('/secure_estimator/state')
+        self.pub_trusted = self.io.publisher('/secure_estimator/trusted_subset')
+        self.pub_suspected = self.io.publisher('/secure_estimator/suspected_sensors')
+        self.pub_scores = self.io.publisher('/secure_estimator/scores')
+        self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
+        self.io.subscription('/controller/measurement', self.on_measurement)
+
+    def on_torque_cmd(self, msg) -> None:
+        try:
+            self.stream.command(stamp_ns(msg.header.stamp), wrench_torque(msg))
+        except SecureEstimatorError as exc:
+            self.get_logger().error(f'ignored torque command: {exc}')
+
+    def on_measurement(self, msg) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        try:
+            out = self.stream.sample(t_ns, joint_values(msg))
+        except SecureEstimatorError as exc:
+            self.get_logger().error(f'ignored measurement at t={t_ns * 1e-9:.3f} s: {exc}')
+            return
+        if out is None:
+            return
+        est = out.estimate
+        frame = self.suite.name
+        self.pub_state.publish(joint_state(t_ns, STATE_NAMES, est.x_hat, 'body'))
+        trusted = self._trusted[est.sigma_index]
+        self.pub_trusted.publish(joint_state(t_ns, self.names, trusted, frame))
+        suspected = self._zeros if est.ambiguous else 1.0 - trusted
+        self.pub_suspected.publish(joint_state(t_ns, self.names, suspected, frame))
+        self.pub_scores.publish(joint_state(t_ns, self.score_names, est.pi, frame))
+
+
+def main(args=None):
+    return run_node(SecureEstimatorNode, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,192 @@
+"""Chua master/slave: attractor, coupling threshold (derived, checked numerically), sync."""
+import numpy as np
+import pytest
+
+from spacecraft_nodes.encoding.core.chua import (
+    ChuaError, ChuaMaster, ChuaParameters, ChuaSlave, attractor_state, check_step_resolution,
+    chua_diode, chua_diode_slope, chua_rhs, conditional_lyapunov_exponent, coupling_threshold,
+    pecora_carroll_poles, simulate_sync, slave_rhs, x_error_contraction_rate)
+from spacecraft_nodes.encoding.core.encoding import XI_BOUND
+from spacecraft_nodes.encoding.core.metrics import sync_error_at, sync_error_at_0_3s
+from spacecraft_nodes.core.integrators import rk4_advance, rk4_step
+
+P = ChuaParameters()
+
+
+@pytest.fixture(scope='module')
+def sync_batch():
+    """One master, slaves at lc = 1.05 lc*, 8 (default), -2 and -4, over 2 s."""
+    lc_star = coupling_threshold(P)
+    lcs = np.array([1.05 * lc_star, 8.0, -2.0, -4.0])
+    return lcs, simulate_sync(2.0, P, lc=lcs)
+
+
+def test_diode_is_piecewise_linear_with_the_two_slopes():
+    v = np.array([-3.0, -0.5, 0.0, 0.5, 3.0])
+    assert np.allclose(chua_diode(v), np.where(np.abs(v) < 1, P.m0 * v,
+                                               P.m1 * v + np.sign(v) * (P.m0 - P.m1)))
+    assert np.array_equal(chua_diode_slope(v), np.where(np.abs(v) < 1, P.m0, P.m1))
+
+
+def test_rhs_matches_the_textbook_equations_and_time_scale():
+    s = np.array([[1.3, -0.2, 0.7], [-0.4, 0.1, -2.0]])
+    x, y, z = s.T
+    want = P.time_scale * np.stack([P.alpha * (y - x - chua_diode(x)), x - y + z,
+                                    -P.beta * y], axis=-1)
+    assert np.allclose(chua_rhs(0.0, s, P), want, rtol=1e-14, atol=1e-12)
+
+
+def test_slave_with_zero_innovation_reproduces_the_master_bit_for_bit():
+    s = attractor_state(P)
+    slave = ChuaSlave(P, 8.0, s)
+    master = ChuaMaster(P, s)
+    slave.receive(master.xi)            # e_n = 0 exactly
+    for k in range(50):
+        slave.advance(k * 1e-3, 1e-3, 4)
+        master.advance(k * 1e-3, 1e-3, 4)
+        slave.receive(master.xi)
+    assert np.array_equal(slave.state, master.state)
+
+
+def test_attractor_is_the_double_scroll_within_the_xi_bound():
+    m = ChuaMaster(P)
+    xs = []
+    for k in range(4000):                 # 4 s at time scale 50 = 200 circuit units
+        m.advance(k * 1e-3, 1e-3, 4)
+        xs.append(float(m.xi))
+    xs = np.array(xs)
+    assert 2.0 < np.max(np.abs(xs)) <= XI_BOUND          # |xi| <~ 2.3 (NOTES)
+    assert xs.min() < -1.5 and xs.max() > 1.5            # visits both scrolls
+
+
+def test_threshold_derivation_and_value():
+    # lc* = -alpha (1 + m0) = alpha / 7 for the double-scroll slopes
+    assert coupling_threshold(P) == pytest.approx(15.6 / 7, rel=1e-12)
+    assert coupling_threshold(P) == pytest.approx(2.2286, abs=1e-4)
+    # the report's 2.14 is the same formula at alpha = 15
+    assert coupling_threshold(ChuaParameters(alpha=15.0)) == pytest.approx(2.142857, abs=1e-6)
+    # the driven (e_y, e_z) pair: lambda^2 + lambda + beta -> -0.5 +/- 5.27j for any lc
+    poles = pecora_carroll_poles(P)
+    assert np.allclose(poles.real, -0.5) and np.allclose(np.abs(poles.imag), np.sqrt(27.75))
+    assert x_error_contraction_rate(8.0) == pytest.approx(8.0 - 15.6 / 7)
+
+
+def _reduced_x_error(lc, n_steps=20000, h=1e-3):
+    """Slave x equation driven by the master's exact (y, z): the Lyapunov-function setting."""
+    unit = ChuaParameters(time_scale=1.0)
+
+    def f(t, s):
+        x, y, z, v = s
+        return np.array([unit.alpha * (y - x - chua_diode(x)), x - y + z, -unit.beta * y,
+                         unit.alpha * (y - v - chua_diode(v)) + lc * (x - v)])
+    s = np.concatenate([attractor_state(P), [0.0]])
+    s[3] = s[0] + 0.5
+    errs = np.empty(n_steps + 1)
+    errs[0] = abs(s[0] - s[3])
+    for k in range(n_steps):
+        s = rk4_step(f, 0.0, s, h)
+        errs[k + 1] = abs(s[0] - s[3])
+    return errs, h
+
+
+def test_above_threshold_the_x_error_contracts_at_every_step():
+    """lc > lc* makes V = e_x^2 / 2 strictly decreasing (rate >= lc - lc*) -- checked per step."""
+    lc = coupling_threshold(P) + 0.5
+    errs, h = _reduced_x_error(lc, n_steps=4000)
+    ratio = errs[1:] / errs[:-1]
+    assert np.all(ratio <= np.exp(-0.5 * (lc - coupling_threshold(P)) * h))
+
+
+def test_below_threshold_the_x_error_grows_on_the_inner_segment():
+    """lc = 0 < lc*: contraction only on average -- there are steps where |e_x| grows."""
+    errs, _ = _reduced_x_error(0.0, n_steps=4000)
+    assert np.any(errs[1:] > errs[:-1] * (1 + 1e-4))
+
+
+def test_conditional_lyapunov_exponent_vs_lc():
+    lcs = np.array([-4.0, 0.0, coupling_threshold(P), 8.0])
+    lam = conditional_lyapunov_exponent(lcs, P, duration_units=100.0)
+    assert np.allclose(np.diff(lam) / np.diff(lcs), -1.0)           # lambda = -lc - const
+    # the attractor-averaged zero crossing lies below the worst-case bound lc*
+    lc_zero = lam[1]                  # lambda(lc) = lambda(0) - lc vanishes at lc = lambda(0)
+    assert -3.5 < lc_zero < 0 < coupling_threshold(P)
+    assert lam[2] < -2.0 and lam[3] < -8.0      # at and above lc*: decays
+    assert lam[0] > 0                            # lc = -4 (well below): conditional instability
+
+
+def test_sync_above_threshold_within_0_3_s_and_decaying(sync_batch):
+    lcs, r = sync_batch
+    for j in (0, 1):                      # 1.05 lc* and the default lc = 8
+        e03 = sync_error_at_0_3s(r.t, r.xi, r.xi_hat[:, j])
+        e06 = sync_error_at(r.t, r.xi, r.xi_hat[:, j], 0.6)
+        e12 = sync_error_at(r.t, r.xi, r.xi_hat[:, j], 1.2)
+        assert e03 < 1e-2
+        assert e06 < e03 / 100 and e12 < 1e-9
+    # default lc = 8: a wide margin, and machine precision by 1.4 s
+    assert sync_error_at_0_3s(r.t, r.xi, r.xi_hat[:, 1]) < 1e-3
+    assert sync_error_at(r.t, r.xi, r.xi_hat[:, 1], 1.4) < 1e-14
+    # held-error coupling: e = 0 is an exact fixed point -- the slave lands on the master exactly
+    # once xi_hat == xi at a sample it stays equal: the record ends in a run of exact zeros
+    nonzero = np.flatnonzero(r.error[:, 1] != 0.0)
+    assert nonzero[-1] < len(r.t) - 20
+
+
+def test_holding_the_received_value_instead_of_the_error_leaves_a_floor():
+    """Pitfall: a slave that holds xi_n (not e_n) inside the link period never locks exactly."""
+    def value_hold(t, s, xi_n, lc):
+        out = chua_rhs(t, s, P)
+        out[0] += P.time_scale * lc * (xi_n - s[0])
+        out[1] += P.time_scale * (xi_n - s[0])           # Pecora-Carroll drive with the held value
+        return out
+    master, s, errs = ChuaMaster(P), np.zeros(3), []
+    for k in range(1500):
+        xi_n = float(master.xi)
+        errs.append(abs(xi_n - s[0]))
+        s = rk4_advance(value_hold, k * 1e-3, s, 1e-3, 4, xi_n, 8.0)
+        master.advance(k * 1e-3, 1e-3, 4)
+    assert np.median(errs[1000:]) > 1e-3                # vs exactly 0 with the held error
+
+
+def test_well_below_threshold_sync_is_much_slower_or_fails(sync_batch):
+    lcs, r = sync_batch
+    e_default = sync_error_at(r.t, r.xi, r.xi_hat[:, 1], 1.0)
+    e_minus2 = sync_error_at(r.t, r.xi, r.xi_hat[:, 2], 1.0)
+    e_minus4 = sync_error_at(r.t, r.xi, r.xi_hat[:, 3], 1.0)
+    assert e_minus2 > 1e6 * e_default     # conditional exponent -0.74 < 1/2: much slower
+    assert e_minus4 > 0.5                 # conditional exponent > 0: no synchronisation
+
+
+def test_x_only_coupling_fails_at_moderate_gain():
+    """NOTES: coupling on x alone (no Pecora-Carroll drive) fails at lc = 8, works at lc = 20."""
+    r = simulate_sync(1.0, P, lc=np.array([8.0, 20.0]), coupling='x_only')
+    with np.errstate(invalid='ignore'):
+        late = r.error[r.t >= 0.9]
+    assert np.nanmin(late[:, 0]) > 0.1 or not np.all(np.isfinite(late[:, 0]))
+    assert np.max(late[:, 1]) < 1e-3
+
+
+def test_step_resolution_check():
+    check_step_resolution(P, 0.25e-3, 1e-3)                # the loop defaults
+    with pytest.raises(ChuaError, match='does not resolve'):
+        check_step_resolution(P, 1e-3, 1e-3)               # one RK4 step per link period
+    with pytest.raises(ChuaError, match='too long'):
+        check_step_resolution(P, 0.25e-3, 5e-3)            # T * scale * lc = 2
+
+
+def test_bad_parameters_raise():
+    with pytest.raises(ChuaError):
+        ChuaParameters(alpha=-1.0)
+    with pytest.raises(ChuaError):
+        ChuaParameters(time_scale=0.0)
+    with pytest.raises(ChuaError, match='coupling'):
+        ChuaSlave(P, coupling='bogus')
+    with pytest.raises(ChuaError):
+        ChuaMaster(P, state0=(1.0, 2.0))
+
+
+def test_slave_rhs_innovation_enters_x_and_y_only():
+    s = np.array([0.3, 0.1, -0.2])
+    slave = ChuaSlave(P, 8.0, s)
+    slave.receive(0.3 + 0.01)
+    d = slave_rhs(0.0, s, slave.e_held, slave.coupling_vector, P) - chua_rhs(0.0, s, P)
+    assert np.allclose(d, P.time_scale * np.array([8.0 * 0.01, 0.01, 0.0]))

@@ -1,0 +1,172 @@
+"""The node graph in one process (EventsExecutor): behaviour, contract, determinism."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+
+from spacecraft_nodes.analysis import analyze
+from spacecraft_nodes.bag import read_bag
+from spacecraft_nodes.graph.contract import load_contract
+from spacecraft_nodes.core.loop import simulate_loop
+from spacecraft_nodes.run.orchestrator import run_scenario
+from spacecraft_nodes.scenario import load_scenario, node_parameters
+
+
+def _run(tmp_path, name='bag', overrides=(), **kw):
+    s = load_scenario('step_response', list(overrides))
+    res = run_scenario(s, tmp_path / name, in_process=True, log=lambda m: None, **kw)
+    assert res.ok, res.error
+    assert res.ticks == s.n_ticks
+    return s, res
+
+
+def test_step_response_in_process_meets_the_report(tmp_path):
+    _, res = _run(tmp_path)
+    doc = analyze(res.bag_dir)
+    for axis in ('roll', 'pitch', 'yaw'):
+        m = doc['control'][axis]
+        assert m['overshoot_pct'] == pytest.approx(1.5, abs=0.2)
+        assert 37.0 <= m['settling_s'] <= 39.0
+        assert abs(m['final_error_deg']) < 0.01
+    contract = load_contract()
+    assert set(doc['messages']) <= {t.name for t in contract.recorded()}
+    for topic in ('/clock', '/plant/measurement', '/controller/measurement', '/controller/torque_cmd',
+                  '/plant/torque_cmd', '/plant/state_truth', '/guidance/attitude_reference'):
+        assert doc['messages'][topic] > 0
+
+
+def test_graph_equals_the_pure_core_loop_bit_for_bit(tmp_path):
+    s, res = _run(tmp_path, overrides=['noise.enabled=true', 'duration_s=20', 'seed=5',
+                                       'plant.initial_attitude_deg=[1.0,-2.0,0.5]'])
+    run = read_bag(res.bag_dir)
+    p = node_parameters(s)
+    ref = simulate_loop(p['plant'], p['controller'], s.n_ticks, s.sample_time_s,
+                        {0: np.deg2rad(s.events[0].attitude_deg)})
+    np.testing.assert_array_equal(run.get('/plant/state_truth').values, ref.x)
+    np.testing.assert_array_equal(run.get('/plant/measurement').values, ref.y)
+    np.testing.assert_array_equal(run.get('/controller/torque_cmd').values, ref.u)
+    np.testing.assert_allclose(run.get('/plant/state_truth').stamp_s, ref.t_s, atol=1e-9)
+
+
+def _raw_messages(path):
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([path]) as reader:
+        return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+
+
+def test_same_seed_gives_the_same_bag_message_for_message(tmp_path):
+    over = ['noise.enabled=true', 'duration_s=10', 'link.uplink.drop_probability=0.2',
+            'link.downlink.delay_ticks=1']
+    _, a = _run(tmp_path, 'a', over)
+    _, b = _run(tmp_path, 'b', over)
+    _, c = _run(tmp_path, 'c', over + ['seed=99'])
+    ma, mb, mc = _raw_messages(a.bag_dir), _raw_messages(b.bag_dir), _raw_messages(c.bag_dir)
+    assert ma == mb
+    assert ma != mc
+
+
+def test_link_delay_and_drops_do_not_stall_the_lockstep(tmp_path):
+    s, res = _run(tmp_path, overrides=['duration_s=30', 'link.uplink.delay_ticks=3',
+                                       'link.uplink.drop_probability=0.25', 'link.downlink.delay_ticks=2'])
+    run = read_bag(res.bag_dir)
+    n = s.n_ticks
+    got = res.messages['/controller/measurement']
+    assert res.messages['/plant/measurement'] == n
+    assert 0.6 * n < got < 0.9 * n  # about 75 % of the samples survive, minus the 3 still in flight
+    meas = run.get('/controller/measurement')
+    # delayed: the first sample reaches the controller in slot 3, stamped with its own time 0
+    assert meas.stamp_s[0] <= 0.3 and meas.log_s[0] >= 0.3 - 1e-9
+    assert np.all(meas.log_s - meas.stamp_s >= 0.3 - 1e-9)
+    cmd = run.get('/plant/torque_cmd')
+    assert np.all(cmd.log_s - cmd.stamp_s >= 0.5 - 1e-9)  # 3 ticks up + 2 down
+
+
+def test_bag_opens_with_the_mcap_reader(tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    _, res = _run(tmp_path, overrides=['duration_s=2'])
+    mcap_file = next(res.bag_dir.glob('*.mcap'))
+    topics = {}
+    with open(mcap_file, 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, msg in reader.iter_decoded_messages():
+            topics[channel.topic] = topics.get(channel.topic, 0) + 1
+            if channel.topic == '/plant/state_truth':
+                assert list(msg.name) == ['p', 'q', 'r', 'phi', 'theta', 'psi']
+    expected = {name for name, n in res.messages.items() if n > 0}
+    assert set(topics) == expected
+    assert {'/clock', '/plant/state_truth', '/controller/torque_cmd'} <= expected
+    assert topics['/clock'] == 21
+
+
+def test_nodes_publish_only_what_the_contract_lists(tmp_path):
+    from spacecraft_nodes.graph.controller_node import ControllerNode
+    from spacecraft_nodes.graph.network_node import NetworkNode
+    from spacecraft_nodes.graph.plant_node import PlantNode
+    from spacecraft_nodes.run.recorder import Recorder
+    from spacecraft_nodes.run.sim_driver import SimDriver
+
+    contract = load_contract()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        s = load_scenario('step_response')
+        params = node_parameters(s)
+        rec = Recorder(tmp_path / 'bag', context=ctx)
+        nodes = {
+            'plant': PlantNode(parameter_overrides=[Parameter(k, value=v) for k, v in params['plant'].items()], context=ctx),
+            'network': NetworkNode(context=ctx),
+            'controller': ControllerNode(context=ctx),
+            'sim_driver': SimDriver(s, rec, context=ctx),
+            'recorder': rec,
+        }
+        ex = EventsExecutor(context=ctx)
+        for n in nodes.values():
+            ex.add_node(n)
+        probe = nodes['sim_driver']
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not probe.graph_ready():
+            ex.spin_once(timeout_sec=0.05)
+        assert probe.graph_ready(), probe.not_ready()
+        for role, node in nodes.items():
+            published = dict(probe.get_publisher_names_and_types_by_node(node.get_name(), '/'))
+            allowed = {t.name: t.type for t in contract.published_by(role, include_infrastructure=True)}
+            for topic, types in published.items():
+                assert topic in allowed, f'{role} publishes {topic}, which is not in the contract'
+                assert allowed[topic] in types, f'{role} publishes {topic} as {types}, contract says {allowed[topic]}'
+            # and every non-infrastructure topic the contract gives the role is really published
+            for t in contract.published_by(role):
+                assert t.name in published, f'{role} should publish {t.name}'
+        rec.close()
+        ex.shutdown()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_realistic_link_jitter_burst_loss_duplication_with_published_statistics(tmp_path):
+    s, res = _run(tmp_path, overrides=[
+        'duration_s=60', 'noise.enabled=true',
+        'link.uplink.jitter_ticks=2', 'link.uplink.p_good_to_bad=0.05', 'link.uplink.p_bad_to_good=0.3',
+        'link.uplink.duplicate_probability=0.1', 'link.downlink.latency_s=0.25'])
+    run = read_bag(res.bag_dir)
+    stats = run.get('/network/link_stats')
+    assert len(stats) == s.n_ticks
+    last = dict(zip(stats.columns, stats.values[-1]))
+    assert last['uplink_offered'] == s.n_ticks
+    assert last['uplink_delivered'] == res.messages['/controller/measurement']
+    assert last['uplink_dropped'] > 0 and last['uplink_duplicated'] > 0 and last['uplink_reordered'] > 0
+    assert 0 <= last['uplink_mean_latency_ticks'] <= 2
+    # latency_s = 0.25 s rounds up to 3 ticks on the downlink
+    cmd = run.get('/plant/torque_cmd')
+    np.testing.assert_allclose(cmd.log_s - cmd.stamp_s >= 0.3 - 1e-9, True)
+    # the controller ignores duplicates and stale samples: one command per distinct fresh sample
+    meas = run.get('/controller/measurement')
+    assert res.messages['/controller/torque_cmd'] < len(meas)
+    assert np.all(np.diff(run.get('/controller/torque_cmd').stamp_s) > 0)

@@ -1,0 +1,98 @@
+"""The orchestrator with every node in its own process: behaviour, equivalence, failures."""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from spacecraft_nodes.analysis import analyze
+from spacecraft_nodes.bag import read_bag
+from spacecraft_nodes.run.orchestrator import OTHER_GRAPH_WINDOW_S, run_scenario
+from spacecraft_nodes.scenario import load_scenario
+
+
+def test_multiprocess_step_response_matches_report_and_in_process_samples(tmp_path):
+    s = load_scenario('step_response')
+    multi = run_scenario(s, tmp_path / 'multi', log=lambda m: None)
+    assert multi.ok, multi.error
+    assert multi.ticks == s.n_ticks
+    doc = analyze(multi.bag_dir)
+    assert doc['mode'] == 'multi-process'
+    for axis in ('roll', 'pitch', 'yaw'):
+        assert doc['control'][axis]['overshoot_pct'] == pytest.approx(1.5, abs=0.2)
+        assert 37.0 <= doc['control'][axis]['settling_s'] <= 39.0
+    single = run_scenario(s, tmp_path / 'single', in_process=True, log=lambda m: None)
+    a, b = read_bag(multi.bag_dir), read_bag(single.bag_dir)
+    for topic in ('/plant/state_truth', '/plant/measurement', '/controller/torque_cmd'):
+        np.testing.assert_array_equal(a.get(topic).values, b.get(topic).values)
+    assert a.counts == b.counts
+
+
+def test_a_killed_node_is_reported_and_the_bag_keeps_what_was_recorded(tmp_path):
+    s = load_scenario('step_response', ['duration_s=600'])
+    t0 = time.monotonic()
+    res = run_scenario(s, tmp_path / 'bag', log=lambda m: None, kill_after_ticks={'controller': 150})
+    assert res.exit_code == 1
+    assert "'controller'" in res.error and 'exited' in res.error
+    assert res.ticks >= 150 and res.ticks < s.n_ticks
+    run = read_bag(res.bag_dir)  # closed properly: readable, metadata written
+    n = len(run.get('/plant/state_truth'))
+    assert n >= 150
+    assert run.counts['/plant/state_truth'] == n
+    assert time.monotonic() - t0 < 120
+
+
+def test_ctrl_c_closes_the_bag(tmp_path):
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response',
+                             '--set', 'duration_s=100000', '--bag', str(bag), '--realtime', '50'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not any('running' in ln for ln in lines):
+        time.sleep(0.05)
+    assert any('running' in ln for ln in lines), ''.join(lines)
+    time.sleep(1.5)  # let some ticks run (50x real time: ~750 ticks)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    reader.join(timeout=10)
+    err = ''.join(lines)
+    assert proc.returncode == 130, err
+    assert 'Traceback' not in err
+    run = read_bag(bag)
+    assert len(run.get('/plant/state_truth')) > 10
+    doc = json.loads(subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'analyze', str(bag), '--json'],
+                                    capture_output=True, text=True, timeout=60, check=True).stdout)
+    assert doc['samples'] == len(run.get('/plant/state_truth'))
+
+
+def test_a_second_graph_on_the_same_domain_is_refused(tmp_path):
+    first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process',
+                              '--set', 'duration_s=100000', '--bag', str(tmp_path / 'first'), '--realtime', '5'],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(first.stderr.readline, '')), daemon=True).start()
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not any('running' in ln for ln in lines):
+            time.sleep(0.05)
+        # the first graph must be older than the window in which a graph yields to another
+        time.sleep(OTHER_GRAPH_WINDOW_S + 0.5)
+        # paced so that it is still running when discovery (up to ~3 s) reveals the first graph
+        res = run_scenario(load_scenario('step_response', ['duration_s=1000']), tmp_path / 'second',
+                           in_process=True, realtime=100.0, log=lambda m: None, ready_timeout_s=20)
+        assert res.exit_code == 1, ''.join(lines)
+        assert 'another spacecraft graph' in res.error and 'ROS_DOMAIN_ID' in res.error
+        assert first.poll() is None, 'the older graph must keep running'
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=60)
+    assert first.returncode == 130

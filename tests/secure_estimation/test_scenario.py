@@ -1,0 +1,171 @@
+"""The secure-estimation scenario sections, the attack spec (also a live-command spec), the CLI."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from spacecraft_nodes import cli
+from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
+from spacecraft_nodes.secure_estimation.scenario import (SensorAttackSpec, parse_sensor_attacks_json,
+                                           sensor_attacks_json)
+
+SSE_SCENARIOS = ('sse_rate_gyro_attack', 'sse_roll_angle_attack', 'sse9_roll_angle_attack',
+                 'sse9_summation_attack', 'sse_compact_roll_angle_attack')
+
+
+@pytest.mark.parametrize('name', SSE_SCENARIOS)
+def test_shipped_sse_scenarios_validate_and_enable_the_estimator(name):
+    s = load_scenario(name)
+    assert s.secure_estimator.enabled and s.sensor_attacks
+    assert s.sensor_attacks[0].start_s == 40.0
+    p = node_parameters(s)
+    assert p['network']['publish_attack_truth'] is True
+    attacks, errors = parse_sensor_attacks_json(p['network']['sensor_attacks_json'],
+                                                sensor_suite(s.plant.sensors), s.sample_time_s)
+    assert errors == [] and len(attacks) == 1
+    assert p['secure_estimator']['sensors'] == s.plant.sensors
+
+
+@pytest.mark.parametrize('override, message', [
+    ('sensor_attacks.0.sensor=12', "sensor_attacks.0.sensor: sensor number 12 is outside 1..6 for the 'six' suite (got 12)"),
+    ('sensor_attacks.0.bias_deg_s=.nan', 'sensor_attacks.0.bias_deg_s: Input should be a finite number (got nan)'),
+    ('sensor_attacks.0.sensor=angle_phi', 'sensor_attacks.0.bias_deg_s: sensor 4 (angle_phi) measures rad; give bias_deg instead'),
+    ('sensor_attacks.0.sensor=bogus', "sensor_attacks.0.sensor: unknown sensor channel 'bogus'"),
+    ('sensor_attacks.0.frequency_hz=1.0', 'sensor_attacks.0.frequency_hz: not a field of a bias attack'),
+    ('sensor_attacks.0.end_s=10', 'sensor_attacks.0.end_s: must be later than start_s (40.0)'),
+    ('secure_estimator.attacks=2', "secure_estimator.attacks: M = 2 is infeasible for the 'six' suite"),
+    ('secure_estimator.decay_radius=1.5', 'secure_estimator.decay_radius: Input should be less than or equal to 1'),
+])
+def test_bad_attack_or_estimator_fields_give_one_line_naming_the_field(override, message):
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario('sse_rate_gyro_attack', [override])
+    text = str(exc.value)
+    assert '\n' not in text
+    assert text.startswith('scenario error: sse_rate_gyro_attack.yaml: ')
+    assert message in text
+
+
+def test_the_spec_validates_a_live_command_without_a_schedule():
+    # the spec of issue 6's command {"kind": "sensor_attack", "spec": {...}}: no start_s needed
+    spec = SensorAttackSpec.model_validate_json('{"type": "bias", "sensor": 4, "bias_deg": 5.0}')
+    assert spec.start_s is None
+    attack = spec.to_attack(sensor_suite('six'), start_s=12.3)
+    assert attack.start_s == 12.3 and math.isinf(attack.end_s)
+    assert attack.magnitude == pytest.approx((math.radians(5.0),))
+    with pytest.raises(ValidationError) as exc:
+        SensorAttackSpec.model_validate({'type': 'sinusoid', 'sensor': 'gyro_q', 'amplitude_deg_s': 1.0})
+    assert exc.value.errors()[0]['loc'] == ('frequency_hz',)
+    with pytest.raises(ValidationError) as exc:
+        SensorAttackSpec.model_validate({'type': 'bias', 'sensor': 2})
+    assert exc.value.errors()[0]['loc'] == ('bias_deg',)
+
+
+def test_every_attack_type_reaches_the_core_in_si_units():
+    suite = sensor_suite('nine')
+    specs = [
+        {'type': 'bias', 'sensor': [1, 'gyro_q'], 'start_s': 1.0, 'bias_deg_s': 2.0},
+        {'type': 'ramp', 'sensor': 7, 'start_s': 1.0, 'end_s': 5.0, 'slope_deg_per_s': 0.5},
+        {'type': 'sinusoid', 'sensor': 'angle_psi', 'start_s': 0.0, 'amplitude_deg': 1.0,
+         'frequency_hz': 0.25, 'phase_deg': 90.0},
+        {'type': 'replay', 'sensor': 4, 'start_s': 3.0, 'record_start_s': 0.0, 'record_end_s': 1.0},
+    ]
+    text = json.dumps(specs)
+    attacks, errors = parse_sensor_attacks_json(text, suite, 0.1)
+    assert errors == []
+    bias, ramp, sine, rep = attacks
+    assert bias.channels == (1, 2) and bias.magnitude == pytest.approx((math.radians(2.0),) * 2)
+    assert ramp.offsets(3.0, None) == pytest.approx([math.radians(1.0)])
+    assert sine.offsets(0.0, None) == pytest.approx([math.radians(1.0)])    # phase 90 deg
+    assert (rep.record_start_s, rep.record_end_s, rep.channels) == (0.0, 1.0, (4,))
+
+
+def test_bad_parameter_entries_are_reported_and_the_good_ones_kept():
+    suite = sensor_suite('six')
+    text = json.dumps([{'type': 'bias', 'sensor': 4, 'start_s': 1.0, 'bias_deg': 1.0},
+                       {'type': 'bias', 'sensor': 12, 'start_s': 1.0, 'bias_deg': 1.0},
+                       {'type': 'bias', 'sensor': 1, 'start_s': 1.0, 'bias_deg': 1.0}])
+    attacks, errors = parse_sensor_attacks_json(text, suite)
+    assert len(attacks) == 1
+    assert errors[0].startswith('sensor_attacks.1.sensor: sensor number 12 is outside 1..6')
+    assert errors[1].startswith('sensor_attacks.2.bias_deg: sensor 1 (gyro_p) measures rad/s; '
+                                'give bias_deg_s instead')
+    assert parse_sensor_attacks_json('{nope', suite)[1][0].startswith('sensor_attacks_json: not valid JSON')
+    assert parse_sensor_attacks_json('[{"type": "bias", "sensor": 1, "start_s": 0, '
+                                     '"bias_deg_s": NaN}]', suite)[1] == [
+        'sensor_attacks.0.bias_deg_s: Input should be a finite number (got nan)']
+    s = load_scenario('sse_roll_angle_attack')
+    assert json.loads(sensor_attacks_json(s.sensor_attacks)) == [
+        {'type': 'bias', 'sensor': 4, 'start_s': 40.0, 'bias_deg': 5.0}]
+
+
+# ---------------------------------------------------------------------- command line
+def _cli(capsys, *argv):
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_observability_cli_six_nine_compact(capsys):
+    code, out, _ = _cli(capsys, 'observability', '--sensors', '6')
+    assert code == 0
+    assert '(N-2M) = 4-sensor subsets: 3 of 15 observable: {1,4,5,6} {2,4,5,6} {3,4,5,6}' in out
+    assert 'attack isolable on sensors: 1, 2, 3' in out
+    assert 'blind sensors (every observable candidate uses them): 4, 5, 6' in out
+    code, out, _ = _cli(capsys, 'observability', '--sensors', '6', '--attacks', '2')
+    assert code == 0
+    assert '(N-M) = 4-sensor subsets: 3 of 15 observable: {1,4,5,6} {2,4,5,6} {3,4,5,6}' in out
+    assert 'secure estimator for M = 2: INFEASIBLE' in out
+    code, out, _ = _cli(capsys, 'observability', '--sensors', '9')
+    assert '(N-2M) = 7-sensor subsets: 36 of 36 observable (all)' in out
+    assert 'Theorem 1 (N > 2M and every (N-2M)-subset observable): HOLDS' in out
+    code, out, _ = _cli(capsys, 'observability', '--sensors', 'compact')
+    assert '(N-2M) = 4-sensor subsets: 15 of 15 observable (all)' in out
+    assert 'HOLDS' in out and 'attack isolable on sensors: 1, 2, 3, 4, 5, 6' in out
+    code, out, _ = _cli(capsys, 'observability', '--sensors', '9', '--json')
+    doc = json.loads(out)
+    assert doc['theorem1_holds'] and len(doc['observable_level2']) == 36 and doc['estimator_feasible']
+    code, out, _ = _cli(capsys, 'observability', '--sensors', '6', '--attacks', '2', '--json')
+    doc = json.loads(out)
+    assert doc['estimator_feasible'] is False
+    assert doc['observable_level1'] == [[1, 4, 5, 6], [2, 4, 5, 6], [3, 4, 5, 6]]
+
+
+@pytest.mark.parametrize('argv, message', [
+    (('observability', '--sensors', '7'), "error: --sensors: unknown sensor suite '7'; use 6, 9 or compact"),
+    (('observability', '--sensors', '6', '--attacks', 'two'), "error: --attacks: expected an integer"),
+    (('observability', '--sensors', '6', '--attacks', '6'), 'error: --attacks: the attack budget M must be an integer in 1..5'),
+    (('run', 'sse_rate_gyro_attack', '--set', 'sensor_attacks.0.sensor=12'),
+     'scenario error: sse_rate_gyro_attack.yaml: sensor_attacks.0.sensor: sensor number 12 is outside 1..6'),
+    (('run', 'sse_rate_gyro_attack', '--set', 'sensor_attacks.0.bias_deg_s=.nan'),
+     'scenario error: sse_rate_gyro_attack.yaml: sensor_attacks.0.bias_deg_s: Input should be a finite number (got nan)'),
+])
+def test_cli_bad_input_exits_2_with_one_line(capsys, tmp_path, argv, message):
+    if argv[0] == 'run':
+        argv = argv + ('--bag', str(tmp_path / 'bag'))
+    code, out, err = _cli(capsys, *argv)
+    assert code == 2
+    assert err.strip().startswith(message)
+    assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_path):
+    code, out, err = _cli(capsys, 'sweep', 'sse-bias', '--out', str(tmp_path))
+    assert code == 0
+    assert 'six      sensor 2 (gyro_q): 8/8 correct for 0.05-10 deg/s -> decoded correctly' in out
+    assert 'six      sensor 4 (angle_phi): 0/8 correct for 0.5-90 deg -> decoded wrongly' in out
+    assert 'nine     sensor 4 (angle_phi): 8/8 correct for 0.5-90 deg -> decoded correctly' in out
+    assert '[sse-bias] 56/56 runs' in err                 # progress on stderr
+    assert (tmp_path / 'sse_bias_sweep.png').stat().st_size > 10_000
+    doc = json.loads((tmp_path / 'sse_bias_sweep.json').read_text())
+    rows = doc['rows']
+    assert len(rows) == 56
+    assert all(r['decoded_correctly'] for r in rows if r['suite'] == 'six' and r['unit'] == 'deg/s')
+    assert not any(r['decoded_correctly'] for r in rows if r['suite'] == 'six' and r['unit'] == 'deg')
+    assert all(r['decoded_correctly'] for r in rows if r['suite'] == 'nine')
+    assert np.isclose(min(r['magnitude'] for r in rows if r['unit'] == 'deg/s'), 0.05)
