@@ -41,7 +41,8 @@ from collections import OrderedDict
 
 import numpy as np
 
-from spacecraft_nodes.encoding.core.chua import ChuaMaster, ChuaParameters, ChuaSlave
+from spacecraft_nodes.encoding.core.chua import (MASTER_INITIAL_STATE, ChuaMaster, ChuaParameters,
+                                                  ChuaSlave)
 from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, ObserverPD, observer_gain
 from spacecraft_nodes.core.control import pd_gains
 from spacecraft_nodes.encoding.core.encoding import Decoder, Encoder, EncodingParameters
@@ -79,7 +80,7 @@ PLANT_PARAMETERS = {
     **_CHUA,
     # core.chua.attractor_state() of the default parameters (the orchestrator passes the one of
     # the scenario's parameters, or the scenario's own initial state)
-    'chua_master_initial_state': [0.7066421751857339, 0.10477500532338185, -1.5406055629535413],
+    'chua_master_initial_state': list(MASTER_INITIAL_STATE),
     **_ENCODING,
 }
 NETWORK_PARAMETERS = {

@@ -1,7 +1,7 @@
 """Nonlinear encoding (issue 5) through the node graph: every claim checked from the bags.
 
 The five shipped scenarios run in-process, shortened with --set overrides that keep the claims:
-the encoding starts at 1.5 s (the slave is bit-identical to the master from ~1.6 s at the latest,
+the encoding starts at 1.5 s (the slave is on the master to rounding, within 1e-12, from 1.4 s,
 and the encoded and unencoded loops share the whole transient either way), the detector
 calibrates over 0.2 s and arms at 1.7 s, the attack starts at 1.8 s and the runs end at 2.3 s.
 """
@@ -259,11 +259,15 @@ def test_multiprocess_encoded_attack_matches_in_process(tmp_path):
     assert doc['encoding'] == analyze_run(b)['encoding']
 
 
-def test_default_master_state_parameter_is_on_the_attractor():
-    from spacecraft_nodes.encoding.core.chua import attractor_state
+def test_default_master_state_parameter_is_the_shipped_attractor_point():
+    """The plant's default and a shipped scenario's master state are the literal
+    chua.MASTER_INITIAL_STATE (tests/encoding/core/test_chua.py checks it is on the attractor)."""
+    from spacecraft_nodes.encoding.core.chua import MASTER_INITIAL_STATE
     from spacecraft_nodes.encoding.hooks import PLANT_PARAMETERS
 
-    assert PLANT_PARAMETERS['chua_master_initial_state'] == [float(v) for v in attractor_state()]
+    assert PLANT_PARAMETERS['chua_master_initial_state'] == list(MASTER_INITIAL_STATE)
+    plant = node_parameters(load_scenario('stealthy_attack_encoded'))['plant']
+    assert plant['chua_master_initial_state'] == list(MASTER_INITIAL_STATE)
 
 
 def test_zero_cost_survives_link_delays_and_drops(tmp_path):

@@ -27,10 +27,13 @@ which it holds until the next sample.  Over ``[t_n, t_n+1)`` it integrates::
 
 Holding the *error* rather than the received *value* makes ``e = 0`` an exact fixed point of the
 sampled slave: once ``x_hat == x`` at a sample, ``e_n = 0`` and the slave integrates the master's
-own right-hand side with the same RK4 map, step and sample instants, so it stays on the master.
+own right-hand side with the same RK4 map, step and sample instants, so it stays on the master --
+bit for bit when master and slave states have the same shape (one arithmetic path).  A batch of
+slaves goes through another matrix-product kernel than the single master, whose last bits may
+differ; the error then stays at the rounding floor (about 1e-15) instead of exactly 0.
 Holding the value instead leaves an error floor of the order of the change of ``xi`` within a link
-period (about 5e-2 at 1 kHz and ``time_scale = 50``; tests/encoding/core/test_chua.py), which would spoil
-the zero-cost property of the encoding.
+period (about 5e-2 at 1 kHz and ``time_scale = 50``; tests/encoding/core/test_chua.py), which would
+spoil the zero-cost property of the encoding.
 
 Coupling threshold (sufficient condition, Joo et al. Lemma 2 specialised to this coupling).  In
 the continuous limit the receiver drive is ``xi`` itself, so with ``e = x - x_hat``::
@@ -72,7 +75,8 @@ from spacecraft_nodes.core.integrators import rk4_advance, rk4_step
 __all__ = [
     'ChuaError', 'ChuaParameters', 'COUPLINGS', 'DEFAULT_LC', 'DEFAULT_TIME_SCALE',
     'chua_diode', 'chua_diode_slope', 'chua_rhs', 'slave_rhs', 'coupling_threshold',
-    'pecora_carroll_poles', 'attractor_state', 'ChuaMaster', 'ChuaSlave', 'SyncResult',
+    'pecora_carroll_poles', 'MASTER_INITIAL_STATE', 'attractor_state', 'integrate_to_attractor',
+    'ChuaMaster', 'ChuaSlave', 'SyncResult',
     'simulate_sync', 'x_error_contraction_rate', 'conditional_lyapunov_exponent',
     'check_step_resolution',
 ]
@@ -221,23 +225,54 @@ def x_error_contraction_rate(lc: float, params: ChuaParameters = ChuaParameters(
     return float(lc) - coupling_threshold(params)
 
 
+#: The master circuit's default initial state, a point on the double-scroll attractor of the
+#: default circuit (alpha = 15.6, beta = 28, m0 = -8/7, m1 = -5/7, Bp = 1), dimensionless.
+#: Made once by ``integrate_to_attractor(ChuaParameters())`` -- (0.7, 0, 0) integrated for 100 units
+#: of circuit time with RK4 at step 0.01 -- with numpy 2.4 and OpenBLAS's SkylakeX kernel.  It is a
+#: literal because that integration is chaotic: a last-bit difference in the matrix product (another
+#: BLAS kernel or CPU) grows into another point of the attractor, e.g. (-1.575, -0.134, 1.196)
+#: with the Haswell kernel.  Every point of the attractor serves; a literal one makes the master
+#: start from the same state on every machine.
+MASTER_INITIAL_STATE = (0.7066421751857339, 0.10477500532338185, -1.5406055629535413)
+
+
 @lru_cache(maxsize=16)
-def _attractor_state_cached(alpha, beta, m0, m1, bp, warmup_units, step_units, seed):
+def _integrate_to_attractor_cached(alpha, beta, m0, m1, bp, warmup_units, step_units, seed):
     params = ChuaParameters(alpha=alpha, beta=beta, m0=m0, m1=m1, bp=bp, time_scale=1.0)
     n = int(round(warmup_units / step_units))
     state = rk4_advance(chua_rhs, 0.0, np.asarray(seed, dtype=float), n * step_units, n, params)
     return tuple(float(v) for v in state)
 
 
-def attractor_state(params: ChuaParameters = ChuaParameters(), warmup_units: float = 100.0,
-                    step_units: float = 0.01, seed: tuple = (0.7, 0.0, 0.0)) -> NDArray[np.float64]:
-    """A point on the attractor: ``seed`` integrated for ``warmup_units`` of circuit time.
+def integrate_to_attractor(params: ChuaParameters = ChuaParameters(),
+                           warmup_units: float = 100.0, step_units: float = 0.01,
+                           seed: tuple = (0.7, 0.0, 0.0)) -> NDArray[np.float64]:
+    """``seed`` integrated for ``warmup_units`` of circuit time: a point on the attractor.
 
-    Deterministic (fixed RK4 step ``step_units``) and cached; independent of ``time_scale``.
+    Fixed RK4 step ``step_units``, cached, independent of ``time_scale``.  Repeatable on one
+    machine; on another (another BLAS kernel or CPU) the chaotic flow turns last-bit differences
+    into another point of the same attractor, so nothing may depend on *which* point it is.
     """
-    return np.array(_attractor_state_cached(params.alpha, params.beta, params.m0, params.m1,
-                                            params.bp, float(warmup_units), float(step_units),
-                                            tuple(float(v) for v in seed)))
+    return np.array(_integrate_to_attractor_cached(
+        params.alpha, params.beta, params.m0, params.m1, params.bp, float(warmup_units),
+        float(step_units), tuple(float(v) for v in seed)))
+
+
+def _default_circuit(params: ChuaParameters) -> bool:
+    d = ChuaParameters()
+    return (params.alpha, params.beta, params.m0, params.m1, params.bp) == \
+        (d.alpha, d.beta, d.m0, d.m1, d.bp)
+
+
+def attractor_state(params: ChuaParameters = ChuaParameters()) -> NDArray[np.float64]:
+    """The master's default initial state: a point on the attractor of ``params``' circuit.
+
+    :data:`MASTER_INITIAL_STATE` for the default circuit (any ``time_scale``), the same on every
+    machine; :func:`integrate_to_attractor` for any other circuit.
+    """
+    if _default_circuit(params):
+        return np.array(MASTER_INITIAL_STATE)
+    return integrate_to_attractor(params)
 
 
 def check_step_resolution(params: ChuaParameters, substep_s: float, link_period_s: float,
