@@ -60,9 +60,9 @@ def test_attractor_is_the_double_scroll_within_the_xi_bound():
     assert xs.min() < -1.5 and xs.max() > 1.5            # visits both scrolls
 
 
-# The double scroll of the default circuit (and of alpha = 15) lies in this box: its extent is |x| <= 2.27,
-# |y| <= 0.39, |z| <= 3.64 over 1000 circuit units (every OpenBLAS kernel tried), |x| within the
-# encoder's XI_BOUND = 2.3 (NOTES); y and z get about 10 % margin.
+# The double scroll of the default circuit (and of alpha = 15) lies in this box: its extent is
+# |x| <= 2.27, |y| <= 0.39, |z| <= 3.64 over 1000 circuit units (Haswell, SkylakeX and Prescott
+# kernels alike), |x| within the encoder's XI_BOUND = 2.3 (NOTES); y and z get about 10 % margin.
 ATTRACTOR_BOX = np.array([XI_BOUND, 0.5, 4.0])
 
 
