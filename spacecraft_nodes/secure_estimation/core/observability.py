@@ -59,7 +59,8 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     'ObservabilityError', 'obsv', 'observability_rank', 'is_observable', 'sensor_groups',
-    'subset_rows', 'sensor_subsets', 'observable_subsets', 'SubsetObservability',
+    'subset_rows', 'sensor_subsets', 'observability_index', 'observable_subsets',
+    'SubsetObservability',
     'ObservabilityReport', 'attack_is_isolable', 'analyze_observability',
     'analyze_suite_observability',
 ]
@@ -118,6 +119,26 @@ def observability_rank(A: ArrayLike, C: ArrayLike, rtol: float | None = None) ->
     if not rtol >= 0:
         raise ObservabilityError(f'rtol must be >= 0, got {rtol}')
     return int(np.linalg.matrix_rank(O, rtol=rtol))
+
+
+def observability_index(A: ArrayLike, C_subsets: Sequence[ArrayLike], rtol: float | None = None
+                        ) -> int:
+    """Largest observability index over the subsets: the fewest samples ``T`` for which every
+    ``O_J(T) = [C_J; C_J A; ...; C_J A^(T-1)]`` has rank ``n`` (at most ``n``; 1 with no
+    subsets).  Fewer samples than this leave some subset unable to fix the state, so no
+    attack set can be told apart yet."""
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    worst = 1
+    for C_J in C_subsets:
+        block = O = np.atleast_2d(np.asarray(C_J, dtype=float))
+        T = 1
+        while T < n and int(np.linalg.matrix_rank(O, rtol=rtol)) < n:
+            block = block @ A
+            O = np.vstack([O, block])
+            T += 1
+        worst = max(worst, T)
+    return worst
 
 
 def is_observable(A: ArrayLike, C: ArrayLike, rtol: float | None = None) -> bool:
@@ -391,7 +412,8 @@ def analyze_observability(A: ArrayLike, C: ArrayLike, attacks: int = 1, *,
     C : array_like (rows, n)
         Output matrix, one row per sensor unless ``groups`` says otherwise.
     attacks : int
-        Attack budget ``M``, ``1 <= M < N``.
+        Attack budget ``M``, ``0 <= M < N`` (``M = 0``: one level-1 subset, all sensors, which
+        is its own only level-2 subset; no attack is isolable).
     groups : sequence of sequences of int, optional
         0-based rows of ``C`` belonging to each sensor.
     sensor_names : sequence of str, optional
@@ -408,15 +430,15 @@ def analyze_observability(A: ArrayLike, C: ArrayLike, attacks: int = 1, *,
     Raises
     ------
     ObservabilityError
-        For bad shapes, non-finite entries, an attack budget outside ``1..N-1`` or a sensor name
+        For bad shapes, non-finite entries, an attack budget outside ``0..N-1`` or a sensor name
         list of the wrong length.
     """
     A, C = _as_system(A, C)
     grp = sensor_groups(C.shape[0], groups)
     N = len(grp)
     n = A.shape[0]
-    if isinstance(attacks, bool) or int(attacks) != attacks or not 1 <= int(attacks) < N:
-        raise ObservabilityError(f'the attack budget M must be an integer in 1..{N - 1} for '
+    if isinstance(attacks, bool) or int(attacks) != attacks or not 0 <= int(attacks) < N:
+        raise ObservabilityError(f'the attack budget M must be an integer in 0..{N - 1} for '
                                  f'{N} sensors, got {attacks!r}')
     M = int(attacks)
     if sensor_names is None:

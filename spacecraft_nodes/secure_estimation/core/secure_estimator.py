@@ -41,13 +41,70 @@ Decoder
     pi_S(k) = max over observable P in S of ||x_hat_S(k) - x_hat_P(k)||_2,
     sigma(k) = argmin over candidates S of pi_S(k),        x_hat(k) = x_hat_sigma(k)(k).
 
-Ties (scores within ``ambiguity_tolerance`` of the minimum, e.g. every score at round-off level
-before an attack in a noise-free run) are broken by keeping ``sigma(k-1)`` when it is still a
-minimiser, else the first minimiser in :attr:`SecureStateEstimator.subsets` order, so the
-published trusted subset does not flicker.  The suspected sensors are the complement of
-``sigma(k)``; they are reported only when the minimum is unambiguous (the second smallest score
-exceeds the smallest by more than ``ambiguity_tolerance``).  The norm mixes rad and rad/s, as in
-the paper.
+Scores within ``ambiguity_tolerance`` (``tau_0``, round-off level) of the minimum are a tie,
+broken by keeping ``sigma(k-1)`` when it is still a minimiser, else the first minimiser in
+:attr:`SecureStateEstimator.subsets` order, so the published trusted subset does not flicker
+(``sigma`` changes only when ``sigma(k-1)`` stops being a minimiser).  The norm mixes rad and
+rad/s, as in the paper.
+
+Naming suspects: the tie tolerance ``tau(k)``
+-------------------------------------------
+The sensors outside ``sigma(k)`` are reported as suspects only when no other candidate is as
+consistent with the data as ``sigma(k)`` could be if it were clean, i.e. when the margin (second
+smallest minus smallest ``pi_S``) exceeds::
+
+    tau(k) = tau_0 + eps_rel s(k) + 2 (kappa(k) e0_bar(k) + gamma eta_bar).        (tau)
+
+For attack-free ``y_J`` the error of observer ``J`` is
+``e_J(k) = Phi_J(k) e(0) - sum_j F_J^j L_J eta_J(k - j)`` with ``Phi_J(k) = F_J^k (I - L_J C_J)``
+and ``e(0) = x(0) - x_hat(0)``, so every clean pair ``(S, P)`` satisfies
+``||x_hat_S - x_hat_P|| <= ||e_S|| + ||e_P|| <= 2 (kappa(k) ||e(0)|| + gamma eta_bar)`` with
+
+* ``kappa(k) = max_J ||Phi_J(k)||_F`` - the observers' convergence (computed once, by iterating
+  ``F_J``, until it falls below :data:`KAPPA_CUTOFF`, and taken as 0 after that: the term is
+  then below the round-off term; a table cut at :data:`KAPPA_MAX_STEPS` first is extrapolated
+  at the slowest pole, ``kappa(K) rho_max^(k - K)``);
+* ``gamma eta_bar = max_J sum_j sum_r ||(F_J^j L_J)[:, r]||_2 eta_bar_r`` - the worst
+  estimation error the stated per-row noise bound ``|eta_r(k)| <= eta_bar_r`` can cause (an
+  l_inf -> l_2 bound by the triangle inequality over rows and lags);
+* ``e0_bar(k)`` - ``initial_error_bound`` if stated, else the estimates' own scale, the running
+  maximum of ``||x_hat_J(j) - x_hat(0)||`` over all observers ``J`` and ``j <= k`` (a proxy,
+  not a guarantee, for ``||x(0) - x_hat(0)||``; evaluated only while ``kappa(k) > 0``);
+  multiplied by ``||A||_2`` for every sample bridged by :meth:`SecureStateEstimator.predict`;
+* ``eps_rel s(k)`` with ``s(k) = ||x_hat(k)||_2`` - round-off relative to the estimates' scale.
+
+So the clean subset scores ``pi_S <= tau(k) - tau_0 - eps_rel s(k)``, and any other candidate
+that is as consistent lies within ``tau(k)`` of it: clean sensors are not named while the
+estimates settle (``kappa(k) e0_bar`` large) or because of noise within the stated bound.
+Nor are suspects named before the bank has seen ``nu`` corrected samples, ``nu`` the largest
+observability index of the level-2 subsets (the fewest samples with ``rank O_P = n``,
+:func:`.observability.observability_index`): with fewer, some ``P`` cannot fix the state and the
+data fit several attack sets (the finite-window mode needs the same samples).
+``SecureEstimate.ambiguous`` is ``margin <= tau(k)`` or ``k + 1 < nu``; ``sigma(k)`` is still
+the least disagreeing subset then (any tied subset is as good an estimate within ``tau``).
+
+Residual checks
+---------------
+The bank compares state estimates only, so a sensor whose row of ``C`` no state reaches (a zero
+row) or which reports what no state explains is invisible to ``pi``.  Every sensor ``i`` is
+therefore also checked against the secure estimate::
+
+    r_i(k) = y_i(k) - C_i x_hat(k),    flagged iff |r_i(k)| > eta_bar_i + ||C_i||_2 e_bar(k) + tau_0
+
+row by row, with ``e_bar(k) = kappa(k) e0_bar(k) + gamma eta_bar + eps_rel s(k)`` the bound on
+``||x(k) - x_hat(k)||`` above (valid when ``sigma(k)`` is clean).  ``M = 0`` (no attack
+expected) is a single observer on all sensors with ``pi = 0``; the residual checks are then the
+only attack detector.
+
+Finite window
+-------------
+:class:`WindowSecureEstimator` decides from a window of ``T`` samples (default ``n``) instead of
+recursively: for every observer subset ``J`` the least-squares initial state
+``x_hat_J(0) = O_J^+ (Y_J - forced response)`` with ``O_J = [C_J; C_J A; ...; C_J A^(T-1)]``,
+then the same ``pi_S`` / ``sigma`` / ``tau`` logic on the ``x_hat_J(0)`` (``kappa = 0``: no
+transient; ``gamma = max_J sum_c ||O_J^+[:, c]||_2 eta_bar_c``; round-off scaled by
+``cond(O_J)``), so results can be compared with the batch formulation of the literature at its
+window.
 
 Implementation
 --------------
@@ -61,7 +118,8 @@ check the stacked version and as the benchmark baseline.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from itertools import combinations
 from typing import Sequence
 
@@ -69,13 +127,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_discrete_are
 
-from spacecraft_nodes.secure_estimation.core.observability import ObservabilityReport, analyze_observability, sensor_groups, subset_rows
+from spacecraft_nodes.secure_estimation.core.observability import (
+    ObservabilityReport, analyze_observability, observability_index, sensor_groups, subset_rows)
 
 __all__ = [
     'SecureEstimatorError', 'ObserverDesignError', 'ObserverDesign', 'dare_doubling',
     'observer_gain',
     'ObserverSpec', 'SecureEstimate', 'SecureStateEstimator', 'LoopSecureStateEstimator',
-    'AMBIGUITY_TOLERANCE',
+    'WindowSecureEstimator', 'AMBIGUITY_TOLERANCE', 'RELATIVE_TOLERANCE', 'KAPPA_CUTOFF',
 ]
 
 DOUBLING_MAX_ITERATIONS = 64
@@ -84,8 +143,15 @@ DOUBLING_RTOL = 1e-13
 """Relative change of the Riccati iterate at which :func:`dare_doubling` stops."""
 
 AMBIGUITY_TOLERANCE = 1e-9
-"""Default tie tolerance on ``pi_S``: scores closer than this count as equal (round-off level of
-noise-free runs; raise it to the noise level of ``pi`` for noisy data)."""
+"""Default ``tau_0`` of equation (tau): scores closer than this count as equal (round-off level
+of noise-free runs at the scale of the attitude model).  The tolerance that names suspects adds
+the scale, convergence and noise terms of (tau) to it."""
+RELATIVE_TOLERANCE = 1e-9
+"""Default ``eps_rel`` of equation (tau): round-off relative to the estimates' scale."""
+KAPPA_CUTOFF = 1e-13
+"""``kappa(k)`` is computed by iteration until it falls below this (then extrapolated)."""
+KAPPA_MAX_STEPS = 10_000
+"""Iteration cap of the ``kappa(k)`` table (reached only by observers with poles near ``rho = 1``)."""
 
 
 class SecureEstimatorError(ValueError):
@@ -258,13 +324,26 @@ class SecureEstimate:
     sigma_subset : tuple of int
         ``sigma(k)``, the trusted sensors, 1-based.
     suspected_sensors : tuple of int
-        Sensors outside ``sigma(k)`` (1-based); empty while the minimum is ambiguous.
+        Sensors outside ``sigma(k)`` (1-based); empty while the minimum is ambiguous
+        (``margin <= tau(k)``).
     pi : ndarray (n_subsets,)
         ``pi_S(k)`` for every candidate ``S`` in :attr:`SecureStateEstimator.subsets` order.
     margin : float
         Second smallest minus smallest ``pi_S`` (``inf`` with a single candidate).
     ambiguous : bool
-        ``margin <= ambiguity_tolerance``: several subsets are equally consistent.
+        ``margin <= tau(k)``: another subset is as consistent as ``sigma(k)`` could be if clean.
+    tolerance : float
+        ``tau(k)`` of equation (tau) in the module docstring.
+    error_bound : float
+        ``e_bar(k)``, the bound on ``||x(k) - x_hat(k)||`` used by the residual checks.
+    y : ndarray (rows,) or (T, rows), or None
+        The measurement decoded (a finite-window decision: the window).
+    x_hat_window_start : ndarray (n,) or None
+        A finite-window decision's ``x_hat_sigma(0)``, the estimate at the window's first
+        sample (``x_hat`` is the one at its last).
+
+    The residual checks (``residuals``, ``residual_flagged``) are evaluated on first access, so
+    a caller that does not read them pays nothing for them.
     """
 
     k: int
@@ -275,13 +354,67 @@ class SecureEstimate:
     pi: NDArray[np.float64]
     margin: float
     ambiguous: bool
+    tolerance: float = 0.0
+    error_bound: float = 0.0
+    y: NDArray[np.float64] | None = None
+    x_hat_window_start: NDArray[np.float64] | None = None
+    residual_check: 'ResidualCheck | _WindowResidualCheck | None' = field(
+        default=None, repr=False, compare=False)
+
+    @property
+    def residuals(self) -> NDArray[np.float64]:
+        """``r(k) = y(k) - C x_hat(k)``, one per row of ``C`` (a window: shape ``(T, rows)``)."""
+        if self.residual_check is None or self.y is None:
+            raise SecureEstimatorError('this estimate carries no measurement to check')
+        return self.residual_check.residuals(self)
+
+    @property
+    def residual_flagged(self) -> tuple[int, ...]:
+        """Sensors (1-based) with a row ``|r_i(k)| > eta_bar_i + ||C_i|| e_bar(k) + tau_0``
+        (a window: at any of its samples): what they report is explained by no state within
+        the bounds."""
+        if self.residual_check is None or self.y is None:
+            return ()
+        return self.residual_check.flagged(self)
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (lists of floats and ints)."""
         return {'k': self.k, 'x_hat': self.x_hat.tolist(), 'sigma_index': self.sigma_index,
                 'sigma_subset': list(self.sigma_subset),
                 'suspected_sensors': list(self.suspected_sensors), 'pi': self.pi.tolist(),
-                'margin': self.margin, 'ambiguous': self.ambiguous}
+                'margin': self.margin, 'ambiguous': self.ambiguous,
+                'tolerance': self.tolerance, 'residual_flagged': list(self.residual_flagged)}
+
+
+class ResidualCheck:
+    """Per-row bounds of the residual checks (module docstring, "Residual checks").
+
+    ``flagged(estimate)`` returns the 1-based sensors with a row
+    ``|r_i| > eta_bar_i + ||C_i||_2 e_bar + tau_0``.
+    """
+
+    def __init__(self, C: NDArray, groups: Sequence[Sequence[int]], noise_bound: NDArray,
+                 floor: float):
+        self.C = C
+        self.row_norms = np.sqrt(np.einsum('ij,ij->i', C, C))
+        self.noise_bound = noise_bound
+        self.floor = float(floor)
+        self.sensor_of_row = np.empty(C.shape[0], dtype=np.intp)
+        for i, rows in enumerate(groups):
+            self.sensor_of_row[list(rows)] = i + 1
+
+    def bound(self, error_bound: float) -> NDArray[np.float64]:
+        """``eta_bar_i + ||C_i|| e_bar + tau_0`` per row."""
+        return self.noise_bound + self.row_norms * error_bound + self.floor
+
+    def flag_rows(self, over: NDArray[np.bool_]) -> tuple[int, ...]:
+        return tuple(sorted({int(i) for i in self.sensor_of_row[over]}))
+
+    def residuals(self, est: SecureEstimate) -> NDArray[np.float64]:
+        return est.y - self.C @ est.x_hat
+
+    def flagged(self, est: SecureEstimate) -> tuple[int, ...]:
+        return self.flag_rows(np.abs(self.residuals(est)) > self.bound(est.error_bound))
 
 
 def _matrix(value: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -293,61 +426,16 @@ def _matrix(value: ArrayLike, name: str) -> NDArray[np.float64]:
     return arr
 
 
-class SecureStateEstimator:
-    """Chong-Wakaiki-Hespanha observer bank and ``argmin pi_S`` decoder, evaluated stacked.
+class _SubsetBank:
+    """Validated system, observability report and candidate layout shared by the recursive
+    and the finite-window estimators: ``subsets`` (level 1), ``level2_subsets``, ``excluded``,
+    the rows of every bank member and the ``(S, P)`` pairs of ``pi_S``."""
 
-    Parameters
-    ----------
-    A : array_like (n, n)
-        Discrete state matrix (``A_d``).
-    B : array_like (n, m)
-        Discrete input matrix (``B_d``).
-    C : array_like (rows, n)
-        Output matrix of all N sensors (``SensorSuite.C``).
-    attacks : int
-        Attack budget ``M`` (default 1).
-    groups : sequence of sequences of int, optional
-        0-based rows of each sensor when a sensor delivers several rows (default: one row each).
-    sensor_names : sequence of str, optional
-    x_hat0 : array_like (n,), optional
-        Common initial estimate ``x_hat(0)`` of every observer (default zeros).
-    design : ObserverDesign
-        Gain design, see the module docstring.
-    ambiguity_tolerance : float
-        Score difference below which the minimum counts as a tie (default
-        :data:`AMBIGUITY_TOLERANCE`).
-    rtol : float, optional
-        Relative rank tolerance of the observability test.
-
-    Attributes
-    ----------
-    subsets : tuple of tuple of int
-        Every candidate level-1 subset ``S`` (1-based), ordered by the sensors it leaves out
-        (``excl. 1`` first); the order of ``SecureEstimate.pi``.
-    excluded : tuple of tuple of int
-        The sensors each ``S`` leaves out (1-based).
-    level2_subsets : tuple of tuple of int
-        The observable level-2 subsets ``P`` in the bank.
-    observers : tuple of ObserverSpec
-        All observers, level 1 first (in ``subsets`` order), then level 2.
-    report : ObservabilityReport
-        The analysis the pool was built from (``report.theorem1_holds`` etc.).
-
-    Raises
-    ------
-    SecureEstimatorError
-        For bad shapes, non-finite matrices, or when no candidate subset exists (e.g. ``M = 2``
-        with the six-sensor suite).
-    """
-
-    def __init__(self, A: ArrayLike, B: ArrayLike, C: ArrayLike, attacks: int = 1, *,
-                 groups: Sequence[Sequence[int]] | None = None,
-                 sensor_names: Sequence[str] | None = None,
-                 x_hat0: ArrayLike | None = None,
-                 design: ObserverDesign = ObserverDesign(),
-                 ambiguity_tolerance: float = AMBIGUITY_TOLERANCE,
-                 rtol: float | None = None,
-                 suite_name: str | None = None):
+    def _init_bank(self, A: ArrayLike, B: ArrayLike, C: ArrayLike, attacks: int,
+                   groups: Sequence[Sequence[int]] | None, sensor_names: Sequence[str] | None,
+                   ambiguity_tolerance: float, noise_bound: float | ArrayLike,
+                   relative_tolerance: float, rtol: float | None, suite_name: str | None
+                   ) -> None:
         A = _matrix(A, 'A')
         B = _matrix(B, 'B')
         C = _matrix(C, 'C')
@@ -359,9 +447,17 @@ class SecureStateEstimator:
         if C.shape[1] != n:
             raise SecureEstimatorError(f'C must have {n} columns (one per state), got shape '
                                        f'{C.shape}')
-        if not (np.isfinite(ambiguity_tolerance) and ambiguity_tolerance >= 0):
-            raise SecureEstimatorError(f'ambiguity_tolerance must be finite and >= 0, got '
-                                       f'{ambiguity_tolerance}')
+        for name, value in (('ambiguity_tolerance', ambiguity_tolerance),
+                            ('relative_tolerance', relative_tolerance)):
+            if value is not None and not (np.isfinite(value) and value >= 0):
+                raise SecureEstimatorError(f'{name} must be finite and >= 0, got {value}')
+        eta = np.asarray(noise_bound, dtype=float)
+        if eta.ndim == 0:
+            eta = np.full(C.shape[0], float(eta))
+        if eta.shape != (C.shape[0],) or not (np.all(np.isfinite(eta)) and np.all(eta >= 0)):
+            raise SecureEstimatorError(f'noise_bound must be one number or {C.shape[0]} numbers '
+                                       f'(one per row of C), each finite and >= 0, got '
+                                       f'{np.asarray(noise_bound).tolist()}')
         try:
             grp = sensor_groups(C.shape[0], groups)
             report = analyze_observability(A, C, attacks, groups=grp, sensor_names=sensor_names,
@@ -382,8 +478,9 @@ class SecureStateEstimator:
         self.groups = grp
         self.report: ObservabilityReport = report
         self.sensor_names = report.sensor_names
-        self.design = design
         self.ambiguity_tolerance = float(ambiguity_tolerance)
+        self.relative_tolerance = float(relative_tolerance)
+        self.noise_bound = eta
 
         all_sensors = set(range(1, report.n_sensors + 1))
         # order S by the sensors they leave out: 'excl. 1', 'excl. 2', ...
@@ -393,16 +490,10 @@ class SecureStateEstimator:
         self.level2_subsets: tuple[tuple[int, ...], ...] = tuple(level2)
         self.excluded = tuple(tuple(sorted(all_sensors - set(S))) for S in level1)
 
-        specs = []
-        for level, subsets in ((1, level1), (2, level2)):
-            for J in subsets:
-                rows = tuple(subset_rows(grp, [i - 1 for i in J]))
-                L = observer_gain(A, C[list(rows)], design)
-                radius = float(np.max(np.abs(np.linalg.eigvals(
-                    (np.eye(n) - L @ C[list(rows)]) @ A))))
-                specs.append(ObserverSpec(J, level, rows, L, radius))
-        self.observers: tuple[ObserverSpec, ...] = tuple(specs)
-        index = {spec.sensors: j for j, spec in enumerate(specs) if spec.level == 2}
+        index = {P: len(level1) + j for j, P in enumerate(level2)}
+        # every observer of the bank: (sensors, level, rows), level 1 first, then level 2
+        self._bank = [(J, level, tuple(subset_rows(grp, [i - 1 for i in J])))
+                      for level, subsets in ((1, level1), (2, level2)) for J in subsets]
         # (S, P) pairs, grouped by S in subsets order, as observer indices
         pair_s, pair_p, starts = [], [], []
         self._children_idx: list[list[int]] = []
@@ -415,6 +506,130 @@ class SecureStateEstimator:
         self._pair_s = np.asarray(pair_s, dtype=np.intp)
         self._pair_p = np.asarray(pair_p, dtype=np.intp)
         self._starts = np.asarray(starts, dtype=np.intp)
+        self._sigma_prev: int | None = None
+
+    @property
+    def subset_labels(self) -> tuple[str, ...]:
+        """Short label of every ``S``: ``'excl. 4'`` names the sensor(s) it leaves out."""
+        return tuple('excl. ' + ','.join(map(str, ex)) for ex in self.excluded)
+
+    def _pair_scores(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``pi_S = max over P in S of ||x_S - x_P||`` for the bank estimates ``X`` (plain)."""
+        if not self._pair_s.size:
+            return np.zeros(len(self.subsets))
+        D = X[self._pair_s] - X[self._pair_p]
+        return np.sqrt(np.maximum.reduceat(np.einsum('ij,ij->i', D, D), self._starts))
+
+    def _select(self, pi: NDArray[np.float64]) -> tuple[int, float]:
+        """``sigma`` (sticky within ``tau_0``) and the margin of the scores ``pi``."""
+        sigma = int(np.argmin(pi))
+        if pi.shape[0] > 1:
+            two = np.partition(pi, 1)[:2]
+            margin = float(two[1] - two[0])
+        else:
+            margin = float('inf')
+        if not margin > self.ambiguity_tolerance:
+            level = pi[sigma] + self.ambiguity_tolerance
+            previous = self._sigma_prev
+            if previous is not None and pi[previous] <= level:
+                sigma = previous                          # sticky: sigma(k-1) is still a minimiser
+            else:
+                sigma = int(np.argmax(pi <= level))       # first minimiser in subsets order
+        self._sigma_prev = sigma
+        return sigma, margin
+
+
+class SecureStateEstimator(_SubsetBank):
+    """Chong-Wakaiki-Hespanha observer bank and ``argmin pi_S`` decoder, evaluated stacked.
+
+    Parameters
+    ----------
+    A : array_like (n, n)
+        Discrete state matrix (``A_d``).
+    B : array_like (n, m)
+        Discrete input matrix (``B_d``).
+    C : array_like (rows, n)
+        Output matrix of all N sensors (``SensorSuite.C``).
+    attacks : int
+        Attack budget ``M`` (default 1); ``M = 0`` gives a plain observer on all sensors whose
+        only attack detector is the residual check.
+    groups : sequence of sequences of int, optional
+        0-based rows of each sensor when a sensor delivers several rows (default: one row each).
+    sensor_names : sequence of str, optional
+    x_hat0 : array_like (n,), optional
+        Common initial estimate ``x_hat(0)`` of every observer (default zeros).
+    design : ObserverDesign
+        Gain design, see the module docstring.
+    ambiguity_tolerance : float
+        ``tau_0`` of equation (tau): score difference below which the minimum counts as a tie
+        for the choice of ``sigma`` (default :data:`AMBIGUITY_TOLERANCE`).
+    noise_bound : float or array_like (rows,)
+        ``eta_bar``: bound on the measurement noise of every row (or of each row), in the
+        row's unit (default 0: noise-free).
+    initial_error_bound : float, optional
+        ``e0_bar``: bound on ``||x(0) - x_hat(0)||``; default: the estimates' scale (see
+        equation (tau)).
+    relative_tolerance : float
+        ``eps_rel`` of equation (tau) (default :data:`RELATIVE_TOLERANCE`).
+    rtol : float, optional
+        Relative rank tolerance of the observability test.
+
+    Attributes
+    ----------
+    subsets : tuple of tuple of int
+        Every candidate level-1 subset ``S`` (1-based), ordered by the sensors it leaves out
+        (``excl. 1`` first); the order of ``SecureEstimate.pi``.
+    excluded : tuple of tuple of int
+        The sensors each ``S`` leaves out (1-based).
+    level2_subsets : tuple of tuple of int
+        The observable level-2 subsets ``P`` in the bank.
+    observers : tuple of ObserverSpec
+        All observers, level 1 first (in ``subsets`` order), then level 2.
+    report : ObservabilityReport
+        The analysis the pool was built from (``report.theorem1_holds`` etc.).
+    identifiable_after : int
+        ``nu``: corrected samples before suspects can be named (module docstring).
+
+    Raises
+    ------
+    SecureEstimatorError
+        For bad shapes, non-finite matrices, or when no candidate subset exists (e.g. ``M = 2``
+        with the six-sensor suite).
+    """
+
+    def __init__(self, A: ArrayLike, B: ArrayLike, C: ArrayLike, attacks: int = 1, *,
+                 groups: Sequence[Sequence[int]] | None = None,
+                 sensor_names: Sequence[str] | None = None,
+                 x_hat0: ArrayLike | None = None,
+                 design: ObserverDesign = ObserverDesign(),
+                 ambiguity_tolerance: float = AMBIGUITY_TOLERANCE,
+                 noise_bound: float | ArrayLike = 0.0,
+                 initial_error_bound: float | None = None,
+                 relative_tolerance: float = RELATIVE_TOLERANCE,
+                 rtol: float | None = None,
+                 suite_name: str | None = None):
+        self._init_bank(A, B, C, attacks, groups, sensor_names, ambiguity_tolerance, noise_bound,
+                        relative_tolerance, rtol, suite_name)
+        if not (initial_error_bound is None
+                or (np.isfinite(initial_error_bound) and initial_error_bound >= 0)):
+            raise SecureEstimatorError(f'initial_error_bound must be finite and >= 0, got '
+                                       f'{initial_error_bound}')
+        self.design = design
+        self.initial_error_bound = None if initial_error_bound is None \
+            else float(initial_error_bound)
+        A, C, grp, eta, n = self.A, self.C, self.groups, self.noise_bound, self.n_states
+        level1, level2 = self.subsets, self.level2_subsets
+        specs = []
+        for level, subsets in ((1, level1), (2, level2)):
+            for J in subsets:
+                rows = tuple(subset_rows(grp, [i - 1 for i in J]))
+                L = observer_gain(A, C[list(rows)], design)
+                radius = float(np.max(np.abs(np.linalg.eigvals(
+                    (np.eye(n) - L @ C[list(rows)]) @ A))))
+                specs.append(ObserverSpec(J, level, rows, L, radius))
+        self.observers: tuple[ObserverSpec, ...] = tuple(specs)
+        B = self.B
+        pair_s = self._pair_s
 
         # stacked affine update x_J <- F_J x_J + [L_J | G_J] [y; u]
         n_obs = len(specs)
@@ -438,6 +653,14 @@ class SecureStateEstimator:
         self._D_s = np.empty((n_pairs, n))
         self._D_p = np.empty((n_pairs, n))
         self._d = np.empty(n_pairs)
+        self._no_pairs = np.zeros(len(level1))             # pi for M = 0
+        # equation (tau): convergence table kappa(k) and noise term gamma eta_bar
+        self._kappa, self._rho_max, self._gamma_eta = convergence_bounds(
+            self._F, Mstack, Lfull, eta)
+        self._norm_A = float(np.linalg.norm(A, 2))
+        self._residual_check = ResidualCheck(C, grp, eta, self.ambiguity_tolerance)
+        self.identifiable_after = observability_index(
+            A, [C[list(rows)] for J, level, rows in self._bank if level == 2], rtol)
         self.reset(x_hat0)
 
     # ------------------------------------------------------------------ construction helpers
@@ -466,11 +689,6 @@ class SecureStateEstimator:
         return self._k
 
     @property
-    def subset_labels(self) -> tuple[str, ...]:
-        """Short label of every ``S``: ``'excl. 4'`` names the sensor(s) it leaves out."""
-        return tuple('excl. ' + ','.join(map(str, ex)) for ex in self.excluded)
-
-    @property
     def observer_estimates(self) -> NDArray[np.float64]:
         """Current ``x_hat_J`` of every observer, shape ``(n_observers, n)`` (a copy)."""
         return self._X.copy()
@@ -484,8 +702,12 @@ class SecureStateEstimator:
         self._X = self._X_buffers[0]
         self._X_next = self._X_buffers[1]
         self._X[:] = x0
+        self._x_hat0 = x0.copy()
         self._k = 0
         self._sigma_prev: int | None = None
+        self._corrections = 0          # samples corrected so far: the index of kappa(k)
+        self._e0_scale = 0.0           # running max of ||x_hat_J(j) - x_hat(0)||
+        self._e0_growth = 1.0          # ||A||^(bridged samples)
 
     # ------------------------------------------------------------------ step
     def _check(self, y: ArrayLike, u: ArrayLike | None):
@@ -528,7 +750,8 @@ class SecureStateEstimator:
         self._update(y, u)
         pi = self._scores()
         self._k += 1
-        return self._decode(pi)
+        self._corrections += 1
+        return self._decode(pi, y)
 
     def predict(self, u: ArrayLike | None = None) -> None:
         """Bridge a lost measurement ``y(k)``: every observer predicts without correction,
@@ -554,6 +777,7 @@ class SecureStateEstimator:
         X_next += self.B @ u
         self._X, self._X_next = X_next, X
         self._k += 1
+        self._e0_growth *= self._norm_A    # the error may grow by ||A|| without a correction
 
     def _update(self, y: NDArray, u: NDArray) -> None:
         X, X_next = self._X, self._X_next
@@ -572,6 +796,8 @@ class SecureStateEstimator:
     def _scores(self) -> NDArray[np.float64]:
         # pi_S = max over P in S of ||x_hat_S - x_hat_P||, all (S, P) pairs at once
         # (indices are valid by construction; mode='clip' lets take write into out unbuffered)
+        if not self._pair_s.size:
+            return self._no_pairs.copy()
         X, D = self._X, self._D_s
         np.take(X, self._pair_s, axis=0, out=D, mode='clip')
         np.take(X, self._pair_p, axis=0, out=self._D_p, mode='clip')
@@ -579,27 +805,42 @@ class SecureStateEstimator:
         np.einsum('ij,ij->i', D, D, out=self._d)
         return np.sqrt(np.maximum.reduceat(self._d, self._starts))
 
-    def _decode(self, pi: NDArray[np.float64]) -> SecureEstimate:
-        sigma = int(np.argmin(pi))
-        if pi.shape[0] > 1:
-            two = np.partition(pi, 1)[:2]
-            margin = float(two[1] - two[0])
+    def tie_tolerance(self, x_hat: NDArray[np.float64]) -> tuple[float, float]:
+        """``tau(k)`` of equation (tau) and ``e_bar(k)`` for the estimate ``x_hat(k)`` of the
+        sample just corrected (updates the running scale ``e0_bar``)."""
+        scale = math.sqrt(float(x_hat @ x_hat))
+        j = self._corrections - 1
+        kappa = self._kappa
+        if j < kappa.shape[0]:
+            kap = float(kappa[j])
+        elif kappa[-1] >= KAPPA_CUTOFF:               # the table stopped at KAPPA_MAX_STEPS
+            kap = float(kappa[-1]) * self._rho_max ** (j - kappa.shape[0] + 1)
         else:
-            margin = float('inf')
-        ambiguous = not margin > self.ambiguity_tolerance
-        if ambiguous:
-            level = pi[sigma] + self.ambiguity_tolerance
-            previous = self._sigma_prev
-            if previous is not None and pi[previous] <= level:
-                sigma = previous                          # sticky: sigma(k-1) is still a minimiser
+            kap = 0.0
+        clean_pair = self._gamma_eta               # kappa(k) e0_bar(k) + gamma eta_bar
+        if kap > 0.0:
+            if self.initial_error_bound is not None:
+                e0 = self.initial_error_bound
             else:
-                sigma = int(np.argmax(pi <= level))       # first minimiser in subsets order
-        self._sigma_prev = sigma
+                D = self._X - self._x_hat0
+                self._e0_scale = max(self._e0_scale,
+                                     math.sqrt(float(np.max(np.einsum('ij,ij->i', D, D)))))
+                e0 = self._e0_scale
+            clean_pair += kap * e0 * self._e0_growth
+        roundoff = self.relative_tolerance * scale
+        return self.ambiguity_tolerance + roundoff + 2.0 * clean_pair, clean_pair + roundoff
+
+    def _decode(self, pi: NDArray[np.float64], y: NDArray | None = None) -> SecureEstimate:
+        sigma, margin = self._select(pi)
+        x_hat = self._X[sigma].copy()
+        tau, error = self.tie_tolerance(x_hat)
+        ambiguous = not margin > tau or self._corrections < self.identifiable_after
         return SecureEstimate(
-            k=self._k - 1, x_hat=self._X[sigma].copy(), sigma_index=sigma,
+            k=self._k - 1, x_hat=x_hat, sigma_index=sigma,
             sigma_subset=self.subsets[sigma],
             suspected_sensors=() if ambiguous else self.excluded[sigma],
-            pi=pi, margin=margin, ambiguous=ambiguous)
+            pi=pi, margin=margin, ambiguous=ambiguous, tolerance=tau, error_bound=error,
+            y=None if y is None else y.copy(), residual_check=self._residual_check)
 
     def run(self, Y: ArrayLike, U: ArrayLike | None = None) -> list[SecureEstimate]:
         """Open-loop convenience: ``step`` over rows of ``Y`` (K, rows) with ``U[k]`` as
@@ -614,8 +855,63 @@ class SecureStateEstimator:
         return [self.step(y, u) for y, u in zip(Y, U)]
 
 
+def convergence_bounds(F: NDArray, M: NDArray, L: NDArray, noise_bound: NDArray,
+                       cutoff: float = KAPPA_CUTOFF, max_steps: int = KAPPA_MAX_STEPS
+                       ) -> tuple[NDArray[np.float64], float, float]:
+    """``kappa(k)``, ``rho_max`` and ``gamma eta_bar`` of equation (tau) for a stack of observers.
+
+    Parameters
+    ----------
+    F : ndarray (n_obs, n, n)
+        Error matrices ``F_J = (I - L_J C_J) A``.
+    M : ndarray (n_obs, n, n)
+        First-sample error maps ``I - L_J C_J``.
+    L : ndarray (n_obs, n, rows)
+        Gains zero-padded to all rows of ``C``.
+    noise_bound : ndarray (rows,)
+        ``eta_bar_r``.
+
+    Returns
+    -------
+    kappa : ndarray (K,)
+        ``max_J ||F_J^k M_J||_F`` for ``k = 0..K-1``, ``K`` the first index below ``cutoff``
+        (or ``max_steps``).
+    rho_max : float
+        Largest error-pole modulus, the rate at which ``kappa`` is extrapolated beyond ``K``.
+    gamma_eta : float
+        ``max_J sum_j sum_r ||(F_J^j L_J)[:, r]||_2 eta_bar_r``; the tail after the last term
+        ``t`` is bounded by the geometric remainder ``t rho_max / (1 - rho_max)``.
+    """
+    n_obs = F.shape[0]
+    if n_obs == 0:
+        return np.zeros(1), 0.0, 0.0
+    rho_max = float(max(np.max(np.abs(np.linalg.eigvals(f))) for f in F))
+    noisy = bool(np.any(noise_bound > 0))
+    Phi, T = M.copy(), L.copy()
+    kappa, gamma = [], np.zeros(n_obs)
+    for _ in range(max_steps):
+        kap = float(np.sqrt(np.max(np.einsum('jab,jab->j', Phi, Phi))))
+        kappa.append(kap)
+        term = 0.0
+        if noisy:
+            per_obs = np.sqrt(np.einsum('jar,jar->jr', T, T)) @ noise_bound
+            gamma += per_obs
+            term = float(np.max(per_obs))
+            T = np.matmul(F, T)
+        if kap < cutoff and term <= cutoff * max(float(np.max(gamma)), 1e-300):
+            break
+        Phi = np.matmul(F, Phi)
+    gamma_eta = float(np.max(gamma)) if noisy else 0.0
+    if noisy and rho_max < 1.0:
+        gamma_eta += term * rho_max / (1.0 - rho_max)
+    return np.asarray(kappa), rho_max, gamma_eta
+
+
 def _children(report: ObservabilityReport, S: tuple[int, ...]) -> list[tuple[int, ...]]:
-    """Observable level-2 subsets inside ``S`` (1-based), lexicographic."""
+    """Observable level-2 subsets inside ``S`` (1-based), lexicographic; none for ``M = 0``
+    (``S`` is all sensors and ``pi_S = 0``)."""
+    if report.attacks == 0:
+        return []
     obs2 = set(report.observable_level2)
     return [P for P in combinations(S, report.level2_size) if P in obs2]
 
@@ -640,5 +936,164 @@ class LoopSecureStateEstimator(SecureStateEstimator):
     def _scores(self) -> NDArray[np.float64]:
         pi = np.empty(len(self.subsets))
         for s_idx, kids in enumerate(self._children_idx):
-            pi[s_idx] = max(float(np.linalg.norm(self._X[s_idx] - self._X[p])) for p in kids)
+            pi[s_idx] = max((float(np.linalg.norm(self._X[s_idx] - self._X[p])) for p in kids),
+                            default=0.0)
         return pi
+
+
+class _WindowResidualCheck:
+    """Residual checks of one finite-window decision: ``r(k) = y(k) - C x_hat(k)`` over the
+    window, ``x_hat(k) = A^k x_hat_sigma(0) + forced(k)``, against
+    ``eta_bar_i + ||C_i A^k||_2 e_bar + tau_0`` (``e_bar`` bounds the error of ``x_hat(0)``)."""
+
+    def __init__(self, window: 'WindowSecureEstimator', Y_free: NDArray):
+        self.window = window
+        self.Y_free = Y_free                  # y(k) minus the forced response, (T, rows)
+
+    def residuals(self, est: SecureEstimate) -> NDArray[np.float64]:
+        w = self.window
+        return self.Y_free - (w._O @ est.x_hat_window_start).reshape(w.window, w.n_rows)
+
+    def flagged(self, est: SecureEstimate) -> tuple[int, ...]:
+        w = self.window
+        check = w._residual_check
+        bound = check.noise_bound + w._CA_norms * est.error_bound + check.floor
+        return check.flag_rows(np.any(np.abs(self.residuals(est)) > bound, axis=0))
+
+
+class WindowSecureEstimator(_SubsetBank):
+    """Finite-window (batch) secure estimator: least squares for ``x(0)`` per subset, then the
+    ``pi_S`` / ``sigma`` / ``tau`` decoder of :class:`SecureStateEstimator`.
+
+    For a window of ``T`` samples ``y(0..T-1)`` with inputs ``u(0..T-2)`` every bank subset ``J``
+    (the same candidates ``S`` and level-2 subsets ``P``) solves::
+
+        x_hat_J(0) = O_J^+ (Y_J - Gamma_J U),    O_J = [C_J; C_J A; ...; C_J A^(T-1)],
+
+    ``Gamma_J U`` the forced response of the inputs on the rows of ``J`` (exact for noise-free,
+    attack-free ``y_J`` once ``rank O_J = n``).  The scores compare the ``x_hat_J(0)``;
+    ``x_hat = A^(T-1) x_hat_sigma(0) + forced(T-1)`` is the estimate at the window's last
+    sample.  The tie tolerance is equation (tau) without a transient (``kappa = 0``), with
+    ``gamma eta_bar = max_J sum_c ||O_J^+[:, c]||_2 eta_bar_c`` and the round-off term scaled
+    by ``max_J cond(O_J)``; the residual checks run over the whole window.
+
+    Parameters
+    ----------
+    A, B, C, attacks, groups, sensor_names, ambiguity_tolerance, noise_bound,
+    relative_tolerance, rtol, suite_name
+        As for :class:`SecureStateEstimator`.
+    window : int, optional
+        ``T``, samples per decision (default ``n``, the literature's horizon).
+
+    Raises
+    ------
+    SecureEstimatorError
+        As :class:`SecureStateEstimator`, and when some bank subset is not observable within
+        ``T`` samples (``rank O_J < n``).
+    """
+
+    def __init__(self, A: ArrayLike, B: ArrayLike, C: ArrayLike, attacks: int = 1, *,
+                 window: int | None = None,
+                 groups: Sequence[Sequence[int]] | None = None,
+                 sensor_names: Sequence[str] | None = None,
+                 ambiguity_tolerance: float = AMBIGUITY_TOLERANCE,
+                 noise_bound: float | ArrayLike = 0.0,
+                 relative_tolerance: float = RELATIVE_TOLERANCE,
+                 rtol: float | None = None,
+                 suite_name: str | None = None):
+        self._init_bank(A, B, C, attacks, groups, sensor_names, ambiguity_tolerance, noise_bound,
+                        relative_tolerance, rtol, suite_name)
+        A, B, C, n = self.A, self.B, self.C, self.n_states
+        T = n if window is None else window
+        if isinstance(T, bool) or int(T) != T or T < 1:
+            raise SecureEstimatorError(f'window must be an integer >= 1 (samples), got {window!r}')
+        T = int(T)
+        self.window = T
+        rows, m = self.n_rows, self.n_inputs
+        powers = [np.eye(n)]
+        for _ in range(T - 1):
+            powers.append(A @ powers[-1])
+        self._O = np.vstack([C @ Ak for Ak in powers])                  # (T rows, n)
+        self._CA_norms = np.sqrt(np.einsum('kij,kij->ki', self._O.reshape(T, rows, n),
+                                           self._O.reshape(T, rows, n)))
+        # forced response: y(k) gets sum_{j=1..k} C A^(k-j) B u(j-1), U[j] = u(j-1)
+        Gamma = np.zeros((T * rows, T * m))
+        for k in range(1, T):
+            for j in range(1, k + 1):
+                Gamma[k * rows:(k + 1) * rows, j * m:(j + 1) * m] = C @ powers[k - j] @ B
+        self._Gamma = Gamma
+        self._forced_last = np.hstack([np.zeros((n, m))] + [powers[T - 1 - j] @ B
+                                                            for j in range(1, T)])
+        self._A_last = powers[T - 1]
+        n_obs = len(self._bank)
+        W = np.zeros((n_obs, n, T * rows))
+        gamma = np.zeros(n_obs)
+        conds = np.ones(n_obs)
+        eta_cols = np.tile(self.noise_bound, T)
+        for j, (J, level, J_rows) in enumerate(self._bank):
+            cols = [k * rows + r for k in range(T) for r in J_rows]
+            O_J = self._O[cols]
+            sv = np.linalg.svd(O_J, compute_uv=False)
+            if sv.size < n or not sv[n - 1] > sv[0] * max(O_J.shape) * np.finfo(float).eps:
+                raise SecureEstimatorError(
+                    f'sensor subset {list(J)} is not observable within a window of {T} samples '
+                    f'(rank O_J < {n}); lengthen the window')
+            conds[j] = sv[0] / sv[n - 1]
+            pinv = np.linalg.pinv(O_J)
+            W[j][:, cols] = pinv
+            gamma[j] = float(np.sqrt(np.einsum('ac,ac->c', pinv, pinv)) @ eta_cols[cols])
+        self._Wy = W.reshape(n_obs * n, T * rows)
+        self._Wu = self._Wy @ Gamma
+        self._gamma_eta = float(np.max(gamma))
+        self._cond_max = float(np.max(conds))
+        self._residual_check = ResidualCheck(C, self.groups, self.noise_bound,
+                                             self.ambiguity_tolerance)
+
+    def reset(self) -> None:
+        """Forget the tie-breaking memory ``sigma`` of the previous window."""
+        self._sigma_prev = None
+
+    def decide(self, Y: ArrayLike, U: ArrayLike | None = None) -> SecureEstimate:
+        """Decode one window.
+
+        Parameters
+        ----------
+        Y : array_like (T, rows)
+            ``y(0) .. y(T-1)``.
+        U : array_like (T, m), optional
+            ``U[k] = u(k-1)``, the input applied since the previous sample (row 0 ignored, as in
+            :meth:`SecureStateEstimator.run`); default zeros.
+
+        Returns
+        -------
+        SecureEstimate
+            ``k = T - 1``; ``x_hat`` at the last sample, ``x_hat_window_start`` at the first.
+        """
+        T, rows, n = self.window, self.n_rows, self.n_states
+        Y = np.asarray(Y, dtype=float)
+        if Y.shape != (T, rows) or not np.isfinite(Y).all():
+            raise SecureEstimatorError(f'Y must be ({T}, {rows}) finite measurements (one window), '
+                                       f'got shape {Y.shape}')
+        if U is None:
+            U = np.zeros((T, self.n_inputs))
+        U = np.asarray(U, dtype=float)
+        if U.shape != (T, self.n_inputs) or not np.isfinite(U).all():
+            raise SecureEstimatorError(f'U must be ({T}, {self.n_inputs}) finite inputs, got '
+                                       f'shape {U.shape}')
+        y, u = Y.reshape(-1), U.reshape(-1)
+        X0 = (self._Wy @ y - self._Wu @ u).reshape(-1, n)
+        pi = self._pair_scores(X0)
+        sigma, margin = self._select(pi)
+        x0 = X0[sigma]
+        scale = math.sqrt(float(x0 @ x0))
+        roundoff = (self.relative_tolerance + 64.0 * np.finfo(float).eps * self._cond_max) * scale
+        tau = self.ambiguity_tolerance + roundoff + 2.0 * self._gamma_eta
+        ambiguous = not margin > tau
+        check = _WindowResidualCheck(self, (y - self._Gamma @ u).reshape(T, rows))
+        return SecureEstimate(
+            k=T - 1, x_hat=self._A_last @ x0 + self._forced_last @ u, sigma_index=sigma,
+            sigma_subset=self.subsets[sigma],
+            suspected_sensors=() if ambiguous else self.excluded[sigma],
+            pi=pi, margin=margin, ambiguous=ambiguous, tolerance=tau,
+            error_bound=self._gamma_eta + roundoff, y=Y.copy(), x_hat_window_start=x0.copy(),
+            residual_check=check)

@@ -133,7 +133,7 @@ def test_bad_matrices_are_explained(kwargs, message):
         analyze_observability(kwargs['A'], kwargs['C'])
 
 
-@pytest.mark.parametrize('attacks', [0, 6, 1.5, True])
+@pytest.mark.parametrize('attacks', [-1, 6, 1.5, True])
 def test_bad_attack_budget(attacks):
     with pytest.raises(ObservabilityError, match='attack budget'):
         analyze_observability(A_D, np.eye(6), attacks)
