@@ -20,7 +20,16 @@ microseconds, measured with ``time.perf_counter`` around every call.  The sensor
 A combination whose candidate pool is empty (six sensors with M = 2: no 2-sensor subset is
 observable) is listed as infeasible.  "Thm 1" says whether Theorem 1 holds (the estimator still
 runs on the observable subsets when it does not, as for the six-sensor suite with M = 1).
-Target from issue 4: N = 9, M = 1 under 100 us per step.
+Target: N = 9, M = 1 under 100 us per step.
+
+A second table takes generic systems - a random marginally stable ``A`` with ``n = 6`` states
+(rotations by distinct angles, seeded) and ``N`` random single-row sensors, so Theorem 1 holds
+and the bank is the full ``C(N, N-M) + C(N, N-2M)`` - and prints, against ``N`` and that bank
+size, the construction time and the median microseconds per decision of both modes side by
+side: the recursive bank (:class:`SecureStateEstimator`, one ``step``) and the finite-window
+mode (:class:`WindowSecureEstimator`, one ``decide`` over ``T = n`` samples).  A bank larger than
+``--max-bank`` observers is not built (the line says so): that is where the bank stops being
+feasible on this machine.
 
 OpenBLAS threads: the script sets ``OPENBLAS_NUM_THREADS=1`` unless the variable is already set.
 Every matrix here is tiny, so BLAS threads only add contention; on a 2-CPU machine they slow
@@ -37,6 +46,7 @@ import argparse  # noqa: E402
 import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from math import comb  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -45,7 +55,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from spacecraft_nodes.core.model import AttitudeModel  # noqa: E402
 from spacecraft_nodes.secure_estimation.core.secure_estimator import (  # noqa: E402
-    LoopSecureStateEstimator, SecureEstimatorError, SecureStateEstimator)
+    LoopSecureStateEstimator, SecureEstimatorError, SecureStateEstimator, WindowSecureEstimator)
 from spacecraft_nodes.core.sensors import sensor_suite  # noqa: E402
 
 SENSOR_COUNTS = (6, 9, 12, 15)
@@ -55,6 +65,11 @@ SEQUENCE_SEED = 4
 SEQUENCE_LENGTH = 256
 CHECK_STEPS = 64
 ANGLE_SCALE_RAD = np.radians(5.0)
+GENERIC_STATES = 6
+GENERIC_SENSOR_COUNTS = (6, 9, 12, 15, 20, 25, 30, 35)
+GENERIC_ATTACK_BUDGETS = (1, 2, 3)
+MAX_BANK = 20_000
+"""Default cap on the observers built for the generic table (memory and construction time)."""
 RATE_SCALE_RAD_S = np.radians(0.5)
 
 
@@ -118,19 +133,107 @@ def max_difference(a, b, Y, U) -> float:
     return worst
 
 
+def cpu_model() -> str:
+    """The CPU model name from /proc/cpuinfo (or the platform's processor string)."""
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown CPU'
+
+
+def generic_system(n: int, n_sensors: int, rng: np.random.Generator):
+    """Random marginally stable, cyclic ``A`` (rotations by distinct angles), ``B`` and
+    ``n_sensors`` random single-row sensors."""
+    A = np.zeros((n, n))
+    for i in range(n // 2):
+        th = 0.05 + 0.7 * i + 0.5 * rng.random()
+        A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = [[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]
+    if n % 2:
+        A[-1, -1] = 0.97
+    Q = np.linalg.qr(rng.standard_normal((n, n)))[0]
+    return Q @ A @ Q.T, rng.standard_normal((n, 2)), rng.standard_normal((n_sensors, n))
+
+
+def time_calls(call, reps: int, budget_s: float) -> float:
+    """Median microseconds of ``call()`` over up to ``reps`` calls (stops after ``budget_s``)."""
+    samples = []
+    start = time.perf_counter()
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        call()
+        samples.append(time.perf_counter() - t0)
+        if time.perf_counter() - start > budget_s and len(samples) >= 20:
+            break
+    return float(np.median(samples) * 1e6)
+
+
+def generic_table(reps: int, budget_s: float, max_bank: int) -> None:
+    """Both modes against N and the bank size on generic systems (module docstring)."""
+    n = GENERIC_STATES
+    print(f'\ngeneric systems: random (A, C), n = {n} states, N single-row sensors; bank = '
+          f'C(N, N-M) + C(N, N-2M); window T = n samples; not built above {max_bank} observers')
+    head = (f"{'N':>3} {'M':>2} {'bank':>8} {'pairs':>9}  {'build s':>8} {'recursive us':>12} "
+            f"{'window us':>10} {'window/rec':>10}")
+    print(head)
+    print('-' * len(head))
+    for N in GENERIC_SENSOR_COUNTS:
+        rng = np.random.default_rng(SEQUENCE_SEED + N)
+        A, B, C = generic_system(n, N, rng)
+        x = rng.standard_normal(n)
+        Y = np.empty((SEQUENCE_LENGTH, N))
+        U = 0.1 * rng.standard_normal((SEQUENCE_LENGTH, 2))
+        for k in range(SEQUENCE_LENGTH):
+            Y[k] = C @ x
+            x = A @ x + B @ U[k]
+        for M in GENERIC_ATTACK_BUDGETS:
+            if N <= 2 * M:
+                continue
+            bank = comb(N, N - M) + comb(N, N - 2 * M)
+            pairs = comb(N, N - M) * comb(N - M, N - 2 * M)
+            if bank > max_bank:
+                print(f'{N:>3} {M:>2} {bank:>8} {pairs:>9}  not built: bank above {max_bank}')
+                continue
+            t0 = time.perf_counter()
+            rec = SecureStateEstimator(A, B, C, M)
+            build = time.perf_counter() - t0
+            win = WindowSecureEstimator(A, B, C, M)
+            counter = iter(range(10**9))
+
+            def step():
+                k = next(counter) % SEQUENCE_LENGTH
+                rec.step(Y[k], U[k])
+
+            t_rec = time_calls(step, reps, budget_s)
+            T = win.window
+            t_win = time_calls(lambda: win.decide(Y[:T], U[:T]), reps, budget_s)
+            print(f'{N:>3} {M:>2} {bank:>8} {pairs:>9}  {build:>8.2f} {t_rec:>12.1f} '
+                  f'{t_win:>10.1f} {t_win / t_rec:>9.1f}x')
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--reps', type=int, default=2000, help='steps timed per estimator')
     parser.add_argument('--loop-budget-s', type=float, default=2.0,
                         help='wall-time cap per timing run (large loop banks stop early)')
+    parser.add_argument('--max-bank', type=int, default=MAX_BANK,
+                        help='largest bank (observers) built for the generic table')
+    parser.add_argument('--generic-only', action='store_true',
+                        help='only the generic-systems table (both modes)')
     args = parser.parse_args(argv)
 
     model = AttitudeModel()
+    print(f'machine: {cpu_model()}, {platform.machine()}, {platform.system()}')
     print(f'secure estimator step cost - python {platform.python_version()}, numpy '
           f'{np.__version__}, {os.cpu_count()} CPU(s), OPENBLAS_NUM_THREADS='
           f'{os.environ["OPENBLAS_NUM_THREADS"]}, median of up to {args.reps} steps')
     head = (f"{'N':>3} {'M':>2}  {'suite':<30} {'Thm 1':<5} {'obs (S+P)':>11}  "
             f"{'batched us':>10} {'loop us':>10} {'loop/batched':>12}  {'max |diff|':>10}")
+    if args.generic_only:
+        generic_table(args.reps, args.loop_budget_s, args.max_bank)
+        return 0
     print(head)
     print('-' * len(head))
     target = None
@@ -158,6 +261,7 @@ def main(argv=None) -> int:
         verdict = 'meets' if target < TARGET_US else 'MISSES'
         print(f'\nN = 9, M = 1: {target:.1f} us per step (batched) - {verdict} the '
               f'{TARGET_US:.0f} us target')
+    generic_table(args.reps, args.loop_budget_s, args.max_bank)
     return 0
 
 

@@ -4,7 +4,7 @@ Two top-level sections of a scenario file (:class:`~spacecraft_nodes.scenario.Sc
 
     secure_estimator:             # the secure_estimator node runs when enabled
       enabled: true
-      attacks: 1                  # budget M: at most M sensors attacked at once
+      attacks: 1                  # budget M: at most M sensors attacked at once (0: none)
       decay_radius: 0.9           # every observer error pole inside |z| < decay_radius
       process_weight: 1.0         # q of the gain design Q = q I  (core.secure_estimator)
       measurement_weight: 1.0     # r of R = r I
@@ -227,7 +227,7 @@ class SecureEstimatorSpec(Strict):
     """The ``secure_estimator`` section (see the module docstring)."""
 
     enabled: bool = False
-    attacks: Annotated[int, Field(ge=1, le=64)] = 1
+    attacks: Annotated[int, Field(ge=0, le=64)] = 1
     decay_radius: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)] = 0.9
     process_weight: Positive = 1.0
     measurement_weight: Positive = 1.0

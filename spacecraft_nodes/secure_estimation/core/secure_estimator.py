@@ -659,8 +659,11 @@ class SecureStateEstimator(_SubsetBank):
             self._F, Mstack, Lfull, eta)
         self._norm_A = float(np.linalg.norm(A, 2))
         self._residual_check = ResidualCheck(C, grp, eta, self.ambiguity_tolerance)
+        # corrected samples after which kappa(k) = 0 and suspects may be named (fast path)
         self.identifiable_after = observability_index(
             A, [C[list(rows)] for J, level, rows in self._bank if level == 2], rtol)
+        self._transient_steps = max(self._kappa.shape[0], self.identifiable_after) \
+            if self._kappa[-1] < KAPPA_CUTOFF else np.inf
         self.reset(x_hat0)
 
     # ------------------------------------------------------------------ construction helpers
@@ -808,17 +811,14 @@ class SecureStateEstimator(_SubsetBank):
     def tie_tolerance(self, x_hat: NDArray[np.float64]) -> tuple[float, float]:
         """``tau(k)`` of equation (tau) and ``e_bar(k)`` for the estimate ``x_hat(k)`` of the
         sample just corrected (updates the running scale ``e0_bar``)."""
-        scale = math.sqrt(float(x_hat @ x_hat))
+        roundoff = self.relative_tolerance * math.sqrt(x_hat.dot(x_hat))
+        clean_pair = self._gamma_eta               # kappa(k) e0_bar(k) + gamma eta_bar
         j = self._corrections - 1
         kappa = self._kappa
-        if j < kappa.shape[0]:
-            kap = float(kappa[j])
-        elif kappa[-1] >= KAPPA_CUTOFF:               # the table stopped at KAPPA_MAX_STEPS
-            kap = float(kappa[-1]) * self._rho_max ** (j - kappa.shape[0] + 1)
-        else:
-            kap = 0.0
-        clean_pair = self._gamma_eta               # kappa(k) e0_bar(k) + gamma eta_bar
-        if kap > 0.0:
+        if j < kappa.shape[0] or kappa[-1] >= KAPPA_CUTOFF:
+            # kappa(k) from the table, or extrapolated when the table stopped at KAPPA_MAX_STEPS
+            kap = float(kappa[j]) if j < kappa.shape[0] else \
+                float(kappa[-1]) * self._rho_max ** (j - kappa.shape[0] + 1)
             if self.initial_error_bound is not None:
                 e0 = self.initial_error_bound
             else:
@@ -827,20 +827,23 @@ class SecureStateEstimator(_SubsetBank):
                                      math.sqrt(float(np.max(np.einsum('ij,ij->i', D, D)))))
                 e0 = self._e0_scale
             clean_pair += kap * e0 * self._e0_growth
-        roundoff = self.relative_tolerance * scale
         return self.ambiguity_tolerance + roundoff + 2.0 * clean_pair, clean_pair + roundoff
 
     def _decode(self, pi: NDArray[np.float64], y: NDArray | None = None) -> SecureEstimate:
         sigma, margin = self._select(pi)
         x_hat = self._X[sigma].copy()
-        tau, error = self.tie_tolerance(x_hat)
-        ambiguous = not margin > tau or self._corrections < self.identifiable_after
-        return SecureEstimate(
-            k=self._k - 1, x_hat=x_hat, sigma_index=sigma,
-            sigma_subset=self.subsets[sigma],
-            suspected_sensors=() if ambiguous else self.excluded[sigma],
-            pi=pi, margin=margin, ambiguous=ambiguous, tolerance=tau, error_bound=error,
-            y=None if y is None else y.copy(), residual_check=self._residual_check)
+        if self._corrections > self._transient_steps:      # kappa(k) = 0: (tau) without it
+            roundoff = self.relative_tolerance * math.sqrt(x_hat.dot(x_hat))
+            error = roundoff + self._gamma_eta
+            tau = self.ambiguity_tolerance + roundoff + 2.0 * self._gamma_eta
+            ambiguous = not margin > tau
+        else:
+            tau, error = self.tie_tolerance(x_hat)
+            ambiguous = not margin > tau or self._corrections < self.identifiable_after
+        return SecureEstimate(self._k - 1, x_hat, sigma, self.subsets[sigma],
+                              () if ambiguous else self.excluded[sigma], pi, margin, ambiguous,
+                              tau, error, None if y is None else y.copy(), None,
+                              self._residual_check)
 
     def run(self, Y: ArrayLike, U: ArrayLike | None = None) -> list[SecureEstimate]:
         """Open-loop convenience: ``step`` over rows of ``Y`` (K, rows) with ``U[k]`` as
