@@ -138,7 +138,7 @@ def test_observability_cli_six_nine_compact(capsys):
 @pytest.mark.parametrize('argv, message', [
     (('observability', '--sensors', '7'), "error: --sensors: unknown sensor suite '7'; use 6, 9 or compact"),
     (('observability', '--sensors', '6', '--attacks', 'two'), "error: --attacks: expected an integer"),
-    (('observability', '--sensors', '6', '--attacks', '6'), 'error: --attacks: the attack budget M must be an integer in 1..5'),
+    (('observability', '--sensors', '6', '--attacks', '6'), 'error: --attacks: the attack budget M must be an integer in 0..5'),
     (('run', 'sse_rate_gyro_attack', '--set', 'sensor_attacks.0.sensor=12'),
      'scenario error: sse_rate_gyro_attack.yaml: sensor_attacks.0.sensor: sensor number 12 is outside 1..6'),
     (('run', 'sse_rate_gyro_attack', '--set', 'sensor_attacks.0.bias_deg_s=.nan'),
