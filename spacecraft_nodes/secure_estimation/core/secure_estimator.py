@@ -48,7 +48,7 @@ broken by keeping ``sigma(k-1)`` when it is still a minimiser, else the first mi
 rad/s, as in the paper.
 
 Naming suspects: the tie tolerance ``tau(k)``
--------------------------------------------
+---------------------------------------------
 The sensors outside ``sigma(k)`` are reported as suspects only when no other candidate is as
 consistent with the data as ``sigma(k)`` could be if it were clean, i.e. when the margin (second
 smallest minus smallest ``pi_S``) exceeds::
@@ -149,9 +149,10 @@ the scale, convergence and noise terms of (tau) to it."""
 RELATIVE_TOLERANCE = 1e-9
 """Default ``eps_rel`` of equation (tau): round-off relative to the estimates' scale."""
 KAPPA_CUTOFF = 1e-13
-"""``kappa(k)`` is computed by iteration until it falls below this (then extrapolated)."""
+"""``kappa(k)`` is computed by iteration until it falls below this (and is 0 from then on)."""
 KAPPA_MAX_STEPS = 10_000
-"""Iteration cap of the ``kappa(k)`` table (reached only by observers with poles near ``rho = 1``)."""
+"""Iteration cap of the ``kappa(k)`` table (reached only with error poles near ``|z| = 1``;
+beyond it ``kappa`` is extrapolated at the slowest pole)."""
 
 
 class SecureEstimatorError(ValueError):
@@ -618,15 +619,12 @@ class SecureStateEstimator(_SubsetBank):
         self.initial_error_bound = None if initial_error_bound is None \
             else float(initial_error_bound)
         A, C, grp, eta, n = self.A, self.C, self.groups, self.noise_bound, self.n_states
-        level1, level2 = self.subsets, self.level2_subsets
+        level1 = self.subsets
         specs = []
-        for level, subsets in ((1, level1), (2, level2)):
-            for J in subsets:
-                rows = tuple(subset_rows(grp, [i - 1 for i in J]))
-                L = observer_gain(A, C[list(rows)], design)
-                radius = float(np.max(np.abs(np.linalg.eigvals(
-                    (np.eye(n) - L @ C[list(rows)]) @ A))))
-                specs.append(ObserverSpec(J, level, rows, L, radius))
+        for J, level, rows in self._bank:            # level 1 first, then level 2
+            L = observer_gain(A, C[list(rows)], design)
+            radius = float(np.max(np.abs(np.linalg.eigvals((np.eye(n) - L @ C[list(rows)]) @ A))))
+            specs.append(ObserverSpec(J, level, rows, L, radius))
         self.observers: tuple[ObserverSpec, ...] = tuple(specs)
         B = self.B
         pair_s = self._pair_s
