@@ -30,9 +30,9 @@ setup(
             'network_node = spacecraft_nodes.graph.network_node:main',
             'controller_node = spacecraft_nodes.graph.controller_node:main',
             'secure_estimator_node = spacecraft_nodes.secure_estimation.secure_estimator_node:main',
-            'encoding_detector_node = spacecraft_nodes.encoding.detector_node:main',
-            'uio_node = spacecraft_nodes.fault_diagnosis.uio_node:main',            # issue 3
-            'detector_node = spacecraft_nodes.fault_diagnosis.detector_node:main',  # issue 3
+            'uio_node = spacecraft_nodes.fault_diagnosis.uio_node:main',
+            'detector_node = spacecraft_nodes.graph.detector_node:main',
+            'encoding_detector_node = spacecraft_nodes.graph.detector_node:main_encoding',
         ],
     },
 )

@@ -8,14 +8,14 @@
 #   fault: {type: bias|drift|stuck|noise|intermittent, sensor: 1-based number or channel name,
 #           one magnitude in the channel's unit (bias_deg_s|bias_deg, drift_deg_s_per_s|
 #           drift_deg_per_s, noise_sigma_deg_s|noise_sigma_deg), period_s + duty_cycle
-#           (intermittent), optional start_s/end_s (absolute, s)}   (target: plant; issue 3,
-#           scenario_faults.FaultSpec; ground truth on /plant/fault_truth)
+#           (intermittent), optional start_s/end_s (absolute, s)}   (target: plant;
+#           fault_diagnosis/scenario.py FaultSpec; ground truth on /plant/fault_truth)
 #   sensor_attack: {type: bias|ramp|sinusoid, sensor: 1-based number, channel name or a list,
 #           one magnitude (bias_deg|bias_deg_s, slope_deg_per_s|slope_deg_s_per_s,
 #           amplitude_deg|amplitude_deg_s + frequency_hz [+ phase_deg]), optional start_s/end_s
-#           (absolute, s)}   (target: network; issue 4, scenario_sse.SensorAttackSpec; ground truth
+#           (absolute, s)}   (target: network; secure_estimation/scenario.py SensorAttackSpec; ground truth
 #           on /network/attack_truth; replay attacks only from the scenario)
-#   further kinds are registered by the layers (faults: plant; sensor and stealthy attacks: network).
+#   the layers declare their kinds in spacecraft_nodes/<layer>/layer.py (Layer.command_kinds).
 roles:
   commander:
     description: "any external publisher of commands (spacecraft inject, a user's script); not started by the orchestrator"

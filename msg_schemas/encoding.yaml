@@ -1,4 +1,4 @@
-# Nonlinear encoding (issue 5): twin Chua circuits, encoder/decoder, the Lemma-1 stealthy attacker
+# Nonlinear encoding: twin Chua circuits, encoder/decoder, the Lemma-1 stealthy attacker
 # and the residual detector.  Same format as topics.yaml (whose QoS profiles these topics use).
 # The link period is the scenario's sample_time_s (1 ms for the 1 kHz link); every topic is
 # stamped with the sample time t_k of the link sample it belongs to, and nodes pair messages of
@@ -12,7 +12,7 @@ roles:
     description: >-
       latching alarm on the continuous-time observer's residual ||y - C x_hat|| against mu
       (mu calibrated in a trusted window after the encoding starts, or fixed)
-    module: spacecraft_nodes.encoding.detector_node
+    module: spacecraft_nodes.graph.detector_node
     class: EncodingDetectorNode
     enabled_by: encoding_detector.enabled
 

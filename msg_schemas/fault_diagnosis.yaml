@@ -1,4 +1,4 @@
-# Fault diagnosis (issue 3): sensor faults injected by the plant, the unknown-input observer (uio)
+# Fault diagnosis: sensor faults injected by the plant, the unknown-input observer (uio)
 # and the generic residual detector.  Same format as topics.yaml (whose QoS profiles these topics
 # use).  Sensor numbers are 1-based in suite order; every value is SI, in the channel's unit:
 # rad/s for gyro_*, rad for angle_*, sum_*, lead_*, lag_*.  Every message is stamped with the
@@ -6,14 +6,15 @@
 # arrival order.  Flags travel as 0.0 / 1.0.
 #
 # /plant/fault_truth belongs to the always-on plant role, so it has no enabled_by: the topic exists
-# in every run and carries messages while the plant's publish_fault_truth is on (scenario faults,
+# in every run and carries messages while the plant's faults.publish_truth is on (scenario faults,
 # uio or detector enabled) or once a live `fault` command has been applied.
 #
-# The detector is generic: it thresholds the residual topics of one or more sources.  A layer adds
-# its residual as a source with one contract line - `detector` in its residual topic's
-# subscribers (a JointState: one channel per name, residual in position, stamped t_k) - and the
-# detector parameters sources += [<name>], <name>_topic, <name>_sigma (noise std per channel,
-# SI), <name>_floor (absolute lower bound of mu, SI; 0 = none); see nodes/detector_node.py.
+# The detector is generic (spacecraft_nodes/graph/detector_node.py, also the encoding_detector role):
+# it thresholds the residual topics of one or more sources.  A layer adds its residual as a source
+# with one contract line - `detector` in its residual topic's subscribers (a JointState: one
+# channel per name, residual in position, stamped t_k) - and the detector parameters
+# detector.sources += [<name>], detector.<name>.topic, detector.<name>.sigma (noise std per
+# channel, SI), detector.<name>.floor (absolute lower bound of mu, SI; 0 = none).
 schema_version: 1
 
 roles:
@@ -29,7 +30,7 @@ roles:
     description: >-
       per-channel alarms on residuals (mu_i = k_sigma sigma_i, confirmation, isolation, latching,
       clear events; core/detector.py), from one or more configured residual sources
-    module: spacecraft_nodes.fault_diagnosis.detector_node
+    module: spacecraft_nodes.graph.detector_node
     class: DetectorNode
     enabled_by: detector.enabled
 

@@ -1,4 +1,4 @@
-# Secure state estimation (issue 4): the secure_estimator role, its outputs, and the ground truth
+# Secure state estimation: the secure_estimator role, its outputs, and the ground truth
 # of the sensor attacks the network applies.  Same format as topics.yaml (whose QoS profiles these
 # topics use).  Sensor numbers are 1-based in suite order (sensor 4 = angle_phi of 'six').
 schema_version: 1
@@ -29,7 +29,7 @@ topics:
         (y_i = C_i x + noise + a_i), in the channel's unit: rad/s for gyro_*, rad for angle_*,
         sum_*, lead_*, lag_*; exactly 0 where no attack is active.  Published once per plant
         sample, also for samples the link then drops, whenever the scenario schedules sensor
-        attacks or runs the secure estimator (network parameter publish_attack_truth)
+        attacks or runs the secure estimator (network parameter sensor_attacks.publish_truth)
 
   /secure_estimator/state:
     type: sensor_msgs/msg/JointState

@@ -3,14 +3,12 @@
 The JSON document (``--json``) has a stable schema, ``spacecraft_nodes.analysis/1``, documented
 in ``docs/analysis.md``; fields are only ever added.  Units are in the field names.
 
-Each layer contributes a section through :data:`SECTIONS`: ``(key, "module:function")`` where
-``function(run: RunData) -> dict | None`` returns the section (``None``: not applicable to this
-run, the key is then left out).  Text lines for the human summary come from
-:data:`TEXT_FORMATTERS` the same way.
+After the base ``control`` section, each layer contributes its sections (``Layer.analysis`` in its
+``layer.py``: ``(key, section(run) -> dict | None)``, ``None``: not applicable to this run, the
+key is then left out) and the lines of the human summary (``Layer.text``).
 """
 from __future__ import annotations
 
-import importlib
 import math
 
 import numpy as np
@@ -18,8 +16,9 @@ import numpy as np
 from spacecraft_nodes.bag import RunData, read_bag
 from spacecraft_nodes.core.model import AXES
 from spacecraft_nodes.core.step_metrics import step_metrics
+from spacecraft_nodes.layers import layers
 
-__all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'format_text']
+__all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'format_text', 'sections']
 
 SCHEMA = 'spacecraft_nodes.analysis/1'
 _ANGLE_COLUMNS = ('phi', 'theta', 'psi')
@@ -70,25 +69,9 @@ def analyze(bag_path) -> dict:
     return analyze_run(read_bag(bag_path))
 
 
-def _load(ref: str):
-    module, func = ref.split(':')
-    return getattr(importlib.import_module(module), func)
-
-
-# (key, "module:function") of every analysis section, in document order.
-SECTIONS = [
-    ('control', 'spacecraft_nodes.analysis:control_metrics'),
-    ('secure_estimation', 'spacecraft_nodes.secure_estimation.analysis:secure_estimation_metrics'),
-    ('encoding', 'spacecraft_nodes.encoding.analysis:encoding_section'),
-    ('alarms', 'spacecraft_nodes.encoding.analysis:alarms_section'),
-]
-SECTIONS.append(('fault_diagnosis', 'spacecraft_nodes.fault_diagnosis.analysis:fault_diagnosis_section'))  # issue 3
-# "module:function" taking the whole document and returning extra summary lines.
-TEXT_FORMATTERS: list[str] = [
-    'spacecraft_nodes.secure_estimation.analysis:secure_estimation_text',
-    'spacecraft_nodes.encoding.analysis:encoding_text',
-]
-TEXT_FORMATTERS.append('spacecraft_nodes.fault_diagnosis.analysis:fault_diagnosis_text')  # issue 3
+def sections() -> list[tuple]:
+    """``(key, section(run))`` of every analysis section, in document order."""
+    return [('control', control_metrics)] + [item for layer in layers() for item in layer.analysis]
 
 
 def analyze_run(run: RunData) -> dict:
@@ -105,8 +88,8 @@ def analyze_run(run: RunData) -> dict:
         'duration_s': float(truth.stamp_s[-1]) if truth is not None and len(truth) else 0.0,
         'messages': dict(sorted(run.counts.items())),
     }
-    for key, ref in SECTIONS:
-        section = _load(ref)(run)
+    for key, build in sections():
+        section = build(run)
         if section is not None:
             doc[key] = section
     return doc
@@ -126,6 +109,7 @@ def format_text(doc: dict) -> str:
                              f"{m['final_error_deg']:>16.2e}")
             else:
                 lines.append(f"{axis:<6} (no reference step)  final attitude {m['final_attitude_deg']:.3f} deg")
-    for ref in TEXT_FORMATTERS:
-        lines.extend(_load(ref)(doc))
+    for layer in layers():
+        if layer.text is not None:
+            lines.extend(layer.text(doc))
     return '\n'.join(lines)

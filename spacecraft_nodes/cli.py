@@ -3,15 +3,16 @@
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft scenarios
+    spacecraft config [--write]                    (the shipped parameter files)
     spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
     spacecraft inject KIND ACTION NAME [--set field=value ...]   (a running graph)
     spacecraft replay BAG [--roles ...] [--set key=value ...]
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
 
-Layers add subcommands through :data:`SUBCOMMANDS` (modules with ``register(subparsers)``) and
-sweeps through :data:`SWEEPS` (``name -> "module:function"``, ``function(args) -> int``; the
-function prints a table, shows progress on stderr and writes its figure into ``args.out``).
+Layers add subcommands (``Layer.register_cli``) and sweeps (``Layer.sweeps``: ``run(args) -> int``
+prints a table, shows progress on stderr and writes its figure into ``args.out``) in their
+``layer.py``; :func:`sweeps` and :func:`build_parser` read them.
 
 Exit codes: 0 success, 1 a run failed (node died, stall), 2 bad input (one line on stderr naming
 the field or file), 130 interrupted by Ctrl-C (the bag is closed and readable).
@@ -19,33 +20,22 @@ the field or file), 130 interrupted by Ctrl-C (the bag is closed and readable).
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import sys
 import time
 from pathlib import Path
 
-__all__ = ['main', 'build_parser', 'SWEEPS', 'SUBCOMMANDS']
+__all__ = ['main', 'build_parser', 'sweeps']
 
-# sweep name -> ("module:function", one-line description)
-SWEEPS: dict[str, tuple[str, str]] = {}
-SWEEPS['sse-bias'] = ('spacecraft_nodes.secure_estimation.cli:cmd_sweep_sse_bias',
-                      'deterministic sensor-bias sweep of the secure state estimator (six, nine, compact)')
-# modules whose register(subparsers) adds subcommands
-SUBCOMMANDS: list[str] = ['spacecraft_nodes.run.inject', 'spacecraft_nodes.run.replay']
-SUBCOMMANDS.append('spacecraft_nodes.secure_estimation.cli')
-# issue 5: nonlinear encoding (sweeps_encoding.py, compare.py)
-SWEEPS['epsilon'] = ('spacecraft_nodes.encoding.cli:epsilon',
-                     'encoding depth eps: peak residual and detection delay of the Lemma-1 attack')
-SWEEPS['attack-magnitude'] = ('spacecraft_nodes.encoding.cli:attack_magnitude',
-                              'Lemma-1 attack magnitude r_a: peak attitude deviation, linear fit and R^2')
-SUBCOMMANDS.append('spacecraft_nodes.encoding.compare')
-# issue 3: fault diagnosis (sweeps_faults.py)
-SWEEPS['inertia'] = ('spacecraft_nodes.fault_diagnosis.cli:inertia',
-                     'true inertia (1+delta) I_nom, delta -60..+60 %: stability, settling, worst fault-free UIO residual vs mu')
-# issue 6: the radio link (sweeps_link.py)
-SWEEPS['loss'] = ('spacecraft_nodes.run.link_sweep:loss',
-                  'uplink loss rate (i.i.d. and bursty): how secure estimation and fault detection degrade')
+def sweeps() -> dict:
+    """Every sweep: name -> :class:`~spacecraft_nodes.layers.Sweep` (the layers', then the link's)."""
+    from spacecraft_nodes.layers import Sweep, layers
+    from spacecraft_nodes.run import link_sweep
+
+    out = {name: sweep for layer in layers() for name, sweep in layer.sweeps.items()}
+    out['loss'] = Sweep(link_sweep.loss, 'uplink loss rate (i.i.d. and bursty): how secure '
+                        'estimation and fault detection degrade')
+    return out
 
 
 def _err(msg: str) -> int:
@@ -116,13 +106,31 @@ def cmd_scenarios(_args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    if args.name not in SWEEPS:
-        return _err(f'error: unknown sweep {args.name!r}; known: {", ".join(sorted(SWEEPS))}')
-    module, func = SWEEPS[args.name][0].split(':')
-    return getattr(importlib.import_module(module), func)(args)
+    known = sweeps()
+    if args.name not in known:
+        return _err(f'error: unknown sweep {args.name!r}; known: {", ".join(sorted(known))}')
+    return known[args.name].run(args)
+
+
+def cmd_config(args) -> int:
+    from spacecraft_nodes.graph.node_config import stale_configs, write_configs
+
+    if args.write:
+        for path in write_configs():
+            print(f'wrote {path}')
+        return 0
+    stale = stale_configs()
+    for role in stale:
+        print(f'config/{role}.yaml is out of date with the defaults (spacecraft config --write)',
+              file=sys.stderr)
+    return 1 if stale else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from spacecraft_nodes.layers import layers
+    from spacecraft_nodes.run import inject, replay
+
+    known = sweeps()
     parser = argparse.ArgumentParser(prog='spacecraft', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
 
@@ -146,15 +154,22 @@ def build_parser() -> argparse.ArgumentParser:
     sc = sub.add_parser('scenarios', help='list the shipped scenarios')
     sc.set_defaults(func=cmd_scenarios)
 
+    cf = sub.add_parser('config', help='check (or --write) the shipped parameter files against the defaults')
+    cf.add_argument('--write', action='store_true', help='regenerate spacecraft_nodes/config/<role>.yaml')
+    cf.set_defaults(func=cmd_config)
+
     sw = sub.add_parser('sweep', help='run a parameter sweep: prints a table, writes a figure',
-                        description='sweeps: ' + '; '.join(f'{k}: {v[1]}' for k, v in SWEEPS.items()))
-    sw.add_argument('name', choices=sorted(SWEEPS) or ['(none)'], help='which sweep')
+                        description='sweeps: ' + '; '.join(f'{k}: {v.description}' for k, v in known.items()))
+    sw.add_argument('name', choices=sorted(known) or ['(none)'], help='which sweep')
     sw.add_argument('--out', default='sweeps', metavar='DIR', help='directory for the figure and JSON (default sweeps/)')
     sw.add_argument('--json', action='store_true', help='print the sweep result as JSON instead of a table')
     sw.set_defaults(func=cmd_sweep)
 
-    for module in SUBCOMMANDS:
-        importlib.import_module(module).register(sub)
+    inject.register(sub)
+    replay.register(sub)
+    for layer in layers():
+        if layer.register_cli is not None:
+            layer.register_cli(sub)
     return parser
 
 

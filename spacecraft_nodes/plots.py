@@ -1,11 +1,10 @@
 """Figures of a recorded run (matplotlib, Agg backend: no display needed).
 
-Each layer registers its figure writers in :data:`FIGURES`: ``"module:function"`` with
-``function(run: RunData, doc: dict, out_dir: Path) -> list[Path]`` (empty if not applicable).
+After the base step-response figure, each layer writes its figures (``Layer.figures`` in its
+``layer.py``: ``figures(run, doc, out_dir) -> list[Path]``, empty if not applicable).
 """
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 import matplotlib
@@ -16,8 +15,9 @@ import numpy as np  # noqa: E402
 
 from spacecraft_nodes.bag import RunData  # noqa: E402
 from spacecraft_nodes.core.model import AXES  # noqa: E402
+from spacecraft_nodes.layers import layers  # noqa: E402
 
-__all__ = ['step_response_figure', 'step_response_figures', 'write_plots', 'FIGURES']
+__all__ = ['step_response_figure', 'step_response_figures', 'write_plots']
 
 
 def step_response_figure(run: RunData, control: dict, path: Path) -> Path | None:
@@ -58,19 +58,11 @@ def step_response_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:
     return [p] if p else []
 
 
-FIGURES = [
-    'spacecraft_nodes.plots:step_response_figures',
-    'spacecraft_nodes.secure_estimation.analysis:secure_estimation_figures',
-    'spacecraft_nodes.encoding.analysis:encoding_figures',
-]
-FIGURES.append('spacecraft_nodes.fault_diagnosis.analysis:fault_diagnosis_figures')  # issue 3
-
-
 def write_plots(run: RunData, doc: dict, out_dir: str | Path) -> list[Path]:
     """Write every figure that applies to this run into ``out_dir``; return their paths."""
     out_dir = Path(out_dir)
-    written = []
-    for ref in FIGURES:
-        module, func = ref.split(':')
-        written += getattr(importlib.import_module(module), func)(run, doc, out_dir)
+    written = step_response_figures(run, doc, out_dir)
+    for layer in layers():
+        if layer.figures is not None:
+            written += layer.figures(run, doc, out_dir)
     return written

@@ -15,7 +15,7 @@ Validation is strict: an unknown key, a wrong type or a missing file raises
 from __future__ import annotations
 
 import copy
-import importlib
+import functools
 import json
 import math
 from importlib import resources
@@ -23,17 +23,14 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import yaml
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, create_model, model_validator
 
 from spacecraft_nodes.scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
                             ScenarioError, Strict, Vec3, one_line_error)
-from spacecraft_nodes.secure_estimation.scenario import (ScheduledSensorAttack, SecureEstimatorSpec, network_attack_parameters,
-                           secure_estimator_parameters)
-from spacecraft_nodes.encoding import scenario as _enc  # issue 5: nonlinear-encoding layer sections
-from spacecraft_nodes.fault_diagnosis import scenario as _flt  # issue 3: sensor faults, UIO, detector sections
+from spacecraft_nodes.layers import layers
 
 __all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'apply_overrides', 'node_parameters',
-           'shipped_scenarios', 'resolve_scenario_path', 'ROLE_PARAMETERS']
+           'shipped_scenarios', 'resolve_scenario_path', 'default_node_parameters']
 
 
 class PlantSpec(Strict):
@@ -119,16 +116,9 @@ class CommandEvent(Strict):
 
 Event = Annotated[Union[ReferenceEvent, CommandEvent], Field(discriminator='type')]
 
-# "module:function" checks run on every validated Scenario, each raising a pydantic
-# ValidationError located at the offending field.  A layer with cross-section rules adds its own.
-SCENARIO_CHECKS: list[str] = [
-    'spacecraft_nodes.secure_estimation.scenario:check_scenario',
-    'spacecraft_nodes.encoding.scenario:check_encoding_layer',
-    'spacecraft_nodes.fault_diagnosis.scenario:check_fault_layer',
-]
+class _BaseScenario(Strict):
+    """The base loop's fields; :class:`Scenario` adds every layer's sections."""
 
-
-class Scenario(Strict):
     name: str
     description: str = ''
     duration_s: Positive
@@ -139,25 +129,13 @@ class Scenario(Strict):
     noise: NoiseSpec = NoiseSpec()
     link: LinkSpec = LinkSpec()
     events: list[Event] = []
-    secure_estimator: SecureEstimatorSpec = SecureEstimatorSpec()
-    sensor_attacks: list[ScheduledSensorAttack] = []
-    # issue 5, nonlinear encoding (scenario_encoding.py): all off by default
-    observer: _enc.ObserverSpec = _enc.ObserverSpec()
-    chua: _enc.ChuaSpec = _enc.ChuaSpec()
-    encoding: _enc.EncodingSpec = _enc.EncodingSpec()
-    stealthy_attack: _enc.StealthyAttackSpec = _enc.StealthyAttackSpec()
-    encoding_detector: _enc.EncodingDetectorSpec = _enc.EncodingDetectorSpec()
-    # issue 3, fault diagnosis (scenario_faults.py): no faults, UIO and detector off by default
-    faults: list[_flt.ScheduledFault] = []
-    uio: _flt.UioSpec = _flt.UioSpec()
-    detector: _flt.DetectorSpec = _flt.DetectorSpec()
 
     @model_validator(mode='after')
     def _cross_field_checks(self):
         # each layer's checks that need several sections (e.g. attacks against the sensor suite)
-        for ref in SCENARIO_CHECKS:
-            module, func = ref.split(':')
-            getattr(importlib.import_module(module), func)(self)
+        for layer in layers():
+            if layer.check is not None:
+                layer.check(self)
         return self
 
     @property
@@ -167,6 +145,13 @@ class Scenario(Strict):
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.model_dump(mode='json'), sort_keys=False)
+
+
+# the scenario file: the base fields, then each layer's sections (``Layer.sections``), all off
+# by default
+Scenario = create_model(
+    'Scenario', __base__=_BaseScenario, __module__=__name__,
+    **{name: section for layer in layers() for name, section in layer.sections.items()})
 
 
 def shipped_scenarios() -> list[str]:
@@ -265,20 +250,18 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
 
 
 def _plant_parameters(s: Scenario) -> dict:
-    x0 = [float(v) * DEG for v in s.plant.initial_rate_deg_s] + [float(v) * DEG for v in s.plant.initial_attitude_deg]
     return {
         'sample_time_s': float(s.sample_time_s),
-        'model': s.plant.model,
-        'inertia_kg_m2': [float(v) for v in s.plant.inertia_kg_m2],
-        'sensors': s.plant.sensors,
-        'initial_state': x0,
-        'integration_substeps': s.plant.integration_substeps,
-        'noise_enabled': s.noise.enabled,
-        'gyro_noise_sigma_rad_s': s.noise.gyro_sigma_deg_s * DEG,
-        'angle_noise_sigma_rad': s.noise.angle_sigma_deg * DEG,
         'seed': s.seed,
-        **_enc.plant_parameters(s),  # continuous-time plant, master circuit, decoder (issue 5)
-        **_flt.plant_parameters(s),  # sensor faults and their ground truth (issue 3)
+        'plant.model': s.plant.model,
+        'plant.inertia_kg_m2': [float(v) for v in s.plant.inertia_kg_m2],
+        'plant.sensors': s.plant.sensors,
+        'plant.initial_rate_rad_s': [float(v) * DEG for v in s.plant.initial_rate_deg_s],
+        'plant.initial_attitude_rad': [float(v) * DEG for v in s.plant.initial_attitude_deg],
+        'plant.integration_substeps': s.plant.integration_substeps,
+        'noise.enabled': s.noise.enabled,
+        'noise.gyro_sigma_rad_s': s.noise.gyro_sigma_deg_s * DEG,
+        'noise.angle_sigma_rad': s.noise.angle_sigma_deg * DEG,
     }
 
 
@@ -298,36 +281,38 @@ def _network_parameters(s: Scenario) -> dict:
     out = {'sample_time_s': float(s.sample_time_s), 'seed': s.seed}
     for name in ('uplink', 'downlink'):
         for k, v in _link_parameters(getattr(s.link, name), s.sample_time_s).items():
-            out[f'{name}_{k}'] = v
-    out.update(network_attack_parameters(s))  # sensor attacks (scenario_sse)
-    out.update(_enc.network_parameters(s))  # Lemma-1 stealthy attacker (scenario_encoding)
+            out[f'link.{name}.{k}'] = v
     return out
 
 
 def _controller_parameters(s: Scenario) -> dict:
     return {
-        'model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
-        'natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
-        'damping_ratio': float(s.controller.damping_ratio),
-        'sensors': s.plant.sensors,
-        'state_source': s.controller.state_source,
-        **_enc.controller_parameters(s),  # observer, slave circuit, encoder (issue 5)
+        'controller.model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
+        'controller.natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
+        'controller.damping_ratio': float(s.controller.damping_ratio),
+        'controller.state_source': s.controller.state_source,
+        'plant.sensors': s.plant.sensors,
     }
 
 
-# role -> function(scenario) -> that node's ROS parameters (SI units).  A layer that adds a role
-# adds its builder here.
-ROLE_PARAMETERS = {
-    'plant': _plant_parameters,
-    'network': _network_parameters,
-    'controller': _controller_parameters,
-    'secure_estimator': secure_estimator_parameters,
-    'encoding_detector': _enc.encoding_detector_parameters,
-    'uio': _flt.uio_parameters,            # issue 3 (scenario_faults.py)
-    'detector': _flt.detector_parameters,
-}
+# the base roles' own parameters; every layer adds its own (``Layer.role_parameters``)
+_BASE_PARAMETERS = {'plant': _plant_parameters, 'network': _network_parameters,
+                    'controller': _controller_parameters}
 
 
 def node_parameters(s: Scenario) -> dict[str, dict]:
-    """ROS parameters (SI units) of every node role for scenario ``s``."""
-    return {role: build(s) for role, build in ROLE_PARAMETERS.items()}
+    """ROS parameters of every node role for scenario ``s``: dotted names equal to the scenario
+    paths (``encoding.eps``, ``link.uplink.delay_ticks``), SI units (``plant.initial_attitude_rad``
+    where the scenario speaks degrees)."""
+    out = {role: build(s) for role, build in _BASE_PARAMETERS.items()}
+    for layer in layers():
+        for role, build in layer.role_parameters.items():
+            out.setdefault(role, {}).update(build(s))
+    return out
+
+
+@functools.cache
+def default_node_parameters() -> dict[str, dict]:
+    """The parameters a node declares by default: those of the scenario of all defaults (every
+    default lives in the scenario schema, which takes it from the core's dataclass)."""
+    return node_parameters(Scenario(name='defaults', duration_s=1.0))

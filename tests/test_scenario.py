@@ -17,7 +17,7 @@ def test_overrides_and_seed():
     s = load_scenario('step_response', ['link.uplink.delay_ticks=3', 'events.0.t_s=5', 'noise.enabled=true'], seed=9)
     assert s.link.uplink.delay_ticks == 3 and s.events[0].t_s == 5 and s.noise.enabled and s.seed == 9
     p = node_parameters(s)
-    assert p['network']['uplink_delay_ticks'] == 3 and p['plant']['seed'] == 9
+    assert p['network']['link.uplink.delay_ticks'] == 3 and p['plant']['seed'] == 9
 
 
 @pytest.mark.parametrize('override, field', [

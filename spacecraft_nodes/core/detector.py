@@ -1,7 +1,8 @@
 """Residual-to-alarm detector: per-channel thresholds, confirmation, isolation, latching, clearing.
 
-Used by the fault-diagnosis layer (the UIO residual) and reused by later layers (any residual
-vector with one entry per channel).
+One detector for every layer: the fault-diagnosis layer judges the UIO residual with the
+``k sigma`` rule, the encoding layer the observer residual ``||y - C x_hat||`` with the calibrated
+``mu`` rule (:class:`CalibratedThreshold`, :meth:`Detector.calibrated`).
 
 Threshold rule
 --------------
@@ -40,6 +41,20 @@ alarmed until :meth:`Detector.reset`.
 
 A NaN residual entry means "no sample for this channel now" and leaves that channel's counters
 unchanged; an infinite entry is an error.
+
+Calibrated threshold (the mu rule)
+----------------------------------
+For a residual whose fault-free level is not known beforehand but sits at a floor (the
+continuous-time observer's residual sits at the float64 floor without attack), the threshold is
+calibrated in a trusted window ``[calibration_start_s, calibration_start_s +
+calibration_window_s)``::
+
+    mu = max(mu_factor * floor, mu_min),   floor = max r  over the window
+
+(or a fixed ``mu``).  The detector is armed at the end of the window (no alarm before), alarms on
+the first ``r > mu`` (``confirm_samples = 1``) and never clears (``clear_hold_s = inf``): the
+alarm latches.  ``mu_factor = 1e3`` puts ``mu`` three decades above the floor; ``mu_min = 1e-10``
+is far above float64 rounding of the residual (``2.2e-16 |y|``) for measurements up to 1e5.
 """
 from __future__ import annotations
 
@@ -52,6 +67,7 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     'K_SIGMA', 'CONFIRM_SAMPLES', 'CLEAR_HOLD_S', 'DetectorError', 'DetectorParameters',
+    'CalibratedThreshold',
     'DetectorEvent', 'Detector', 'thresholds_from_noise', 'robust_sigma', 'false_alarm_rate',
     'confirmed_residual',
 ]
@@ -78,7 +94,8 @@ class DetectorParameters:
     confirm_samples : int
         Consecutive samples above ``mu`` before an alarm (1 = alarm on the first exceedance).
     clear_hold_s : float
-        Time the residual must stay at or below ``mu`` before an alarm clears, s.
+        Time the residual must stay at or below ``mu`` before an alarm clears, s (``inf``: an
+        alarm never clears).
     floor : float or sequence of float or None
         Absolute lower bound on ``mu`` per channel (SI), or None for no floor.
     """
@@ -94,8 +111,46 @@ class DetectorParameters:
         if isinstance(self.confirm_samples, bool) or int(self.confirm_samples) != self.confirm_samples \
                 or self.confirm_samples < 1:
             raise DetectorError(f'confirm_samples must be an integer >= 1, got {self.confirm_samples}')
-        if not (math.isfinite(self.clear_hold_s) and self.clear_hold_s >= 0):
-            raise DetectorError(f'clear_hold_s must be finite and >= 0 s, got {self.clear_hold_s}')
+        if math.isnan(self.clear_hold_s) or self.clear_hold_s < 0:
+            raise DetectorError(f'clear_hold_s must be >= 0 s (inf: never clear), got {self.clear_hold_s}')
+
+
+@dataclass(frozen=True)
+class CalibratedThreshold:
+    """The mu rule (module docstring, "Calibrated threshold").
+
+    Attributes
+    ----------
+    mu : float or None
+        Fixed threshold; ``None`` calibrates it.
+    mu_factor : float
+        Threshold above the calibrated floor (>= 1).
+    mu_min : float
+        Lower bound on ``mu`` (> 0).
+    calibration_start_s : float or None
+        Start of the trusted window, s; ``None``: the start given to :meth:`Detector.calibrated`.
+    calibration_window_s : float
+        Length of the window, s; the detector is armed at its end.
+    """
+
+    mu: float | None = None
+    mu_factor: float = 1e3
+    mu_min: float = 1e-10
+    calibration_start_s: float | None = None
+    calibration_window_s: float = 0.5
+
+    def __post_init__(self):
+        if self.mu is not None and not (math.isfinite(self.mu) and self.mu > 0):
+            raise DetectorError(f'mu must be finite and > 0, got {self.mu}')
+        if not (math.isfinite(self.mu_factor) and self.mu_factor >= 1):
+            raise DetectorError(f'mu_factor must be finite and >= 1, got {self.mu_factor}')
+        if not (math.isfinite(self.mu_min) and self.mu_min > 0):
+            raise DetectorError(f'mu_min must be finite and > 0, got {self.mu_min}')
+        if self.calibration_start_s is not None and not (math.isfinite(self.calibration_start_s)
+                                                         and self.calibration_start_s >= 0):
+            raise DetectorError(f'calibration start must be >= 0 s, got {self.calibration_start_s}')
+        if not (math.isfinite(self.calibration_window_s) and self.calibration_window_s > 0):
+            raise DetectorError(f'calibration window must be > 0 s, got {self.calibration_window_s}')
 
 
 def thresholds_from_noise(sigma: ArrayLike, k_sigma: float = K_SIGMA,
@@ -249,7 +304,28 @@ class Detector:
         if len(names) != n:
             raise DetectorError(f'{len(names)} channel names for {n} thresholds')
         self.channel_names = names
+        self.rule: CalibratedThreshold | None = None
         self.reset()
+
+    @classmethod
+    def calibrated(cls, rule: CalibratedThreshold, n_channels: int = 1,
+                   calibration_start_s: float = 0.0,
+                   channel_names: Sequence[str] | None = None) -> 'Detector':
+        """Detector with the mu rule: ``confirm_samples = 1``, never clears (latches).
+
+        ``calibration_start_s`` is used when ``rule.calibration_start_s`` is None.  Until armed,
+        :attr:`thresholds` is NaN (or the fixed ``mu``).
+        """
+        det = cls(np.ones(int(n_channels)), DetectorParameters(confirm_samples=1,
+                                                               clear_hold_s=math.inf),
+                  channel_names)
+        det.rule = rule
+        start = rule.calibration_start_s if rule.calibration_start_s is not None \
+            else calibration_start_s
+        det.calibration_start_s = float(start)
+        det.armed_from_s = det.calibration_start_s + rule.calibration_window_s
+        det.reset()
+        return det
 
     @classmethod
     def from_noise(cls, sigma: ArrayLike, params: DetectorParameters = DetectorParameters(),
@@ -270,6 +346,15 @@ class Detector:
         self._active = np.zeros(n, dtype=bool)
         self._latched = np.zeros(n, dtype=bool)
         self._last_t = -math.inf
+        self.alarm_time_s = np.full(n, np.nan)
+        if self.rule is not None:
+            self.floor = np.zeros(n)
+            mu = np.nan if self.rule.mu is None else self.rule.mu
+            self.thresholds = np.full(n, mu)
+
+    def armed(self, t_s: float) -> bool:
+        """The mu rule's window has ended (always True for the ``k sigma`` rule)."""
+        return self.rule is None or t_s >= self.armed_from_s - _TIME_TOLERANCE_S
 
     @property
     def active(self) -> NDArray[np.bool_]:
@@ -313,6 +398,14 @@ class Detector:
             raise DetectorError(f'sample time went backwards: {t} s after {self._last_t} s')
         self._last_t = t
         r = np.asarray(residual, dtype=float)
+        if self.rule is not None:
+            r = np.broadcast_to(r, self.thresholds.shape)
+            if not self.armed(t):
+                if t >= self.calibration_start_s - _TIME_TOLERANCE_S:
+                    self.floor = np.fmax(self.floor, r)
+                return []
+            if self.rule.mu is None and np.all(np.isnan(self.thresholds)):
+                self.thresholds = np.maximum(self.rule.mu_factor * self.floor, self.rule.mu_min)
         if r.shape != self.thresholds.shape:
             raise DetectorError(f'residual must have shape {self.thresholds.shape}, got {r.shape}')
         if np.any(np.isinf(r)):
@@ -340,4 +433,5 @@ class Detector:
                 onset_s=float(self._over_since[i] if alarm else self._quiet_since[i])))
         self._active = (self._active | raise_now) & ~clear_now
         self._latched |= raise_now
+        self.alarm_time_s = np.where(raise_now & np.isnan(self.alarm_time_s), t, self.alarm_time_s)
         return events

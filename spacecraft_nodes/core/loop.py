@@ -36,13 +36,15 @@ def simulate_loop(plant_params: dict, controller_params: dict, n_ticks: int, sam
     ``reference_by_tick`` maps a tick to the attitude reference (rad, 3) that applies from it on.
     """
     p, c = plant_params, controller_params
-    plant = make_plant(p['model'], p['inertia_kg_m2'], sample_time_s, p['initial_state'],
-                       int(p['integration_substeps']))
-    suite = sensor_suite(p['sensors'])
-    noise = SensorNoise(channel_sigmas(suite, p['gyro_noise_sigma_rad_s'], p['angle_noise_sigma_rad']),
-                        stream(int(p['seed']), 'plant/sensor_noise'), bool(p['noise_enabled']))
-    K = pd_gains(c['model_inertia_kg_m2'], c['natural_frequency_rad_s'], c['damping_ratio'])
-    C_pinv = np.linalg.pinv(sensor_suite(c['sensors']).C)
+    x0 = list(p['plant.initial_rate_rad_s']) + list(p['plant.initial_attitude_rad'])
+    plant = make_plant(p['plant.model'], p['plant.inertia_kg_m2'], sample_time_s, x0,
+                       int(p['plant.integration_substeps']))
+    suite = sensor_suite(p['plant.sensors'])
+    noise = SensorNoise(channel_sigmas(suite, p['noise.gyro_sigma_rad_s'], p['noise.angle_sigma_rad']),
+                        stream(int(p['seed']), 'plant/sensor_noise'), bool(p['noise.enabled']))
+    K = pd_gains(c['controller.model_inertia_kg_m2'], c['controller.natural_frequency_rad_s'],
+                 c['controller.damping_ratio'])
+    C_pinv = np.linalg.pinv(sensor_suite(c['plant.sensors']).C)
     x_ref = np.zeros(6)
     refs = reference_by_tick or {}
     xs = np.empty((n_ticks, 6))

@@ -1,39 +1,27 @@
-"""The nonlinear-encoding layer (issue 5) inside the plant, network and controller nodes.
+"""The nonlinear-encoding layer's hooks in the plant, network and controller nodes.
 
-Each core node owns one of the classes below (created at the end of its ``__init__``, called
-from a few hooks); with the layer off (the default parameters) every hook is a no-op and the node
-behaves exactly as before.  The numerics are the components of
-:mod:`spacecraft_nodes.encoding.core.continuous_loop`, one per node, in the per-sample order documented
-there, so the graph reproduces :func:`~spacecraft_nodes.encoding.core.continuous_loop.simulate_continuous_loop`
-sample for sample (tests/encoding/test_graph.py checks it bit for bit).
+Each hook is a thin shell over the components of
+:mod:`spacecraft_nodes.encoding.core.continuous_loop` and :mod:`.core.controller`, called in the
+per-sample order documented there, so the graph reproduces
+:func:`~spacecraft_nodes.encoding.core.continuous_loop.simulate_continuous_loop` sample for sample.
+With the layer off (the default parameters) every point is a no-op.  One lockstep tick is one
+link period ``T = sample_time_s``.
 
-Time base: one lockstep tick is one link period ``T = sample_time_s`` (1 ms for the 1 kHz link).
-
-* :class:`PlantEncoding` -- the continuous-time plant: with ``continuous_time`` (and the
-  ``linear`` model) the plant integrates ``x' = A_c x + B_c u`` with RK4 at ``T / substeps``
-  (:class:`~spacecraft_nodes.encoding.core.continuous_loop.AttitudePlant`) instead of the exact ZOH map.
-  Both are exact for the double integrator under a held torque (its solution is a quadratic in
-  ``t``), so they agree to rounding; RK4 is chosen because the controller's observer integrates
-  the *same* RK4 map, so ``x_hat = x`` is an exact fixed point and the un-attacked residual sits
-  at the float64 floor (with the ZOH map it would sit at rounding level, ~1e-17, instead).  The
-  master Chua circuit advances with the plant and ``xi(t_k)`` is published on
-  ``/plant/chua_sync`` right after the sample.  The decoder divides each received command by
-  ``1 + eps xi`` using the ``xi`` *of the command's stamp* (kept per stamp), so a delayed command
-  is decoded with the factor it was encoded with.
-* :class:`NetworkEncoding` -- the sync scalar crosses the link like any other message: its own
-  :class:`~spacecraft_nodes.core.link.LinkDirection` with the uplink's parameters (live changes
-  included) and its own random stream.  The Lemma-1 attacker is latched once per slot ``k``
-  (``u_a,k``, ``y_a,k``; its copy is advanced lazily when slot ``k + 1`` opens), adds ``y_a,k`` to
-  the plant sample ``k`` and ``u_a,k`` to the torque command that enters the link in slot ``k``,
-  and publishes its ground truth on ``/network/stealthy_attack``.
-* :class:`ControllerEncoding` -- the continuous-time controller mode: the measurement and the
-  sync scalar of one sample arrive on different topics in no guaranteed order, so they are paired
-  by ``header.stamp``; sample ``k`` is used once both parts are in (only the measurement without
-  the circuits).  The observer and the slave are advanced over the periods since the last used
-  sample (held innovation over the first, zero innovation over any further, skipped ones), then
-  sampled: ``nu = y - C x_hat``, ``u = -K x_hat``, slave innovation latched, ``u_tx = (1 + eps
-  xi_hat) u``.  The command is stamped with the sample's stamp.  A sample older than the last one
-  used is ignored; an incomplete sample is dropped once a later one completes.
+* :class:`PlantEncoding` -- with ``observer.enabled`` (and the ``linear`` model) provides the
+  plant model ``x' = A_c x + B_c u`` integrated with RK4 at ``T / substeps`` (the observer
+  integrates the same map, so ``x_hat = x`` is an exact fixed point and the un-attacked
+  residual sits at the float64 floor).  The master Chua circuit advances with the plant and
+  ``xi(t_k)`` is published on ``/plant/chua_sync`` after the sample; a command is decoded,
+  ``u_rx = u / (1 + eps xi)``, with the ``xi`` *of its stamp* (a delayed command is decoded with
+  the factor it was encoded with).
+* :class:`NetworkEncoding` -- the sync scalar crosses its own link direction with the uplink's
+  parameters (live changes included) and its own random stream.  The Lemma-1 attacker is
+  latched once per slot ``k`` (``u_a,k``, ``y_a,k``), adds ``y_a,k`` to the plant sample ``k`` and
+  ``u_a,k`` to the command entering the link in slot ``k``; ground truth on
+  ``/network/stealthy_attack``.
+* :class:`ControllerEncoding` -- with ``observer.enabled`` takes over the control law: feeds the
+  measurement and the sync scalar to :class:`~.core.controller.EncodedController` and publishes
+  the command, ``/controller/residual`` and ``/controller/estimate``.
 """
 from __future__ import annotations
 
@@ -41,85 +29,48 @@ from collections import OrderedDict
 
 import numpy as np
 
-from spacecraft_nodes.encoding.core.chua import ChuaMaster, ChuaParameters, ChuaSlave
-from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, ObserverPD, observer_gain
 from spacecraft_nodes.core.control import pd_gains
-from spacecraft_nodes.encoding.core.encoding import Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.core.link import LinkDirection
 from spacecraft_nodes.core.model import STATE_NAMES, continuous_model
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.encoding.core.chua import ChuaMaster, ChuaParameters, ChuaSlave
+from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, ObserverPD, observer_gain
+from spacecraft_nodes.encoding.core.controller import EncodedController
+from spacecraft_nodes.encoding.core.encoding import Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, StealthyAttackParameters
+from spacecraft_nodes.graph.hooks import Hook
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns, wrench, wrench_torque
 
-__all__ = ['PLANT_PARAMETERS', 'NETWORK_PARAMETERS', 'CONTROLLER_PARAMETERS', 'ContinuousPlant',
-           'PlantEncoding', 'NetworkEncoding', 'ControllerEncoding']
+__all__ = ['ContinuousPlant', 'PlantEncoding', 'NetworkEncoding', 'ControllerEncoding']
 
-_CHUA = {
-    'chua_enabled': False,
-    'chua_alpha': 15.6,
-    'chua_beta': 28.0,
-    'chua_m0': -8.0 / 7.0,
-    'chua_m1': -5.0 / 7.0,
-    'chua_bp': 1.0,
-    'chua_time_scale': 50.0,
-    'chua_substeps': 4,
-}
-_ENCODING = {
-    'encoding_enabled': False,
-    'encoding_eps': 0.15,
-    'encoding_guard': 0.5,
-    'encoding_xi_bound': 2.3,
-    'encoding_allow_clipping_on_attractor': False,
-    'encoding_start_s': 2.0,
-}
-PLANT_PARAMETERS = {
-    'continuous_time': False,
-    'continuous_substeps': 4,
-    **_CHUA,
-    # core.chua.attractor_state() of the default parameters (the orchestrator passes the one of
-    # the scenario's parameters, or the scenario's own initial state)
-    'chua_master_initial_state': [0.7066421751857339, 0.10477500532338185, -1.5406055629535413],
-    **_ENCODING,
-}
-NETWORK_PARAMETERS = {
-    'stealthy_attack_enabled': False,
-    'stealthy_attack_start_s': 40.0,
-    'stealthy_attack_r_a_n_m': 1.0,
-    'stealthy_attack_target_axis': 'pitch',
-    'stealthy_attack_model_inertia_kg_m2': [10.0, 12.0, 2.0],
-    'stealthy_attack_natural_frequency_rad_s': 0.1,
-    'stealthy_attack_damping_ratio': 0.8,
-    'stealthy_attack_sensors': 'six',
-}
-CONTROLLER_PARAMETERS = {
-    'sample_time_s': 0.1,
-    'observer_enabled': False,
-    'observer_poles_rad_s': [-5.0, -5.0, -5.0, -4.0, -4.0, -4.0],
-    'observer_initial_state': [0.0] * 6,
-    'observer_substeps': 4,
-    **_CHUA,
-    'chua_lc': 8.0,
-    'chua_coupling': 'pecora_carroll',
-    'chua_slave_initial_state': [0.0, 0.0, 0.0],
-    **_ENCODING,
-}
-_MAX_PENDING = 1000      # incomplete samples the controller keeps (sync or measurement missing)
 _MAX_XI_HISTORY = 100_000  # master samples the plant keeps for decoding delayed commands
-_GUARD_NAMES_PLANT = ('xi', 'xi_used', 'limit', 'count')
-_GUARD_NAMES_CONTROLLER = ('xi_hat', 'xi_used', 'limit', 'count')
+_GUARD_NAMES = {'decoder': ('xi', 'xi_used', 'limit', 'count'),
+                'encoder': ('xi_hat', 'xi_used', 'limit', 'count')}
 
 
 def _chua_params(p) -> ChuaParameters:
-    return ChuaParameters(alpha=float(p['chua_alpha']), beta=float(p['chua_beta']),
-                          m0=float(p['chua_m0']), m1=float(p['chua_m1']), bp=float(p['chua_bp']),
-                          time_scale=float(p['chua_time_scale']))
+    return ChuaParameters(alpha=float(p['chua.alpha']), beta=float(p['chua.beta']),
+                          m0=float(p['chua.m0']), m1=float(p['chua.m1']), bp=float(p['chua.bp']),
+                          time_scale=float(p['chua.time_scale']))
 
 
 def _encoding_params(p) -> EncodingParameters:
-    return EncodingParameters(eps=float(p['encoding_eps']), guard=float(p['encoding_guard']),
-                              xi_bound=float(p['encoding_xi_bound']),
-                              allow_clipping_on_attractor=bool(p['encoding_allow_clipping_on_attractor']))
+    return EncodingParameters(eps=float(p['encoding.eps']), guard=float(p['encoding.guard']),
+                              xi_bound=float(p['encoding.xi_bound']),
+                              allow_clipping_on_attractor=bool(p['encoding.allow_clipping_on_attractor']))
+
+
+def _report_guard(host, pub, side, t_ns: int, xi: float, coder) -> None:
+    """Publish and log one clipped ``xi`` of the encoder or decoder (``/*/encoding_guard``)."""
+    limit = float(coder.guard / coder.eps)
+    count = int(coder.guard_count)
+    pub.publish(joint_state(t_ns, _GUARD_NAMES[side], (xi, float(np.clip(xi, -limit, limit)),
+                                                       limit, count), side))
+    symbol = _GUARD_NAMES[side][0]
+    host.logger.warning(
+        f'{side} guard: eps |{symbol}| = {float(coder.eps) * abs(xi):.3f} > {float(coder.guard)} '
+        f'at t={t_ns * 1e-9:.3f} s, {symbol} clipped ({count} so far)', throttle_duration_sec=5.0)
 
 
 class ContinuousPlant:
@@ -140,31 +91,37 @@ class ContinuousPlant:
         return self.core.x
 
 
-class PlantEncoding:
+class PlantEncoding(Hook):
     """Plant side: continuous-time plant, master circuit, decoder (module docstring)."""
 
-    def __init__(self, node, p: dict):
-        self.node = node
+    def __init__(self, host):
+        p = self.p = host.params
+        self.host = host
         self.period_s = float(p['sample_time_s'])
-        self.pub_sync = node.io.publisher('/plant/chua_sync')
-        self.pub_guard = node.io.publisher('/plant/encoding_guard')
-        if p['continuous_time'] and p['model'] == 'linear':
-            node.plant = ContinuousPlant(p['inertia_kg_m2'], p['initial_state'], self.period_s,
-                                         int(p['continuous_substeps']))
+        self.pub_sync = host.publisher('/plant/chua_sync')
+        self.pub_guard = host.publisher('/plant/encoding_guard')
         self.master = self.decoder = None
-        self.substeps = int(p['chua_substeps'])
+        self.substeps = int(p['chua.substeps'])
         self._xi_by_stamp: OrderedDict[int, float] = OrderedDict()
-        if p['chua_enabled']:
-            self.master = ChuaMaster(_chua_params(p), list(p['chua_master_initial_state']))
-            self.decoder = Decoder(_encoding_params(p), float(p['encoding_start_s']),
-                                   bool(p['encoding_enabled']))
+        if p['chua.enabled']:
+            self.master = ChuaMaster(_chua_params(p), list(p['chua.master_initial_state']))
+            self.decoder = Decoder(_encoding_params(p), float(p['encoding.start_s']),
+                                   bool(p['encoding.enabled']))
+
+    def plant_model(self):
+        p = self.p
+        if p['observer.enabled'] and p['plant.model'] == 'linear':
+            x0 = list(p['plant.initial_rate_rad_s']) + list(p['plant.initial_attitude_rad'])
+            return ContinuousPlant(p['plant.inertia_kg_m2'], x0, self.period_s,
+                                   int(p['observer.substeps']))
+        return None
 
     def advance(self) -> None:
-        """Advance the master over one link period (called with every plant step)."""
+        """Advance the master over one link period (with every plant step)."""
         if self.master is not None:
             self.master.advance(0.0, self.period_s, self.substeps)
 
-    def publish_sample(self, t_ns: int) -> None:
+    def after_sample(self, t_ns: int) -> None:
         """Publish ``xi(t_k)`` after the plant's sample ``k``; remember it for the decoder."""
         if self.master is None:
             return
@@ -174,13 +131,13 @@ class PlantEncoding:
             self._xi_by_stamp.popitem(last=False)
         self.pub_sync.publish(joint_state(t_ns, ('xi',), (xi,), 'chua'))
 
-    def decode(self, t_ns: int, u):
+    def decode_command(self, t_ns: int, u):
         """``u_rx = u / (1 + eps xi(t_cmd))`` for a command stamped ``t_ns`` (None: reject it)."""
         if self.decoder is None:
             return u
         xi = self._xi_by_stamp.get(t_ns)
         if xi is None:
-            self.node.get_logger().error(
+            self.host.logger.error(
                 f'rejected torque command stamped t={t_ns * 1e-9:.6f} s: no master sample of that '
                 'time to decode it with', throttle_duration_sec=5.0)
             return None
@@ -188,58 +145,49 @@ class PlantEncoding:
             self._xi_by_stamp.popitem(last=False)   # older stamps are stale for the plant now
         u_rx = self.decoder.decode(t_ns / 1e9, u, xi)
         if bool(self.decoder.last_guard_active):
-            limit = float(self.decoder.guard / self.decoder.eps)
-            count = int(self.decoder.guard_count)
-            self.pub_guard.publish(joint_state(t_ns, _GUARD_NAMES_PLANT,
-                                               (xi, float(np.clip(xi, -limit, limit)), limit, count),
-                                               'decoder'))
-            self.node.get_logger().warning(
-                f'decoder guard: eps |xi| = {float(self.decoder.eps) * abs(xi):.3f} > '
-                f'{float(self.decoder.guard)} at t={t_ns * 1e-9:.3f} s, xi clipped ({count} so far)',
-                throttle_duration_sec=5.0)
+            _report_guard(self.host, self.pub_guard, 'decoder', t_ns, xi, self.decoder)
         return u_rx
 
 
-class NetworkEncoding:
+class NetworkEncoding(Hook):
     """Network side: the sync scalar's link and the Lemma-1 attacker (module docstring)."""
 
-    def __init__(self, node, p: dict):
-        self.node = node
+    def __init__(self, host):
+        p = host.params
+        self.host = host
         self.period_s = float(p['sample_time_s'])
-        self.pub_sync = node.io.publisher('/controller/chua_sync')
-        self.pub_truth = node.io.publisher('/network/stealthy_attack')
-        self.sync_link = LinkDirection(params=node.uplink.params,
+        self.pub_sync = host.publisher('/controller/chua_sync')
+        self.pub_truth = host.publisher('/network/stealthy_attack')
+        self.sync_link = LinkDirection(params=host.uplink_parameters(),
                                        rng=stream(int(p['seed']), 'network/chua_sync'))
-        node.io.subscription('/plant/chua_sync', self.on_plant_sync)
+        host.subscribe('/plant/chua_sync', self.on_plant_sync)
         self.attacker = None
         self._slot = -1
-        if p['stealthy_attack_enabled']:
-            inertia = p['stealthy_attack_model_inertia_kg_m2']
+        if p['stealthy_attack.enabled']:
+            inertia = p['controller.model_inertia_kg_m2']
             A, B, _ = continuous_model(inertia)
-            suite = sensor_suite(p['stealthy_attack_sensors'])
-            K = pd_gains(inertia, p['stealthy_attack_natural_frequency_rad_s'],
-                         p['stealthy_attack_damping_ratio'])
+            suite = sensor_suite(p['plant.sensors'])
+            K = pd_gains(inertia, p['controller.natural_frequency_rad_s'],
+                         p['controller.damping_ratio'])
             self.params = StealthyAttackParameters(
-                r_a_n_m=float(p['stealthy_attack_r_a_n_m']),
-                target_axis=p['stealthy_attack_target_axis'],
-                start_time_s=float(p['stealthy_attack_start_s']))
+                r_a_n_m=float(p['stealthy_attack.r_a_n_m']),
+                target_axis=p['stealthy_attack.target_axis'],
+                start_time_s=float(p['stealthy_attack.start_s']))
             self.attacker = StealthyAttacker(self.params, A, B, np.asarray(suite.C), K, n_substeps=1)
             self._names = (('active', 'u_a_x', 'u_a_y', 'u_a_z')
                            + tuple(f'y_a_{c}' for c in suite.channel_names)
                            + tuple(f'x_a_{s}' for s in STATE_NAMES))
-            node.get_logger().info(f'Lemma-1 stealthy attack scheduled: r_a = {self.params.r_a_n_m} '
-                                   f'N m on {self.params.target_axis} from t = '
-                                   f'{self.params.start_time_s} s')
+            host.logger.info(f'Lemma-1 stealthy attack scheduled: r_a = {self.params.r_a_n_m} '
+                             f'N m on {self.params.target_axis} from t = '
+                             f'{self.params.start_time_s} s')
 
-    # -- the sync scalar --------------------------------------------------------------------
     def on_plant_sync(self, msg) -> None:
-        slot = self.node._slot_of(msg)
-        self.sync_link.params = self.node.uplink.params   # the uplink's model, live changes too
+        slot = self.host.slot_of(msg)
+        self.sync_link.params = self.host.uplink_parameters()   # the uplink's model, live changes too
         self.sync_link.offer(slot, msg)
         for m in self.sync_link.release(slot):
             self.pub_sync.publish(m)
 
-    # -- the attacker -----------------------------------------------------------------------
     def _latch(self, slot: int) -> None:
         """Bring the attacker to slot ``slot``: advance its copy, latch ``u_a``, ``y_a``."""
         a = self.attacker
@@ -255,7 +203,7 @@ class NetworkEncoding:
                 t_ns, self._names, np.concatenate([[active], a.u_a, a.y_a, x_a]),
                 self.params.target_axis))
 
-    def sensor(self, slot: int, msg):
+    def forward_sample(self, slot: int, msg):
         """The plant sample of slot ``slot`` with ``y_a`` added (a new message)."""
         if self.attacker is None or slot < 0:
             return msg
@@ -263,7 +211,7 @@ class NetworkEncoding:
         y = joint_values(msg) + self.attacker.y_a
         return joint_state(stamp_ns(msg.header.stamp), msg.name, y, msg.header.frame_id)
 
-    def actuator(self, slot: int, msg):
+    def forward_command(self, slot: int, msg):
         """A torque command entering the link in slot ``slot`` with ``u_a`` added (a new message)."""
         if self.attacker is None or slot < 0:
             return msg
@@ -272,109 +220,73 @@ class NetworkEncoding:
         return wrench(stamp_ns(msg.header.stamp), u, msg.header.frame_id)
 
 
-class ControllerEncoding:
-    """Controller side: observer + PD on ``x_hat``, slave circuit, encoder (module docstring)."""
+class ControllerEncoding(Hook):
+    """Controller side: the topics of :class:`~.core.controller.EncodedController`."""
 
-    def __init__(self, node, p: dict):
-        self.node = node
-        self.enabled = bool(p['observer_enabled'])
-        self.period_s = float(p['sample_time_s'])
-        self.pub_residual = node.io.publisher('/controller/residual')
-        self.pub_estimate = node.io.publisher('/controller/estimate')
-        self.pub_guard = node.io.publisher('/controller/encoding_guard')
-        node.io.subscription('/controller/chua_sync', self.on_sync)
-        self.observer = self.slave = self.encoder = None
-        self._pending: OrderedDict[int, dict] = OrderedDict()
-        self._k_last = None
-        self._last_stamp_ns = -1
-        if not self.enabled:
+    def __init__(self, host):
+        p = host.params
+        self.host = host
+        self.pub_residual = host.publisher('/controller/residual')
+        self.pub_estimate = host.publisher('/controller/estimate')
+        self.pub_guard = host.publisher('/controller/encoding_guard')
+        host.subscribe('/controller/chua_sync', self.on_sync)
+        self.core = None
+        if not p['observer.enabled']:
             return
-        A, B, _ = continuous_model(p['model_inertia_kg_m2'])
-        C = np.asarray(node.suite.C)
-        L = observer_gain(A, C, p['observer_poles_rad_s'])
-        self.observer = ObserverPD(A, B, C, node.K, L, np.asarray(p['observer_initial_state'], float),
-                                   int(p['observer_substeps']))
+        A, B, _ = continuous_model(p['controller.model_inertia_kg_m2'])
+        C = np.asarray(host.suite.C)
+        L = observer_gain(A, C, p['observer.poles_rad_s'])
+        observer = ObserverPD(A, B, C, host.K, L, np.asarray(p['observer.initial_state'], float),
+                              int(p['observer.substeps']))
+        slave = encoder = None
         self.names = STATE_NAMES
-        if p['chua_enabled']:
-            self.chua_substeps = int(p['chua_substeps'])
-            self.slave = ChuaSlave(_chua_params(p), float(p['chua_lc']),
-                                   np.asarray(p['chua_slave_initial_state'], float),
-                                   p['chua_coupling'])
-            self.encoder = Encoder(_encoding_params(p), float(p['encoding_start_s']),
-                                   bool(p['encoding_enabled']))
+        if p['chua.enabled']:
+            slave = ChuaSlave(_chua_params(p), float(p['chua.lc']),
+                              np.asarray(p['chua.slave_initial_state'], float), p['chua.coupling'])
+            encoder = Encoder(_encoding_params(p), float(p['encoding.start_s']),
+                              bool(p['encoding.enabled']))
             self.names = STATE_NAMES + ('xi_hat',)
+        self.core = EncodedController(observer, float(p['sample_time_s']), slave, encoder,
+                                      int(p['chua.substeps']))
 
-    # -- inputs, paired by stamp ---------------------------------------------------------------
-    def on_measurement(self, msg) -> None:
+    def control(self, msg) -> bool:
+        if self.core is None:
+            return False
         t_ns = stamp_ns(msg.header.stamp)
         y = joint_values(msg)
-        if t_ns <= self._last_stamp_ns:
-            return
-        if y.shape != (self.node.suite.size,) or not np.all(np.isfinite(y)):
-            self.node.get_logger().error(f'rejected measurement at t={t_ns * 1e-9:.3f} s: expected '
-                                         f'{self.node.suite.size} finite values, got {y.tolist()}')
-            return
-        self._offer(t_ns, 'y', y)
+        if t_ns <= self.core.last_stamp_ns:
+            return True
+        size = self.host.suite.size
+        if y.shape != (size,) or not np.all(np.isfinite(y)):
+            self.host.logger.error(f'rejected measurement at t={t_ns * 1e-9:.3f} s: expected '
+                                   f'{size} finite values, got {y.tolist()}')
+            return True
+        self._publish(self.core.offer(t_ns, 'y', y))
+        return True
 
     def on_sync(self, msg) -> None:
-        if self.slave is None:
+        if self.core is None or not self.core.needs_sync:
             return
         t_ns = stamp_ns(msg.header.stamp)
         xi = joint_values(msg)
-        if t_ns <= self._last_stamp_ns:
+        if t_ns <= self.core.last_stamp_ns:
             return
         if xi.shape != (1,) or not np.isfinite(xi[0]):
-            self.node.get_logger().error(f'rejected sync scalar at t={t_ns * 1e-9:.3f} s: '
-                                         f'expected one finite value, got {xi.tolist()}')
+            self.host.logger.error(f'rejected sync scalar at t={t_ns * 1e-9:.3f} s: '
+                                   f'expected one finite value, got {xi.tolist()}')
             return
-        self._offer(t_ns, 'xi', xi[0])
+        self._publish(self.core.offer(t_ns, 'xi', xi[0]))
 
-    def _offer(self, t_ns: int, key: str, value) -> None:
-        entry = self._pending.setdefault(t_ns, {})
-        entry[key] = value
-        if 'y' in entry and ('xi' in entry or self.slave is None):
-            while self._pending and next(iter(self._pending)) <= t_ns:
-                self._pending.popitem(last=False)
-            self._sample(t_ns, entry['y'], entry.get('xi'))
-        elif len(self._pending) > _MAX_PENDING:
-            self._pending.popitem(last=False)
-
-    # -- one link sample ----------------------------------------------------------------------
-    def _sample(self, t_ns: int, y, xi_rx) -> None:
-        k = int(round(t_ns / (self.period_s * 1e9)))
-        obs, slave = self.observer, self.slave
-        if self._k_last is not None:
-            for i in range(k - self._k_last):
-                if i == 1:   # a skipped sample: propagate open-loop (zero innovations)
-                    obs.nu = np.zeros_like(obs.nu)
-                    if slave is not None:
-                        slave.e_held = np.zeros_like(slave.e_held)
-                obs.advance(0.0, self.period_s)
-                if slave is not None:
-                    slave.advance(0.0, self.period_s, self.chua_substeps)
-        self._k_last = k
-        self._last_stamp_ns = t_ns
-        u, r = obs.sample(y)
-        values = list(obs.x_hat)
-        u_tx = u
-        if slave is not None:
-            xi_hat = slave.xi_hat.copy()
-            slave.receive(xi_rx)
-            u_tx = self.encoder.encode(t_ns / 1e9, u, xi_hat)
-            values.append(float(xi_hat))
-            if bool(self.encoder.last_guard_active):
-                self._report_guard(t_ns, float(xi_hat))
-        self.node.pub_cmd.publish(wrench(t_ns, u_tx))
-        self.pub_residual.publish(joint_state(t_ns, ('residual',), (float(r),), 'observer'))
+    def _publish(self, sample) -> None:
+        if sample is None:
+            return
+        t_ns = sample.t_ns
+        values = list(sample.x_hat)
+        if sample.xi_hat is not None:
+            values.append(sample.xi_hat)
+            if sample.guard_active:
+                _report_guard(self.host, self.pub_guard, 'encoder', t_ns, sample.xi_hat,
+                              self.core.encoder)
+        self.host.publish_command(t_ns, sample.u_tx)
+        self.pub_residual.publish(joint_state(t_ns, ('residual',), (sample.residual,), 'observer'))
         self.pub_estimate.publish(joint_state(t_ns, self.names, values, 'body'))
-
-    def _report_guard(self, t_ns: int, xi_hat: float) -> None:
-        enc = self.encoder
-        limit = float(enc.guard / enc.eps)
-        count = int(enc.guard_count)
-        self.pub_guard.publish(joint_state(t_ns, _GUARD_NAMES_CONTROLLER,
-                                           (xi_hat, float(np.clip(xi_hat, -limit, limit)), limit,
-                                            count), 'encoder'))
-        self.node.get_logger().warning(
-            f'encoder guard: eps |xi_hat| = {float(enc.eps) * abs(xi_hat):.3f} > {float(enc.guard)} '
-            f'at t={t_ns * 1e-9:.3f} s, xi_hat clipped ({count} so far)', throttle_duration_sec=5.0)

@@ -1,4 +1,4 @@
-"""Scenario sections of the nonlinear-encoding layer (issue 5) and their node parameters.
+"""Scenario sections of the nonlinear-encoding layer and their node parameters.
 
 Five sections, all off by default (a scenario without them runs exactly as before)::
 
@@ -38,9 +38,9 @@ between sections (``chua`` needs ``observer``, ``encoding`` needs ``chua``, the 
 before the attack, the RK4 step resolves the circuit, ...) are checked by
 :func:`check_encoding_layer`, which names the offending field.
 
-``ROLE_PARAMETERS`` builders: :func:`plant_parameters`, :func:`network_parameters`,
-:func:`controller_parameters` (merged into the core roles' parameters) and
-:func:`encoding_detector_parameters`.  :func:`loop_config` maps a scenario to the pure-numpy
+Node parameters (declared in :mod:`.layer`): :func:`plant_parameters`, :func:`network_parameters`,
+:func:`controller_parameters` (added to the base roles' parameters) and
+:func:`encoding_detector_parameters`, dotted names equal to the scenario paths (``encoding.eps``).  :func:`loop_config` maps a scenario to the pure-numpy
 :class:`~spacecraft_nodes.encoding.core.continuous_loop.ContinuousLoopConfig` the graph must reproduce.
 """
 from __future__ import annotations
@@ -51,10 +51,16 @@ import numpy as np
 from pydantic import Field, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from spacecraft_nodes.core.detector import CalibratedThreshold
+from spacecraft_nodes.encoding.core.chua import DEFAULT_LC, ChuaParameters
+from spacecraft_nodes.encoding.core.continuous_loop import (DEFAULT_ENCODING_START_S, DEFAULT_OBSERVER_POLES,
+                                                            DEFAULT_SUBSTEPS)
+from spacecraft_nodes.encoding.core.encoding import EncodingParameters
+from spacecraft_nodes.encoding.core.stealthy_attack import DEFAULT_ATTACK_START_S, DEFAULT_R_A_N_M
 from spacecraft_nodes.scenario_base import DEG, Finite, NonNegative, Positive, Strict, Vec3
 
 __all__ = ['ObserverSpec', 'ChuaSpec', 'EncodingSpec', 'StealthyAttackSpec',
-           'EncodingDetectorSpec', 'check_encoding_layer', 'layer_enabled', 'plant_parameters',
+           'EncodingDetectorSpec', 'check_encoding_layer', 'plant_parameters',
            'network_parameters', 'controller_parameters', 'encoding_detector_parameters',
            'loop_config', 'chua_parameters', 'encoding_parameters']
 
@@ -67,24 +73,24 @@ class ObserverSpec(Strict):
 
     enabled: bool = False
     poles_rad_s: Annotated[list[Negative], Field(min_length=6, max_length=6)] = \
-        [-5.0, -5.0, -5.0, -4.0, -4.0, -4.0]
+        list(DEFAULT_OBSERVER_POLES)
     starts_at_truth: bool = True
-    substeps: Substeps = 4
+    substeps: Substeps = DEFAULT_SUBSTEPS
 
 
 class ChuaSpec(Strict):
     """Twin Chua circuits (dimensionless parameters; ``time_scale`` in circuit units per s)."""
 
     enabled: bool = False
-    alpha: Positive = 15.6
-    beta: Annotated[float, Field(gt=0.25, allow_inf_nan=False)] = 28.0
-    m0: Finite = -8.0 / 7.0
-    m1: Finite = -5.0 / 7.0
-    bp: Positive = 1.0
-    time_scale: Positive = 50.0
-    lc: Finite = 8.0
+    alpha: Positive = ChuaParameters.alpha
+    beta: Annotated[float, Field(gt=0.25, allow_inf_nan=False)] = ChuaParameters.beta
+    m0: Finite = ChuaParameters.m0
+    m1: Finite = ChuaParameters.m1
+    bp: Positive = ChuaParameters.bp
+    time_scale: Positive = ChuaParameters.time_scale
+    lc: Finite = DEFAULT_LC
     coupling: Literal['pecora_carroll', 'x_only'] = 'pecora_carroll'
-    substeps: Substeps = 4
+    substeps: Substeps = DEFAULT_SUBSTEPS
     master_initial_state: Optional[Vec3] = None
     slave_initial_state: Vec3 = [0.0, 0.0, 0.0]
 
@@ -93,39 +99,34 @@ class EncodingSpec(Strict):
     """Encoder/decoder pair; off makes both exact identities (same loop, unencoded)."""
 
     enabled: bool = False
-    eps: NonNegative = 0.15
-    guard: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.5
-    xi_bound: Positive = 2.3
-    allow_clipping_on_attractor: bool = False
-    start_s: NonNegative = 2.0
+    eps: NonNegative = EncodingParameters.eps
+    guard: Annotated[float, Field(gt=0.0, lt=1.0)] = EncodingParameters.guard
+    xi_bound: Positive = EncodingParameters.xi_bound
+    allow_clipping_on_attractor: bool = EncodingParameters.allow_clipping_on_attractor
+    start_s: NonNegative = DEFAULT_ENCODING_START_S
 
 
 class StealthyAttackSpec(Strict):
     """Lemma-1 attacker in the network node (``r_a`` on the target axis, N m)."""
 
     enabled: bool = False
-    start_s: NonNegative = 40.0
-    r_a_n_m: Finite = 1.0
+    start_s: NonNegative = DEFAULT_ATTACK_START_S
+    r_a_n_m: Finite = DEFAULT_R_A_N_M
     target_axis: Literal['roll', 'pitch', 'yaw'] = 'pitch'
 
 
 class EncodingDetectorSpec(Strict):
-    """Latching residual alarm (``core.continuous_loop.ResidualDetector``)."""
+    """Latching residual alarm: the detector with the mu rule (``core.detector.CalibratedThreshold``)."""
 
     enabled: bool = False
-    mu: Optional[Positive] = None
-    mu_factor: Annotated[float, Field(ge=1.0, allow_inf_nan=False)] = 1000.0
-    mu_min: Positive = 1e-10
-    calibration_start_s: Optional[NonNegative] = None
-    calibration_window_s: Positive = 0.5
+    mu: Optional[Positive] = CalibratedThreshold.mu
+    mu_factor: Annotated[float, Field(ge=1.0, allow_inf_nan=False)] = CalibratedThreshold.mu_factor
+    mu_min: Positive = CalibratedThreshold.mu_min
+    calibration_start_s: Optional[NonNegative] = CalibratedThreshold.calibration_start_s
+    calibration_window_s: Positive = CalibratedThreshold.calibration_window_s
 
 
 # -- the cross-section rules --------------------------------------------------------------------
-def layer_enabled(s) -> bool:
-    """The continuous-time layer runs (the observer mode is its root)."""
-    return bool(s.observer.enabled)
-
-
 def chua_parameters(s):
     from spacecraft_nodes.encoding.core.chua import ChuaParameters
 
@@ -155,7 +156,7 @@ def _fail(field: str, message: str, value) -> None:
 
 
 def check_encoding_layer(s) -> None:
-    """Cross-section rules of the layer (registered in ``scenario.SCENARIO_CHECKS``); a broken
+    """Cross-section rules of the layer (``Layer.check``); a broken
     rule raises a ValidationError located at the offending field."""
     from spacecraft_nodes.encoding.core.chua import ChuaError, check_step_resolution
     from spacecraft_nodes.encoding.core.encoding import EncodingError
@@ -200,7 +201,7 @@ def check_encoding_layer(s) -> None:
                   s.stealthy_attack.start_s)
 
 
-# -- node parameters (SI units; merged into the core roles' parameters) ----------------------------
+# -- node parameters (dotted scenario paths, SI; added to the base roles' parameters) ------------
 def _master_state0(s) -> list[float]:
     from spacecraft_nodes.encoding.core.chua import attractor_state
 
@@ -212,46 +213,46 @@ def _master_state0(s) -> list[float]:
 def _chua_common(s) -> dict:
     c = s.chua
     return {
-        'chua_enabled': bool(c.enabled),
-        'chua_alpha': float(c.alpha), 'chua_beta': float(c.beta), 'chua_m0': float(c.m0),
-        'chua_m1': float(c.m1), 'chua_bp': float(c.bp), 'chua_time_scale': float(c.time_scale),
-        'chua_substeps': int(c.substeps),
+        'chua.enabled': bool(c.enabled),
+        'chua.alpha': float(c.alpha), 'chua.beta': float(c.beta), 'chua.m0': float(c.m0),
+        'chua.m1': float(c.m1), 'chua.bp': float(c.bp), 'chua.time_scale': float(c.time_scale),
+        'chua.substeps': int(c.substeps),
     }
 
 
 def _encoding_common(s) -> dict:
     e = s.encoding
     return {
-        'encoding_enabled': bool(e.enabled), 'encoding_eps': float(e.eps),
-        'encoding_guard': float(e.guard), 'encoding_xi_bound': float(e.xi_bound),
-        'encoding_allow_clipping_on_attractor': bool(e.allow_clipping_on_attractor),
-        'encoding_start_s': float(e.start_s),
+        'encoding.enabled': bool(e.enabled), 'encoding.eps': float(e.eps),
+        'encoding.guard': float(e.guard), 'encoding.xi_bound': float(e.xi_bound),
+        'encoding.allow_clipping_on_attractor': bool(e.allow_clipping_on_attractor),
+        'encoding.start_s': float(e.start_s),
     }
 
 
 def plant_parameters(s) -> dict:
-    """Plant: continuous-time RK4 plant, master circuit, decoder."""
+    """Plant: continuous-time RK4 plant (``observer.enabled``), master circuit, decoder."""
     return {
-        'continuous_time': bool(s.observer.enabled),
-        'continuous_substeps': int(s.observer.substeps),
+        'observer.enabled': bool(s.observer.enabled),
+        'observer.substeps': int(s.observer.substeps),
         **_chua_common(s),
-        'chua_master_initial_state': _master_state0(s) if s.chua.enabled else [0.0, 0.0, 0.0],
+        'chua.master_initial_state': _master_state0(s) if s.chua.enabled else [0.0, 0.0, 0.0],
         **_encoding_common(s),
     }
 
 
 def network_parameters(s) -> dict:
-    """Network: the Lemma-1 attacker (knows the controller's model and gains)."""
+    """Network: the Lemma-1 attacker (knows the controller's model and gains, and the sensors)."""
     a = s.stealthy_attack
     return {
-        'stealthy_attack_enabled': bool(a.enabled),
-        'stealthy_attack_start_s': float(a.start_s),
-        'stealthy_attack_r_a_n_m': float(a.r_a_n_m),
-        'stealthy_attack_target_axis': a.target_axis,
-        'stealthy_attack_model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
-        'stealthy_attack_natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
-        'stealthy_attack_damping_ratio': float(s.controller.damping_ratio),
-        'stealthy_attack_sensors': s.plant.sensors,
+        'stealthy_attack.enabled': bool(a.enabled),
+        'stealthy_attack.start_s': float(a.start_s),
+        'stealthy_attack.r_a_n_m': float(a.r_a_n_m),
+        'stealthy_attack.target_axis': a.target_axis,
+        'controller.model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
+        'controller.natural_frequency_rad_s': float(s.controller.natural_frequency_rad_s),
+        'controller.damping_ratio': float(s.controller.damping_ratio),
+        'plant.sensors': s.plant.sensors,
     }
 
 
@@ -262,26 +263,28 @@ def controller_parameters(s) -> dict:
          [float(v) * DEG for v in s.plant.initial_attitude_deg]
     return {
         'sample_time_s': float(s.sample_time_s),
-        'observer_enabled': bool(o.enabled),
-        'observer_poles_rad_s': [float(v) for v in o.poles_rad_s],
-        'observer_initial_state': x0 if o.starts_at_truth else [0.0] * 6,
-        'observer_substeps': int(o.substeps),
+        'observer.enabled': bool(o.enabled),
+        'observer.poles_rad_s': [float(v) for v in o.poles_rad_s],
+        'observer.initial_state': x0 if o.starts_at_truth else [0.0] * 6,
+        'observer.substeps': int(o.substeps),
         **_chua_common(s),
-        'chua_lc': float(s.chua.lc),
-        'chua_coupling': s.chua.coupling,
-        'chua_slave_initial_state': [float(v) for v in s.chua.slave_initial_state],
+        'chua.lc': float(s.chua.lc),
+        'chua.coupling': s.chua.coupling,
+        'chua.slave_initial_state': [float(v) for v in s.chua.slave_initial_state],
         **_encoding_common(s),
     }
 
 
 def encoding_detector_parameters(s) -> dict:
+    """The detector of the observer residual: the mu rule (``mu`` 0: calibrate)."""
     d = s.encoding_detector
     return {
-        'mu': 0.0 if d.mu is None else float(d.mu),
-        'mu_factor': float(d.mu_factor),
-        'mu_min': float(d.mu_min),
-        'calibration_start_s': _calibration_start_s(s),
-        'calibration_window_s': float(d.calibration_window_s),
+        'encoding_detector.rule': 'mu',
+        'encoding_detector.mu': 0.0 if d.mu is None else float(d.mu),
+        'encoding_detector.mu_factor': float(d.mu_factor),
+        'encoding_detector.mu_min': float(d.mu_min),
+        'encoding_detector.calibration_start_s': _calibration_start_s(s),
+        'encoding_detector.calibration_window_s': float(d.calibration_window_s),
     }
 
 
@@ -291,7 +294,8 @@ def loop_config(s):
     Needs one RK4 sub-step count for the whole loop (``observer.substeps == chua.substeps``) and
     plant and controller sharing the inertia, as :func:`simulate_continuous_loop` assumes.
     """
-    from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, DetectorParameters
+    from spacecraft_nodes.core.detector import CalibratedThreshold
+    from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig
     from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttackParameters
 
     if s.observer.substeps != s.chua.substeps:
@@ -317,7 +321,7 @@ def loop_config(s):
         else tuple(float(v) for v in s.chua.master_initial_state),
         encoding_enabled=bool(s.encoding.enabled), encoding=encoding_parameters(s),
         encoding_start_s=float(s.encoding.start_s), attack=attack,
-        detector=DetectorParameters(mu=d.mu, mu_factor=float(d.mu_factor),
+        detector=CalibratedThreshold(mu=d.mu, mu_factor=float(d.mu_factor),
                                     mu_min=float(d.mu_min),
                                     calibration_start_s=d.calibration_start_s,
                                     calibration_window_s=float(d.calibration_window_s)))

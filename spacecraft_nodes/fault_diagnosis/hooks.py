@@ -1,72 +1,85 @@
-"""The fault-diagnosis layer (issue 3) inside the plant node: sensor faults and their ground truth.
+"""The fault-diagnosis layer's hook in the plant node: sensor faults and their ground truth.
 
-:class:`PlantFaults` is created at the end of the plant node's ``__init__`` and called from one
-hook, :meth:`PlantFaults.apply`, between sampling and publishing: a sensor fault corrupts the
-*measurement*, never the motion (``y(k) = C x(k) + n(k) + D_f a(k)``; the controller then feeds
-the corrupted sample back, which is how a fault reaches the dynamics in this graph).  With no
-fault scheduled, no live fault and ``publish_fault_truth`` off (the defaults) the hook returns
-the sample untouched and the node behaves exactly as before.
+:class:`PlantFaults` corrupts the *measurement*, never the motion,
+``y(k) = C x(k) + n(k) + D_f a(k)`` (the controller then feeds the corrupted sample back, which is
+how a fault reaches the dynamics in this graph).  With no fault scheduled, no live fault and
+``faults.publish_truth`` off (the defaults) the sample passes untouched.
 
-* Scheduled faults: the ``faults_json`` parameter (the scenario's ``faults`` list, degree-based
-  fields, validated with :func:`spacecraft_nodes.fault_diagnosis.scenario.parse_faults_json`; an invalid
-  entry is logged with its field and skipped) becomes one
-  :class:`~spacecraft_nodes.fault_diagnosis.core.faults.FaultSchedule`.
+* Scheduled faults: the typed parameters ``faults.count`` and ``faults.<i>.{type, sensor
+  (1-based), start_s, end_s, magnitude (SI), period_s, duty_cycle}`` (built from the scenario by
+  :func:`spacecraft_nodes.fault_diagnosis.scenario.plant_parameters`) become one
+  :class:`~spacecraft_nodes.fault_diagnosis.core.faults.FaultSchedule`; an invalid entry is
+  logged and skipped.
 * Live faults (command kind ``fault``, :class:`~spacecraft_nodes.fault_diagnosis.scenario.FaultSpec`):
   ``start NAME`` adds a fault from the tick the command is relayed (or from its ``start_s``, which
-  may not lie before that tick), ``change NAME`` replaces it by the new spec from that tick
-  (a drift restarts its ramp, a stuck-at latches anew), ``stop NAME`` ends it.  Each is its own
-  one-fault schedule, applied after the scheduled ones in the order they were started.
-* Time is the sample's stamp (``t_k = k Ts`` exactly), noise-increase draws come from the stream
-  ``stream(seed, FAULT_STREAM)``: a run is deterministic, and equal to the pure-numpy loop
-  :func:`spacecraft_nodes.fault_diagnosis.core.robustness.simulate_closed_loop` (same stream names).
+  may not lie before that tick), ``change NAME`` replaces it from that tick (a drift restarts its
+  ramp, a stuck-at latches anew), ``stop NAME`` ends it.  Each is its own one-fault schedule,
+  applied after the scheduled ones in the order they were started.
+* Time is the sample's stamp (``t_k = k Ts`` exactly); noise-increase draws come from
+  ``stream(seed, FAULT_STREAM)``: a run is deterministic and equal to the pure-numpy loop
+  :func:`spacecraft_nodes.fault_diagnosis.core.robustness.simulate_closed_loop`.
 * Ground truth: ``/plant/fault_truth`` carries, for every sample, ``a(k) = y(k) - (C x(k) +
-  n(k))`` per channel and the active flags, from the first sample when ``publish_fault_truth``
-  is set, else from the tick of the first live ``fault`` command (every earlier sample had no
-  fault).
+  n(k))`` per channel and the active flags, from the first sample when ``faults.publish_truth``
+  is set, else from the tick of the first live ``fault`` command.
 """
 from __future__ import annotations
 
 import numpy as np
 from pydantic import ValidationError
+from rclpy.parameter import Parameter
 
-from spacecraft_nodes.graph.commands import CommandError
-from spacecraft_nodes.fault_diagnosis.core.faults import FAULT_STREAM, FaultError, FaultSchedule
 from spacecraft_nodes.core.rng import stream
+from spacecraft_nodes.fault_diagnosis.core.faults import FAULT_STREAM, Fault, FaultError, FaultSchedule
+from spacecraft_nodes.graph.commands import CommandError
+from spacecraft_nodes.graph.hooks import Hook, declare_entries
 from spacecraft_nodes.graph.messages import joint_state, tick_time_ns
 from spacecraft_nodes.scenario_base import one_line_error
-from spacecraft_nodes.fault_diagnosis.scenario import parse_faults_json
 
-__all__ = ['PLANT_PARAMETERS', 'PlantFaults']
+__all__ = ['PlantFaults', 'FAULT_FIELDS']
 
-PLANT_PARAMETERS = {
-    'faults_json': '[]',
-    'publish_fault_truth': False,
-}
+# one typed parameter per field of each entry: faults.<i>.<field>
+FAULT_FIELDS = {'type': Parameter.Type.STRING, 'sensor': Parameter.Type.INTEGER,
+                'start_s': Parameter.Type.DOUBLE, 'end_s': Parameter.Type.DOUBLE,
+                'magnitude': Parameter.Type.DOUBLE, 'period_s': Parameter.Type.DOUBLE,
+                'duty_cycle': Parameter.Type.DOUBLE}
 
 
-class PlantFaults:
+def fault_from_entry(entry: dict, suite) -> Fault:
+    """The core fault of one ``faults.<i>`` entry (``sensor`` 1-based, SI magnitude)."""
+    index = int(entry['sensor']) - 1
+    if not 0 <= index < suite.size:
+        raise FaultError(f'sensor: {entry["sensor"]} is not a sensor of the {suite.name!r} suite')
+    return Fault(entry['type'], index, entry['start_s'], entry.get('end_s'),
+                 entry.get('magnitude', 0.0), entry.get('period_s'), entry.get('duty_cycle'),
+                 suite.channel_names[index])
+
+
+class PlantFaults(Hook):
     """Plant side of the fault layer (module docstring)."""
 
-    def __init__(self, node, p: dict):
-        self.node = node
-        self.suite = node.suite
+    def __init__(self, host):
+        p = host.params
+        self.host = host
+        self.suite = host.suite
         self.period_s = float(p['sample_time_s'])
-        self.pub_truth = node.io.publisher('/plant/fault_truth')
-        self.publish_truth = bool(p['publish_fault_truth'])
+        self.pub_truth = host.publisher('/plant/fault_truth')
+        self.publish_truth = bool(p['faults.publish_truth'])
         self.rng = stream(int(p['seed']), FAULT_STREAM)
-        faults, errors = parse_faults_json(p['faults_json'], self.suite)
-        for err in errors:
-            node.get_logger().error(f'sensor fault skipped: {err}')
+        faults = []
+        for i, entry in enumerate(declare_entries(host, 'faults', FAULT_FIELDS)):
+            try:
+                faults.append(fault_from_entry(entry, self.suite))
+            except (FaultError, KeyError, TypeError) as exc:
+                host.logger.error(f'sensor fault skipped: faults.{i}: {exc}')
         for f in faults:
-            node.get_logger().info(f'sensor fault scheduled: {f.label} from {f.start_s:g} s'
-                                   + ('' if f.end_s is None else f' to {f.end_s:g} s'))
+            host.logger.info(f'sensor fault scheduled: {f.label} from {f.start_s:g} s'
+                             + ('' if f.end_s is None else f' to {f.end_s:g} s'))
         self.schedule = FaultSchedule(tuple(faults), self.suite.size) if faults else None
         self.live: dict[str, FaultSchedule] = {}
         self.names = list(self.suite.channel_names) + [f'active_{c}' for c in self.suite.channel_names]
-        node.commands.register('fault', self.on_command)
+        host.handle('fault', self.on_command)
 
-    # -- the hook -----------------------------------------------------------------------------
-    def apply(self, t_ns: int, y):
+    def corrupt_sample(self, t_ns: int, y):
         """The sample ``y(k)`` with every active fault applied; publishes the ground truth."""
         if self.schedule is None and not self.live and not self.publish_truth:
             return y
@@ -117,4 +130,4 @@ class PlantFaults:
                                    f'{", ".join(self.live) or "none"})')
         self.publish_truth = True
         what = spec.label() if spec is not None else 'stopped'
-        self.node.get_logger().info(f'tick {tick} (t={t_s:g} s): fault {cmd.action} {name}: {what}')
+        self.host.logger.info(f'tick {tick} (t={t_s:g} s): fault {cmd.action} {name}: {what}')

@@ -1,4 +1,4 @@
-"""Scenario sections of the fault-diagnosis layer (issue 3): sensor faults, the UIO, the detector.
+"""Scenario sections of the fault-diagnosis layer: sensor faults, the UIO, the detector.
 
 Three top-level sections of a scenario file (:class:`~spacecraft_nodes.scenario.Scenario`)::
 
@@ -71,26 +71,27 @@ The suite-dependent checks (sensor number in range, unit of the channel) run in 
 
 ROS parameters
 --------------
-The plant gets the scenario's list verbatim as one JSON string parameter, ``faults_json`` (the
-degree-based fields above, unit in every key), and validates it with the same models
-(:func:`parse_faults_json`); ``publish_fault_truth`` switches ``/plant/fault_truth`` on from the
-first sample (when the scenario has faults or runs the UIO or the detector).  The UIO and the
-detector get SI parameters (:func:`uio_parameters`, :func:`detector_parameters`).
+Dotted names equal to the scenario paths, SI inside.  The plant gets the fault list as typed
+parameters, ``faults.count`` and ``faults.<i>.{type, sensor, start_s, end_s, magnitude, period_s,
+duty_cycle}`` (:func:`fault_entries`: the sensor resolved to its 1-based number, the magnitude
+converted to SI, the fields of the core ``Fault``); ``faults.publish_truth`` switches
+``/plant/fault_truth`` on from the first sample (when the scenario has faults or runs the UIO or
+the detector).  The UIO and the detector get their sections' SI parameters
+(:func:`uio_parameters`, :func:`detector_parameters`).
 """
 from __future__ import annotations
 
-import json
 from typing import Annotated, Any, ClassVar, Literal, Sequence
 
 from pydantic import Field, PlainValidator, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
+from spacecraft_nodes.core.detector import CLEAR_HOLD_S, CONFIRM_SAMPLES, K_SIGMA
 from spacecraft_nodes.scenario_base import DEG, Finite, NonNegative, Positive, Strict, one_line_error
 from spacecraft_nodes.scenario_signals import ChannelSignalSpec, fail, known_channel_units
 
 __all__ = ['FaultSpec', 'ScheduledFault', 'UioSpec', 'DetectorSpec', 'FAULT_TYPES',
-           'MAGNITUDE_FIELDS', 'check_fault_layer', 'check_faults', 'faults_json',
-           'parse_faults_json', 'plant_parameters', 'uio_parameters', 'detector_parameters',
+           'MAGNITUDE_FIELDS', 'check_fault_layer', 'check_faults', 'fault_entries', 'plant_parameters', 'uio_parameters', 'detector_parameters',
            'noise_sigma_si', 'uio_initial_state']
 
 FAULT_TYPES = ('bias', 'drift', 'stuck', 'noise', 'intermittent')
@@ -224,9 +225,9 @@ class DetectorSpec(Strict):
     """The ``detector`` section: the thresholds of the detector node *and* of the UIO's hypothesis."""
 
     enabled: bool = False
-    k_sigma: Positive = 4.0
-    confirm_samples: Annotated[int, Field(ge=1, le=1000)] = 2
-    clear_hold_s: NonNegative = 2.0
+    k_sigma: Positive = K_SIGMA
+    confirm_samples: Annotated[int, Field(ge=1, le=1000)] = CONFIRM_SAMPLES
+    clear_hold_s: NonNegative = CLEAR_HOLD_S
 
 
 # ---------------------------------------------------------------------- checks and parameters
@@ -240,7 +241,7 @@ def check_faults(faults: Sequence[FaultSpec], suite_name: str, loc: Sequence = (
 
 
 def check_fault_layer(s) -> None:
-    """Cross-section checks (registered in ``scenario.SCENARIO_CHECKS``): faults against the
+    """Cross-section checks (``Layer.check``): faults against the
     plant's suite; a UIO needs a positive noise model (its Kalman gains and thresholds)."""
     check_faults(s.faults, s.plant.sensors)
     if s.uio.enabled or s.detector.enabled:
@@ -249,36 +250,6 @@ def check_fault_layer(s) -> None:
                 fail(('noise', name), 'must be > 0 with the uio or the detector enabled: it is '
                       'the noise model of the observer and of the thresholds mu = k_sigma sigma '
                       '(it is used even when noise.enabled is false)', getattr(s.noise, name))
-
-
-def faults_json(faults: Sequence[FaultSpec]) -> str:
-    """The fault list as the plant's ``faults_json`` parameter (scenario fields)."""
-    return json.dumps([f.model_dump(mode='json', exclude_none=True) for f in faults],
-                      separators=(',', ':'))
-
-
-def parse_faults_json(text: str, suite):
-    """Validate the plant's ``faults_json`` parameter against ``suite``.
-
-    Returns ``(faults, errors)``: the core faults of every valid entry and one line per invalid
-    one (``faults.2.bias_deg: ...``); malformed JSON gives no faults and one error.  Never raises
-    for bad content.
-    """
-    try:
-        raw = json.loads(text or '[]')
-    except (ValueError, RecursionError) as exc:
-        return [], [f'faults_json: not valid JSON ({str(exc)[:80]})']
-    if not isinstance(raw, list):
-        return [], [f'faults_json: expected a JSON list of faults, got {type(raw).__name__}']
-    faults, errors = [], []
-    for i, item in enumerate(raw):
-        try:
-            faults.append(ScheduledFault.model_validate(item).to_fault(suite))
-        except ValidationError as exc:
-            errors.append(one_line_error(exc, f'faults.{i}.'))
-        except ValueError as exc:          # core FaultError
-            errors.append(f'faults.{i}: {exc}')
-    return faults, errors
 
 
 def noise_sigma_si(s) -> tuple[float, float]:
@@ -295,11 +266,27 @@ def uio_initial_state(s) -> tuple[list[float], list[float]]:
     return x0, sigma
 
 
+def fault_entries(faults: Sequence[FaultSpec], suite_name: str) -> dict:
+    """The fault list as the plant's typed parameters ``faults.count``, ``faults.<i>.<field>``
+    (``sensor`` 1-based, ``magnitude`` SI; the core :class:`Fault` fields)."""
+    from spacecraft_nodes.core.sensors import sensor_suite
+
+    suite = sensor_suite(suite_name)
+    out = {'faults.count': len(faults)}
+    for i, spec in enumerate(faults):
+        f = spec.to_fault(suite)
+        entry = {'type': f.kind, 'sensor': f.channel + 1, 'start_s': float(f.start_s),
+                 'end_s': f.end_s, 'magnitude': float(f.magnitude), 'period_s': f.period_s,
+                 'duty_cycle': f.duty_cycle}
+        out.update({f'faults.{i}.{k}': v for k, v in entry.items() if v is not None})
+    return out
+
+
 def plant_parameters(s) -> dict:
-    """The plant's fault parameters: the list (JSON, scenario fields) and the truth switch."""
+    """The plant's fault parameters: the typed fault list and the ground-truth switch."""
     return {
-        'faults_json': faults_json(s.faults),
-        'publish_fault_truth': bool(s.faults) or bool(s.uio.enabled) or bool(s.detector.enabled),
+        **fault_entries(s.faults, s.plant.sensors),
+        'faults.publish_truth': bool(s.faults) or bool(s.uio.enabled) or bool(s.detector.enabled),
     }
 
 
@@ -319,31 +306,32 @@ def uio_parameters(s) -> dict:
     x0, x0_sigma = uio_initial_state(s)
     return {
         'sample_time_s': float(s.sample_time_s),
-        'sensors': s.plant.sensors,
-        'model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
-        'gyro_noise_sigma_rad_s': gyro,
-        'angle_noise_sigma_rad': angle,
-        'effectiveness_sigma': float(effectiveness_sigma_for(u.inertia_uncertainty)),
-        'unmodelled_acceleration_sigma_rad_s2': float(u.unmodelled_acceleration_sigma_rad_s2),
-        'outlier_gate_sigma': float(u.outlier_gate_sigma),
-        **_detector_core(s),
-        'known_initial_state': bool(u.known_initial_state),
-        'initial_state': x0,
-        'initial_state_sigma': x0_sigma,
+        'plant.sensors': s.plant.sensors,
+        'controller.model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
+        'noise.gyro_sigma_rad_s': gyro,
+        'noise.angle_sigma_rad': angle,
+        'uio.effectiveness_sigma': float(effectiveness_sigma_for(u.inertia_uncertainty)),
+        'uio.unmodelled_acceleration_sigma_rad_s2': float(u.unmodelled_acceleration_sigma_rad_s2),
+        'uio.outlier_gate_sigma': float(u.outlier_gate_sigma),
+        **{f'detector.{k}': v for k, v in _detector_core(s).items()},
+        'uio.known_initial_state': bool(u.known_initial_state),
+        'uio.initial_state': x0,
+        'uio.initial_state_sigma': x0_sigma,
     }
 
 
 def detector_parameters(s) -> dict:
-    """ROS parameters (SI) of the ``detector`` role: the thresholds and its one source here, the
-    UIO residual, with the per-channel noise std of the plant's suite."""
+    """ROS parameters (SI) of the ``detector`` role: the ``k sigma`` rule and its one source here,
+    the UIO residual, with the per-channel noise std of the plant's suite."""
     from spacecraft_nodes.core.noise import channel_sigmas
     from spacecraft_nodes.core.sensors import sensor_suite
 
     gyro, angle = noise_sigma_si(s)
     return {
-        **_detector_core(s),
-        'sources': ['uio'],
-        'uio_topic': '/uio/residual',
-        'uio_sigma': [float(v) for v in channel_sigmas(sensor_suite(s.plant.sensors), gyro, angle)],
-        'uio_floor': [0.0],
+        'detector.rule': 'k_sigma',
+        **{f'detector.{k}': v for k, v in _detector_core(s).items()},
+        'detector.sources': ['uio'],
+        'detector.uio.topic': '/uio/residual',
+        'detector.uio.sigma': [float(v) for v in channel_sigmas(sensor_suite(s.plant.sensors), gyro, angle)],
+        'detector.uio.floor': [0.0],
     }

@@ -1,6 +1,6 @@
 """UIO node: sensor-fault detection, isolation and reconstruction with an unknown-input observer.
 
-A thin shell over :class:`~spacecraft_nodes.fault_diagnosis.core.uio.UnknownInputObserver` (issue 3: the general
+A thin shell over :class:`~spacecraft_nodes.fault_diagnosis.core.uio.UnknownInputObserver` (the general
 delayed UIO design collapses for sensor faults on this plant to ``L = 0, S = 0, F = G N``; the
 runtime observer is a bank of two known-input Kalman-gain observers - *robust*, which learns the
 control effectiveness and whose innovation is the residual, and *nominal*, whose innovation on
@@ -30,6 +30,7 @@ detector node).  The observer's internal fault hypothesis is a
 :class:`~spacecraft_nodes.core.detector.Detector` with the parameters ``k_sigma``,
 ``confirm_samples``, ``clear_hold_s`` - the detector node's (the scenario's ``detector`` section
 feeds both), so the channels the UIO decouples are exactly the ones the detector node isolates.
+Parameters: the dotted scenario paths of :func:`~spacecraft_nodes.fault_diagnosis.scenario.uio_parameters`.
 
 Initial state: with ``known_initial_state`` the observers start at ``initial_state`` (the
 scenario's plant initial state) with std ``initial_state_sigma``; otherwise they fit the state to
@@ -51,46 +52,30 @@ from spacecraft_nodes.fault_diagnosis.core.stream import UIOStream
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, wrench_torque
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.scenario import default_node_parameters
 
-__all__ = ['UioNode', 'main', 'PARAMETERS']
-
-PARAMETERS = {
-    'sample_time_s': 0.1,
-    'sensors': 'six',
-    'model_inertia_kg_m2': [10.0, 12.0, 2.0],
-    'gyro_noise_sigma_rad_s': math.radians(0.05),
-    'angle_noise_sigma_rad': math.radians(0.01),
-    'effectiveness_sigma': 0.75,
-    'unmodelled_acceleration_sigma_rad_s2': 1e-5,
-    'outlier_gate_sigma': 3.0,
-    'k_sigma': 4.0,
-    'confirm_samples': 2,
-    'clear_hold_s': 2.0,
-    'known_initial_state': True,
-    'initial_state': [0.0] * 6,
-    'initial_state_sigma': [math.radians(1e-6)] * 6,
-}
-
+__all__ = ['UioNode', 'main']
 
 class UioNode(Node):
     def __init__(self, role: str = 'uio', **kwargs):
         super().__init__(kwargs.pop('node_name', role), **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
-        self.suite = sensor_suite(p['sensors'])
+        p = {name: self.declare_parameter(name, default).value
+             for name, default in default_node_parameters()[role].items()}
+        self.suite = sensor_suite(p['plant.sensors'])
         Ts = float(p['sample_time_s'])
-        model = AttitudeModel(tuple(p['model_inertia_kg_m2']), Ts)
-        sigma = channel_sigmas(self.suite, float(p['gyro_noise_sigma_rad_s']),
-                               float(p['angle_noise_sigma_rad']))
-        detector = DetectorParameters(k_sigma=float(p['k_sigma']),
-                                      confirm_samples=int(p['confirm_samples']),
-                                      clear_hold_s=float(p['clear_hold_s']))
-        params = UIOParameters(effectiveness_sigma=float(p['effectiveness_sigma']),
-                               unmodelled_acceleration_sigma_rad_s2=float(p['unmodelled_acceleration_sigma_rad_s2']),
-                               outlier_gate_sigma=float(p['outlier_gate_sigma']), detector=detector)
+        model = AttitudeModel(tuple(p['controller.model_inertia_kg_m2']), Ts)
+        sigma = channel_sigmas(self.suite, float(p['noise.gyro_sigma_rad_s']),
+                               float(p['noise.angle_sigma_rad']))
+        detector = DetectorParameters(k_sigma=float(p['detector.k_sigma']),
+                                      confirm_samples=int(p['detector.confirm_samples']),
+                                      clear_hold_s=float(p['detector.clear_hold_s']))
+        params = UIOParameters(effectiveness_sigma=float(p['uio.effectiveness_sigma']),
+                               unmodelled_acceleration_sigma_rad_s2=float(p['uio.unmodelled_acceleration_sigma_rad_s2']),
+                               outlier_gate_sigma=float(p['uio.outlier_gate_sigma']), detector=detector)
         x0 = x0_sigma = None
-        if p['known_initial_state']:
-            x0 = np.asarray(p['initial_state'], dtype=float)
-            x0_sigma = np.asarray(p['initial_state_sigma'], dtype=float)
+        if p['uio.known_initial_state']:
+            x0 = np.asarray(p['uio.initial_state'], dtype=float)
+            x0_sigma = np.asarray(p['uio.initial_state_sigma'], dtype=float)
         self.uio = UnknownInputObserver(model, self.suite, sigma, params, x0, x0_sigma)
         self.stream = UIOStream(self.uio, Ts)
         self.channels = list(self.suite.channel_names)

@@ -16,34 +16,27 @@ Envelope::
 
 ``kind`` selects the target node and the model that validates ``spec``; ``action`` is ``start``
 (a new item called ``name``), ``change`` (replace the spec of a running item) or ``stop``
-(end it; ``spec`` must be empty).  Layers register their kinds in :data:`KINDS`.
+(end it; ``spec`` must be empty).  :data:`KINDS` holds the link's kind and every layer's
+(``Layer.command_kinds`` in its ``layer.py``).
 """
 from __future__ import annotations
 
-import importlib
 import json
-from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError
 
+from spacecraft_nodes.layers import CommandKind, command_kinds
 from spacecraft_nodes.scenario_base import Strict, one_line_error
 
 __all__ = ['CommandError', 'Command', 'KINDS', 'parse_command', 'validate_spec', 'MAX_COMMAND_BYTES',
-           'LinkChange', 'KindSpec']
+           'LinkChange']
 
 MAX_COMMAND_BYTES = 16384
 
 
 class CommandError(ValueError):
     """A command that cannot be applied; the message is the reason sent back on the status topic."""
-
-
-@dataclass(frozen=True)
-class KindSpec:
-    target: str             # role that applies it
-    model: str              # "module:Class" of the pydantic model validating ``spec``
-    description: str
 
 
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r'^[A-Za-z0-9_.:\-]+$')]
@@ -73,27 +66,12 @@ class LinkChange(Strict):
         return {k: v for k, v in self.model_dump().items() if k != 'direction' and v is not None}
 
 
-# kind -> what validates and applies it.  Layers add theirs (faults, sensor attacks, ...).
-KINDS: dict[str, KindSpec] = {
-    'link': KindSpec('network', 'spacecraft_nodes.graph.commands:LinkChange',
-                     'change latency, jitter, loss, duplication of the link (action start/change; stop restores the scenario link)'),
+# kind -> what validates and applies it: the link's, then every layer's (``Layer.command_kinds``).
+KINDS: dict[str, CommandKind] = {
+    'link': CommandKind('network', LinkChange,
+                        'change latency, jitter, loss, duplication of the link (action start/change; stop restores the scenario link)'),
+    **command_kinds(),
 }
-# issue 3: sensor faults on the plant (scenario_faults.FaultSpec; applied by nodes/fault_layer.py)
-KINDS['fault'] = KindSpec('plant', 'spacecraft_nodes.fault_diagnosis.scenario:FaultSpec',
-                          'sensor fault on the plant: type bias|drift|stuck|noise|intermittent, sensor '
-                          '(1-based number or name), magnitude in the channel unit (bias_deg_s, bias_deg, ...); '
-                          'start/change act from the tick relayed, stop ends it')
-# issue 4: sensor attacks on the link (scenario_sse.SensorAttackSpec; nodes/sensor_attack_layer.py)
-KINDS['sensor_attack'] = KindSpec('network', 'spacecraft_nodes.secure_estimation.scenario:SensorAttackSpec',
-                                  'additive sensor attack on the uplink: type bias|ramp|sinusoid, sensor '
-                                  '(1-based number or name), bias_deg|bias_deg_s, slope_deg_per_s|'
-                                  'slope_deg_s_per_s, amplitude_deg|amplitude_deg_s + frequency_hz; '
-                                  'start/change act from the tick relayed, stop ends it')
-
-
-def _model(kind: str):
-    module, cls = KINDS[kind].model.split(':')
-    return getattr(importlib.import_module(module), cls)
 
 
 def validate_spec(kind: str, spec: dict) -> Any:
@@ -101,7 +79,7 @@ def validate_spec(kind: str, spec: dict) -> Any:
     if kind not in KINDS:
         raise CommandError(f'unknown kind {kind!r}; known: {", ".join(sorted(KINDS))}')
     try:
-        return _model(kind).model_validate(spec)
+        return KINDS[kind].model.model_validate(spec)
     except ValidationError as exc:
         raise CommandError(one_line_error(exc, 'spec.')) from None
     except (TypeError, ValueError) as exc:  # model validators raising plain errors

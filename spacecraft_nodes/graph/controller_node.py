@@ -6,11 +6,9 @@ the six-sensor suite) and publishes ``u = -K (x - x_ref)`` stamped with the samp
 one already used is ignored (documented policy for reordered or late samples); a tick with no
 sample produces no command, and the plant holds the last torque.
 
-Continuous-time mode (issue 5, ``observer_enabled``, :mod:`.encoding_layer`): the continuous
-observer ``x_hat' = A x_hat + B u + L (y - C x_hat)`` and ``u = -K x_hat``, the slave Chua circuit
-driven only by the received ``/controller/chua_sync`` (paired with the measurement by stamp) and the
-encoder ``u_tx = (1 + eps xi_hat) u``; publishes ``/controller/residual`` and ``/controller/estimate``.
-It regulates to the origin (the attitude reference is not used in this mode).
+A layer's hook may take over the control law for a sample (:mod:`spacecraft_nodes.graph.hooks`,
+``control``): the encoding layer's continuous-time observer, slave circuit and encoder, which
+regulates to the origin (the attitude reference is not used in that mode).
 
 Defended mode (``state_source: secure_estimate``): the PD law acts on the secure estimator's
 ``/secure_estimator/state`` x_hat(k) (paired by stamp) instead of the measurement, so an attack the
@@ -23,29 +21,23 @@ from rclpy.node import Node
 
 from spacecraft_nodes.core.control import pd_gains, pd_torque
 from spacecraft_nodes.core.sensors import sensor_suite
-from spacecraft_nodes.graph.messages import joint_values, stamp_ns, vector3_values, wrench
 from spacecraft_nodes.graph.common import run_node
-from spacecraft_nodes.encoding.hooks import CONTROLLER_PARAMETERS as _ENCODING_PARAMETERS, ControllerEncoding
+from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.messages import joint_values, stamp_ns, vector3_values, wrench
+from spacecraft_nodes.layers import hooks_for
+from spacecraft_nodes.scenario import default_node_parameters
 
-__all__ = ['ControllerNode', 'main', 'PARAMETERS']
-
-PARAMETERS = {
-    'model_inertia_kg_m2': [10.0, 12.0, 2.0],
-    'natural_frequency_rad_s': 0.1,
-    'damping_ratio': 0.8,
-    'sensors': 'six',
-    'state_source': 'measurement',
-}
-PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: continuous-time observer mode, slave circuit, encoder
-
+__all__ = ['ControllerNode', 'main']
 
 class ControllerNode(Node):
     def __init__(self, role: str = 'controller', **kwargs):
         super().__init__(kwargs.pop('node_name', role), **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
-        self.K = pd_gains(p['model_inertia_kg_m2'], p['natural_frequency_rad_s'], p['damping_ratio'])
-        self.suite = sensor_suite(p['sensors'])
+        p = {name: self.declare_parameter(name, default).value
+             for name, default in default_node_parameters()[role].items()}
+        self.K = pd_gains(p['controller.model_inertia_kg_m2'], p['controller.natural_frequency_rad_s'],
+                          p['controller.damping_ratio'])
+        self.suite = sensor_suite(p['plant.sensors'])
         self.C_pinv = np.linalg.pinv(self.suite.C)
         self.x_ref = np.zeros(6)
         self._last_stamp_ns = -1
@@ -54,16 +46,17 @@ class ControllerNode(Node):
         self.pub_cmd = self.io.publisher('/controller/torque_cmd')
         self.io.subscription('/guidance/attitude_reference', self.on_reference)
         self.io.subscription('/controller/measurement', self.on_measurement)
-        # defended loop: feed back the secure estimate instead of the measurement (issue 4)
-        self.state_source = p['state_source']
+        # defended loop: feed back the secure estimate instead of the measurement
+        self.state_source = p['controller.state_source']
         if self.state_source not in ('measurement', 'secure_estimate'):
             raise ValueError(f"state_source must be 'measurement' or 'secure_estimate', got {self.state_source!r}")
         if 'secure_estimator' in self.io.active_roles:
             self.io.subscription('/secure_estimator/state', self.on_secure_estimate)
         elif self.state_source == 'secure_estimate':
             raise ValueError('state_source secure_estimate needs the secure_estimator role running')
-        # issue 5 (encoding_layer.py): observer_enabled switches to the continuous-time mode
-        self.encoding = ControllerEncoding(self, p)
+        host = Host(self, self.io, p, suite=self.suite, K=self.K,
+                    publish_command=lambda t_ns, u: self.pub_cmd.publish(wrench(t_ns, u)))
+        self.hooks = [make(host) for make in hooks_for(role)]
 
     def on_reference(self, msg) -> None:
         ref = vector3_values(msg)
@@ -73,8 +66,7 @@ class ControllerNode(Node):
         self.x_ref[3:] = ref
 
     def on_measurement(self, msg) -> None:
-        if self.encoding.enabled:  # issue 5: observer + PD on x_hat, slave circuit, encoder
-            self.encoding.on_measurement(msg)
+        if any(hook.control(msg) for hook in self.hooks):
             return
         if self.state_source == 'measurement':
             self._control(msg, self.suite.size, lambda y: self.C_pinv @ y, 'measurement')

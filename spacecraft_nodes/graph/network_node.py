@@ -8,16 +8,9 @@ directions) is released then.  Releasing on the plant's sample, which the plant 
 integrating, guarantees a delayed torque is applied over ``[t_k, t_k+1)`` and never leaks into
 the previous interval.  Messages are forwarded unchanged (same stamp).
 
-Sensor attacks (issue 4, :mod:`.sensor_attack_layer`): on the uplink, before the link's delay and
-loss, the scenario's (and live) attacks corrupt the sample, ``y_i(k) = C_i x(k) + a_i(k)``, and
-``/network/attack_truth`` records the ``a_i(k)`` added to every sample.  The attack list is the
-JSON parameter ``sensor_attacks_json`` (the scenario's degree-based fields, see
-:mod:`spacecraft_nodes.secure_estimation.scenario`); a bad entry is logged and skipped, the node keeps running.
-
-Nonlinear encoding (issue 5, :mod:`.encoding_layer`): the Chua sync scalar
-``/plant/chua_sync -> /controller/chua_sync`` crosses its own link direction with the uplink's
-parameters, and the Lemma-1 stealthy attacker adds ``y_a`` to the sample of slot ``k`` and ``u_a``
-to the command entering the link in slot ``k`` (ground truth on ``/network/stealthy_attack``).
+The layers' hooks (:mod:`spacecraft_nodes.graph.hooks`) see every plant sample before the uplink
+and every torque command before the downlink (e.g. the secure-estimation layer's sensor attacks
+``y_i(k) = C_i x(k) + a_i(k)``; the encoding layer's sync-scalar link and Lemma-1 attacker).
 """
 from __future__ import annotations
 
@@ -26,37 +19,32 @@ from sensor_msgs.msg import JointState
 
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
 from spacecraft_nodes.core.rng import stream
-from spacecraft_nodes.graph.messages import stamp_ns
 from spacecraft_nodes.graph.command_port import CommandPort
 from spacecraft_nodes.graph.common import run_node
-from spacecraft_nodes.encoding.hooks import NETWORK_PARAMETERS as _ENCODING_PARAMETERS, NetworkEncoding
-from spacecraft_nodes.secure_estimation.hooks import PARAMETERS as _SENSOR_ATTACK_PARAMETERS, NetworkSensorAttacks
+from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.messages import stamp_ns
+from spacecraft_nodes.layers import hooks_for
+from spacecraft_nodes.scenario import default_node_parameters
 
-__all__ = ['NetworkNode', 'main', 'PARAMETERS', 'LINK_STATS_NAMES']
+__all__ = ['NetworkNode', 'main', 'LINK_STATS_NAMES']
 
 LINK_STATS_NAMES = [f'{d}_{k}' for d in ('uplink', 'downlink')
                     for k in ('offered', 'delivered', 'dropped', 'duplicated', 'reordered',
                               'in_flight', 'mean_latency_ticks', 'bad_state')]
 
-_LINK_DEFAULTS = LinkParameters()
-PARAMETERS = {
-    'sample_time_s': 0.1,
-    **{f'{d}_{k}': v for d in ('uplink', 'downlink') for k, v in _LINK_DEFAULTS.as_dict().items()},
-    'seed': 0,
-    **_SENSOR_ATTACK_PARAMETERS,  # issue 4: sensors, sensor_attacks_json, publish_attack_truth
-}
-PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: Lemma-1 stealthy attacker
+_LINK_FIELDS = tuple(LinkParameters().as_dict())
 
 
 class NetworkNode(Node):
     def __init__(self, role: str = 'network', **kwargs):
         super().__init__(kwargs.pop('node_name', role), **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
+        p = {name: self.declare_parameter(name, default).value
+             for name, default in default_node_parameters()[role].items()}
         self.sample_time_s = float(p['sample_time_s'])
         seed = int(p['seed'])
         self.uplink, self.downlink = (
-            LinkDirection(params=LinkParameters(**{k: p[f'{d}_{k}'] for k in _LINK_DEFAULTS.as_dict()}),
+            LinkDirection(params=LinkParameters(**{k: p[f'link.{d}.{k}'] for k in _LINK_FIELDS}),
                           rng=stream(seed, f'network/{d}'))
             for d in ('uplink', 'downlink'))
         self.slot = -1
@@ -65,16 +53,14 @@ class NetworkNode(Node):
         self.pub_to_controller = self.io.publisher('/controller/measurement')
         self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.pub_link_stats = self.io.publisher('/network/link_stats')
-        # issue 4 (sensor_attack_layer.py): y_i + a_i(k) on the uplink, ground truth
-        self.sensor_attacks = NetworkSensorAttacks(self, self.io, p)
         self.io.subscription('/plant/measurement', self.on_plant_measurement)
         self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
         self.commands = CommandPort(self, self.io, '/network/command')
         self.commands.register('link', self.on_link_command)
-        self.commands.register('sensor_attack', self.sensor_attacks.on_command)
         self._scenario_link = {'uplink': self.uplink.params, 'downlink': self.downlink.params}
-        # issue 5 (encoding_layer.py): the sync scalar's link, the Lemma-1 stealthy attacker
-        self.encoding = NetworkEncoding(self, p)
+        host = Host(self, self.io, p, self.commands, slot_of=self.slot_of,
+                    uplink_parameters=lambda: self.uplink.params)
+        self.hooks = [make(host) for make in hooks_for(role)]
 
     def on_link_command(self, cmd, spec, tick) -> None:
         """Live link change (kind ``link``): start/change apply the fields given, stop restores."""
@@ -89,7 +75,8 @@ class NetworkNode(Node):
         self.get_logger().info(f'tick {tick}: link {cmd.action} {cmd.name}: '
                                + ', '.join(f'{d}={getattr(self, d).params}' for d in directions))
 
-    def _slot_of(self, msg) -> int:
+    def slot_of(self, msg) -> int:
+        """The link slot of a message: its stamp in ticks."""
         return int(round(stamp_ns(msg.header.stamp) / (self.sample_time_s * 1e9)))
 
     def publish_link_stats(self, stamp) -> None:
@@ -104,18 +91,19 @@ class NetworkNode(Node):
         self.pub_link_stats.publish(msg)
 
     def on_plant_measurement(self, msg) -> None:
-        self.slot = max(self.slot, self._slot_of(msg))
+        self.slot = max(self.slot, self.slot_of(msg))
         for m in self.downlink.release(self.slot):
             self.pub_to_plant.publish(m)
-        msg = self.sensor_attacks.sensor(msg)  # issue 4: + a_i(k), ground truth
-        msg = self.encoding.sensor(self.slot, msg)  # issue 5: + y_a (Lemma-1 attacker)
+        for hook in self.hooks:
+            msg = hook.forward_sample(self.slot, msg)
         self.uplink.offer(self.slot, msg)
         for m in self.uplink.release(self.slot):
             self.pub_to_controller.publish(m)
         self.publish_link_stats(msg.header.stamp)
 
     def on_torque_cmd(self, msg) -> None:
-        msg = self.encoding.actuator(self.slot, msg)  # issue 5: + u_a (Lemma-1 attacker)
+        for hook in self.hooks:
+            msg = hook.forward_command(self.slot, msg)
         self.downlink.offer(self.slot, msg)
         for m in self.downlink.release(self.slot):
             self.pub_to_plant.publish(m)

@@ -5,14 +5,10 @@ interval (the newest command received, zero-order hold), then publishes the true
 sensor sample ``y(k) = C x(k) + n(k)``.  Torque commands are latched when they arrive; a command
 older (by stamp) than the one already held is ignored.
 
-Nonlinear encoding (issue 5, :mod:`.encoding_layer`): with ``continuous_time`` the linear plant is
-integrated with RK4 sub-steps between ticks (the observer's map), the master Chua circuit publishes
-``xi(t_k)`` on ``/plant/chua_sync`` after each sample, and each command is decoded,
-``u_rx = u / (1 + eps xi)``, with the ``xi`` of its stamp, the guard ``eps |xi| <= guard`` enforced.
-
-Sensor faults (issue 3, :mod:`.fault_layer`): the scheduled and live faults corrupt the sample,
-``y(k) = C x(k) + n(k) + D_f a(k)`` (the measurement, not the motion), and ``/plant/fault_truth``
-records ``a(k)`` for every sample; live faults arrive as commands of kind ``fault``.
+The layers' hooks (:mod:`spacecraft_nodes.graph.hooks`) may provide the plant model, decode each
+command, advance with the plant, corrupt the sample before it is published and publish after it
+(e.g. the encoding layer's RK4 plant, decoder and master circuit; the fault layer's sensor
+faults ``y(k) = C x(k) + n(k) + D_f a(k)``).
 """
 from __future__ import annotations
 
@@ -24,41 +20,26 @@ from spacecraft_nodes.core.noise import SensorNoise, channel_sigmas
 from spacecraft_nodes.core.plant import make_plant
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
-from spacecraft_nodes.graph.messages import joint_state, stamp_ns, tick_time_ns, wrench, wrench_torque
 from spacecraft_nodes.graph.command_port import CommandPort
 from spacecraft_nodes.graph.common import run_node
-from spacecraft_nodes.encoding.hooks import PLANT_PARAMETERS as _ENCODING_PARAMETERS, PlantEncoding
-from spacecraft_nodes.fault_diagnosis.hooks import PLANT_PARAMETERS as _FAULT_PARAMETERS, PlantFaults
+from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.messages import joint_state, stamp_ns, tick_time_ns, wrench, wrench_torque
+from spacecraft_nodes.layers import hooks_for
+from spacecraft_nodes.scenario import default_node_parameters
 
-__all__ = ['PlantNode', 'main', 'PARAMETERS']
-
-PARAMETERS = {
-    'sample_time_s': 0.1,
-    'model': 'linear',
-    'inertia_kg_m2': [10.0, 12.0, 2.0],
-    'sensors': 'six',
-    'initial_state': [0.0] * 6,
-    'integration_substeps': 10,
-    'noise_enabled': True,
-    'gyro_noise_sigma_rad_s': float(np.deg2rad(0.05)),
-    'angle_noise_sigma_rad': float(np.deg2rad(0.01)),
-    'seed': 0,
-}
-PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: continuous-time plant, master Chua circuit, decoder
-PARAMETERS.update(_FAULT_PARAMETERS)  # issue 3: sensor faults (faults_json) and their ground truth
+__all__ = ['PlantNode', 'main']
 
 
 class PlantNode(Node):
     def __init__(self, role: str = 'plant', **kwargs):
         super().__init__(kwargs.pop('node_name', role), **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
+        p = {name: self.declare_parameter(name, default).value
+             for name, default in default_node_parameters()[role].items()}
         self.sample_time_s = float(p['sample_time_s'])
-        self.plant = make_plant(p['model'], p['inertia_kg_m2'], self.sample_time_s,
-                                p['initial_state'], int(p['integration_substeps']))
-        self.suite = sensor_suite(p['sensors'])
-        sigma = channel_sigmas(self.suite, p['gyro_noise_sigma_rad_s'], p['angle_noise_sigma_rad'])
-        self.noise = SensorNoise(sigma, stream(int(p['seed']), 'plant/sensor_noise'), bool(p['noise_enabled']))
+        self.suite = sensor_suite(p['plant.sensors'])
+        sigma = channel_sigmas(self.suite, p['noise.gyro_sigma_rad_s'], p['noise.angle_sigma_rad'])
+        self.noise = SensorNoise(sigma, stream(int(p['seed']), 'plant/sensor_noise'), bool(p['noise.enabled']))
         self.u_held = np.zeros(3)
         self._u_stamp_ns = -1
         self._tick = -1
@@ -70,10 +51,13 @@ class PlantNode(Node):
         self.io.subscription('/plant/torque_cmd', self.on_torque)
         self.io.subscription('/clock', self.on_clock)
         self.commands = CommandPort(self, self.io, '/plant/command')
-        # issue 5 (encoding_layer.py): may replace self.plant by the RK4 continuous-time plant
-        self.encoding = PlantEncoding(self, p)
-        # issue 3 (fault_layer.py): sensor faults on the measurement, /plant/fault_truth, kind 'fault'
-        self.faults = PlantFaults(self, p)
+        host = Host(self, self.io, p, self.commands, suite=self.suite)
+        self.hooks = [make(host) for make in hooks_for(role)]
+        provided = [m for m in (h.plant_model() for h in self.hooks) if m is not None]
+        x0 = list(p['plant.initial_rate_rad_s']) + list(p['plant.initial_attitude_rad'])
+        self.plant = provided[0] if provided else make_plant(
+            p['plant.model'], p['plant.inertia_kg_m2'], self.sample_time_s, x0,
+            int(p['plant.integration_substeps']))
 
     def on_torque(self, msg) -> None:
         t_ns = stamp_ns(msg.header.stamp)
@@ -83,9 +67,10 @@ class PlantNode(Node):
         if not np.all(np.isfinite(u)):
             self.get_logger().error(f'rejected torque command with non-finite value {u.tolist()}')
             return
-        u = self.encoding.decode(t_ns, u)  # issue 5: u_rx = u / (1 + eps xi); identity when off
-        if u is None:
-            return
+        for hook in self.hooks:
+            u = hook.decode_command(t_ns, u)
+            if u is None:
+                return
         self.u_held = u
         self._u_stamp_ns = t_ns
 
@@ -100,15 +85,18 @@ class PlantNode(Node):
             # driver; the loop only makes a skipped tick explicit rather than silently wrong)
             self.pub_applied.publish(wrench(tick_time_ns(self._tick, self.sample_time_s), self.u_held))
             self.plant.step(self.u_held)
-            self.encoding.advance()  # issue 5: master Chua circuit over the same period
+            for hook in self.hooks:
+                hook.advance()
             self._tick += 1
         self._tick = tick
         x = self.plant.x
         y = self.suite.C @ x + self.noise.sample()
-        y = self.faults.apply(t_ns, y)  # issue 3: + D_f a(k), ground truth on /plant/fault_truth
+        for hook in self.hooks:
+            y = hook.corrupt_sample(t_ns, y)
         self.pub_truth.publish(joint_state(t_ns, STATE_NAMES, x))
         self.pub_meas.publish(joint_state(t_ns, self.suite.channel_names, y, self.suite.name))
-        self.encoding.publish_sample(t_ns)  # issue 5: xi(t_k) on /plant/chua_sync
+        for hook in self.hooks:
+            hook.after_sample(t_ns)
 
 
 def main(args=None):

@@ -1,4 +1,4 @@
-"""Scenario sections of the secure-state-estimation layer (issue 4): the estimator and the attacks.
+"""Scenario sections of the secure-state-estimation layer: the estimator and the attacks.
 
 Two top-level sections of a scenario file (:class:`~spacecraft_nodes.scenario.Scenario`)::
 
@@ -45,21 +45,20 @@ rejects the wrong one, naming the field.
 Live injection
 --------------
 :class:`SensorAttackSpec` is the attack *without* a schedule (``start_s`` optional: "now"); it is
-meant to validate the ``spec`` of a live command as well (issue 6), e.g.
+it validates the ``spec`` of a live command as well, e.g.
 ``{"type": "bias", "sensor": 4, "bias_deg": 5.0}``, with :meth:`SensorAttackSpec.check_against`
 for the suite-dependent checks and :meth:`SensorAttackSpec.to_attack` to build the core attack.
 :class:`ScheduledSensorAttack` (scenario files) requires ``start_s``.
 
 ROS parameters
 --------------
-The network node gets the scenario's list verbatim as one JSON string parameter,
-``sensor_attacks_json`` (the degree-based fields above, unit in every key), and validates it
-with the same models (:func:`parse_sensor_attacks_json`), so scenario files, the parameter and a
-live command share one schema.  Every other parameter is SI.
+Dotted names equal to the scenario paths, SI inside.  The network gets the attack list as typed
+parameters, ``sensor_attacks.count`` and ``sensor_attacks.<i>.<field>`` (:func:`attack_entries`:
+the fields of the core attack, channels as 1-based numbers, magnitudes converted to SI), so a
+node builds the core attack without the scenario's schema.
 """
 from __future__ import annotations
 
-import json
 import math
 from typing import Annotated, Any, ClassVar, Literal, Sequence
 
@@ -71,8 +70,8 @@ from spacecraft_nodes.scenario_signals import ChannelSignalSpec, fail
 
 __all__ = ['SecureEstimatorSpec', 'SensorAttackSpec', 'ScheduledSensorAttack', 'ATTACK_TYPES',
            'MAGNITUDE_FIELDS', 'check_scenario', 'check_sensor_attacks',
-           'secure_estimator_parameters', 'network_attack_parameters', 'sensor_attacks_json',
-           'parse_sensor_attacks_json', 'one_line_error', 'live_sensor_attack']
+           'secure_estimator_parameters', 'network_attack_parameters', 'attack_entries',
+           'one_line_error', 'live_sensor_attack']
 
 ATTACK_TYPES = ('bias', 'ramp', 'sinusoid', 'replay')
 # attack type -> its magnitude fields (exactly one must be given; replay has none)
@@ -252,8 +251,7 @@ _CLI_SUITE_NAMES = {'six': '6', 'nine': '9', 'compact': 'compact'}
 
 
 def check_scenario(s) -> None:
-    """Cross-field checks of a :class:`~spacecraft_nodes.scenario.Scenario` (registered in
-    ``scenario.SCENARIO_CHECKS``): attacks against the plant's sensor suite, and an attack budget
+    """Cross-field checks of a :class:`~spacecraft_nodes.scenario.Scenario` (``Layer.check``): attacks against the plant's sensor suite, and an attack budget
     the secure estimator can be built for."""
     check_sensor_attacks(s.sensor_attacks, s.plant.sensors, s.sample_time_s)
     est = s.secure_estimator
@@ -278,36 +276,29 @@ def check_scenario(s) -> None:
                   f'{cli_name} --attacks {est.attacks})', est.attacks)
 
 
-def sensor_attacks_json(attacks: Sequence[SensorAttackSpec]) -> str:
-    """The attack list as the network's ``sensor_attacks_json`` parameter (scenario fields)."""
-    return json.dumps([a.model_dump(mode='json', exclude_none=True) for a in attacks],
-                      separators=(',', ':'))
+def attack_entries(attacks: Sequence[SensorAttackSpec], suite_name: str) -> dict:
+    """The attack list as the network's typed parameters ``sensor_attacks.count`` and
+    ``sensor_attacks.<i>.<field>``: the fields of the core attack (channels 1-based, SI)."""
+    import dataclasses
 
+    from spacecraft_nodes.core.sensors import sensor_suite
 
-def parse_sensor_attacks_json(text: str, suite, sample_time_s: float | None = None):
-    """Validate the network's ``sensor_attacks_json`` parameter against ``suite``.
-
-    Returns ``(attacks, errors)``: the core attacks of every valid entry and one line per
-    invalid one (``sensor_attacks.2.bias_deg: ...``); a malformed JSON text gives no attacks and
-    one error.  Never raises for bad content.
-    """
-    try:
-        raw = json.loads(text or '[]', parse_constant=lambda c: float(c))
-    except (ValueError, RecursionError) as exc:
-        return [], [f'sensor_attacks_json: not valid JSON ({str(exc)[:80]})']
-    if not isinstance(raw, list):
-        return [], [f'sensor_attacks_json: expected a JSON list of attacks, got {type(raw).__name__}']
-    attacks, errors = [], []
-    for i, item in enumerate(raw):
-        try:
-            spec = ScheduledSensorAttack.model_validate(item)
-            spec.check_against(suite, (), sample_time_s)
-            attacks.append(spec.to_attack(suite))
-        except ValidationError as exc:
-            errors.append(one_line_error(exc, f'sensor_attacks.{i}.'))
-        except ValueError as exc:          # core SensorAttackError and friends
-            errors.append(f'sensor_attacks.{i}: {exc}')
-    return attacks, errors
+    suite = sensor_suite(suite_name)
+    out = {'sensor_attacks.count': len(attacks)}
+    for i, spec in enumerate(attacks):
+        attack = spec.to_attack(suite)
+        entry = {'type': attack.kind}
+        for f in dataclasses.fields(attack):
+            value = getattr(attack, f.name)
+            if not f.init or value is None or (f.name == 'end_s' and math.isinf(value)):
+                continue
+            if f.name == 'channels':
+                value = [suite.index(c) + 1 for c in value]
+            elif f.name == 'magnitude':
+                value = [float(v) for v in value]
+            entry[f.name] = value
+        out.update({f'sensor_attacks.{i}.{k}': v for k, v in entry.items()})
+    return out
 
 
 def live_sensor_attack(spec: SensorAttackSpec, suite, now_s: float):
@@ -354,24 +345,24 @@ def secure_estimator_parameters(s) -> dict:
     e = s.secure_estimator
     return {
         'sample_time_s': float(s.sample_time_s),
-        'sensors': s.plant.sensors,
-        'model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
-        'attacks': int(e.attacks),
-        'decay_radius': float(e.decay_radius),
-        'process_weight': float(e.process_weight),
-        'measurement_weight': float(e.measurement_weight),
-        'ambiguity_tolerance': float(e.ambiguity_tolerance),
-        'initial_state': _initial_state(e),
-        'input_delay_ticks': _fixed_delay_ticks(s.link.uplink, s.sample_time_s)
+        'plant.sensors': s.plant.sensors,
+        'controller.model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
+        'secure_estimator.attacks': int(e.attacks),
+        'secure_estimator.decay_radius': float(e.decay_radius),
+        'secure_estimator.process_weight': float(e.process_weight),
+        'secure_estimator.measurement_weight': float(e.measurement_weight),
+        'secure_estimator.ambiguity_tolerance': float(e.ambiguity_tolerance),
+        'secure_estimator.initial_state': _initial_state(e),
+        'secure_estimator.input_delay_ticks': _fixed_delay_ticks(s.link.uplink, s.sample_time_s)
         + _fixed_delay_ticks(s.link.downlink, s.sample_time_s),
     }
 
 
 def network_attack_parameters(s) -> dict:
-    """The network's attack parameters: the suite, the attack list (JSON, scenario fields) and
-    whether to publish ``/network/attack_truth`` (with attacks, or when the estimator runs)."""
+    """The network's attack parameters: the suite, the typed attack list and whether to publish
+    ``/network/attack_truth`` (with attacks, or when the estimator runs)."""
     return {
-        'sensors': s.plant.sensors,
-        'sensor_attacks_json': sensor_attacks_json(s.sensor_attacks),
-        'publish_attack_truth': bool(s.sensor_attacks) or bool(s.secure_estimator.enabled),
+        'plant.sensors': s.plant.sensors,
+        **attack_entries(s.sensor_attacks, s.plant.sensors),
+        'sensor_attacks.publish_truth': bool(s.sensor_attacks) or bool(s.secure_estimator.enabled),
     }

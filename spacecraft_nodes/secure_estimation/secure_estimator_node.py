@@ -33,22 +33,9 @@ from spacecraft_nodes.secure_estimation.core.stream import SecureEstimatorStream
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, wrench_torque
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.scenario import default_node_parameters
 
-__all__ = ['SecureEstimatorNode', 'main', 'PARAMETERS', 'score_names']
-
-PARAMETERS = {
-    'sample_time_s': 0.1,
-    'sensors': 'six',
-    'model_inertia_kg_m2': [10.0, 12.0, 2.0],
-    'attacks': 1,
-    'decay_radius': 0.9,
-    'process_weight': 1.0,
-    'measurement_weight': 1.0,
-    'ambiguity_tolerance': 1e-9,
-    'initial_state': [0.0] * 6,
-    'input_delay_ticks': 0,
-}
-
+__all__ = ['SecureEstimatorNode', 'main', 'score_names']
 
 def score_names(excluded) -> list[str]:
     """Names of the ``/secure_estimator/scores`` entries: ``excl_4``, ``excl_1_2``, ..."""
@@ -58,17 +45,18 @@ def score_names(excluded) -> list[str]:
 class SecureEstimatorNode(Node):
     def __init__(self, role: str = 'secure_estimator', **kwargs):
         super().__init__(kwargs.pop('node_name', role), **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
-        self.suite = sensor_suite(p['sensors'])
-        model = AttitudeModel(tuple(p['model_inertia_kg_m2']), float(p['sample_time_s']))
-        design = ObserverDesign(float(p['decay_radius']), float(p['process_weight']),
-                                float(p['measurement_weight']))
-        x0 = np.asarray(p['initial_state'], dtype=float)
+        p = {name: self.declare_parameter(name, default).value
+             for name, default in default_node_parameters()[role].items()}
+        self.suite = sensor_suite(p['plant.sensors'])
+        model = AttitudeModel(tuple(p['controller.model_inertia_kg_m2']), float(p['sample_time_s']))
+        design = ObserverDesign(float(p['secure_estimator.decay_radius']), float(p['secure_estimator.process_weight']),
+                                float(p['secure_estimator.measurement_weight']))
+        x0 = np.asarray(p['secure_estimator.initial_state'], dtype=float)
         self.estimator = SecureStateEstimator.from_suite(
-            self.suite, int(p['attacks']), model, design=design,
-            ambiguity_tolerance=float(p['ambiguity_tolerance']), x_hat0=x0)
+            self.suite, int(p['secure_estimator.attacks']), model, design=design,
+            ambiguity_tolerance=float(p['secure_estimator.ambiguity_tolerance']), x_hat0=x0)
         self.stream = SecureEstimatorStream(self.estimator, float(p['sample_time_s']),
-                                            int(p['input_delay_ticks']), x0)
+                                            int(p['secure_estimator.input_delay_ticks']), x0)
         self.names = list(self.suite.channel_names)
         self.score_names = score_names(self.estimator.excluded)
         # 0/1 masks over the sensors for every candidate subset, precomputed

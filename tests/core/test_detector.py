@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from spacecraft_nodes.core.detector import (Detector, DetectorError, DetectorParameters,
+from spacecraft_nodes.core.detector import (CalibratedThreshold, Detector, DetectorError, DetectorParameters,
                                             confirmed_residual, false_alarm_rate, robust_sigma,
                                             thresholds_from_noise)
 from spacecraft_nodes.core.sensors import sensor_suite
@@ -139,3 +139,34 @@ def test_event_as_dict():
     (event,) = det.update(0.5, [-7.0])
     assert event.as_dict() == dict(t_s=0.5, channel=0, channel_name='g', kind='alarm',
                                    residual=-7.0, threshold=4.0, onset_s=0.5)
+
+
+# ---------------------------------------------------------------------- the mu rule
+def test_mu_rule_calibrates_in_its_window_arms_and_latches():
+    det = Detector.calibrated(CalibratedThreshold(calibration_window_s=0.5), 1, 1.0)
+    for t, r in ((0.5, 1.0), (1.0, 1e-15), (1.2, 2e-15)):      # before/inside calibration
+        assert det.update(t, [r]) == [] and not det.armed(t)
+    assert det.update(1.5, [1e-11]) == [] and det.armed(1.5)    # mu = max(1e3 * 2e-15, 1e-10)
+    assert det.thresholds[0] == pytest.approx(1e-10) and det.floor[0] == 2e-15
+    assert [e.kind for e in det.update(1.6, [1e-9])] == ['alarm']
+    assert det.update(1.7, [0.0]) == [] and det.latched[0]      # never clears
+    assert det.alarm_time_s[0] == pytest.approx(1.6)
+    det = Detector.calibrated(CalibratedThreshold(calibration_window_s=0.5), 1, 1.0)
+    det.update(1.0, [1e-6])
+    det.update(1.5, [0.0])
+    assert det.thresholds[0] == pytest.approx(1e-3)             # factor 1e3 above the floor
+
+
+def test_mu_rule_fixed_mu_waits_for_the_window_and_batches_members_as_channels():
+    fixed = Detector.calibrated(CalibratedThreshold(mu=0.1), 3, 0.0)
+    fixed.update(0.4, [0.2, 0.2, 0.0])                          # not armed yet (window 0.5 s)
+    assert not fixed.latched.any()
+    fixed.update(0.6, [0.2, 0.05, 0.0])
+    assert fixed.latched.tolist() == [True, False, False] and fixed.thresholds.tolist() == [0.1] * 3
+
+
+def test_mu_rule_parameters_are_checked():
+    with pytest.raises(DetectorError, match='mu_factor must be finite and >= 1'):
+        CalibratedThreshold(mu_factor=0.5)
+    with pytest.raises(DetectorError, match='mu must be finite and > 0'):
+        CalibratedThreshold(mu=0.0)

@@ -21,8 +21,8 @@ from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.cli import main as cli_main
 from spacecraft_nodes.encoding.compare import compare_figures, compare_runs
 from spacecraft_nodes.graph.contract import load_contract
-from spacecraft_nodes.encoding.core.continuous_loop import (ContinuousLoopConfig, DetectorParameters,
-                                                   simulate_continuous_loop)
+from spacecraft_nodes.core.detector import CalibratedThreshold
+from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, simulate_continuous_loop
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.plots import write_plots
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
@@ -182,18 +182,19 @@ def test_bad_encoding_scenarios_give_one_line_naming_the_field(name, override, f
 
 def test_layer_parameters_reach_the_nodes():
     p = node_parameters(load_scenario('stealthy_attack_encoded'))
-    assert p['plant']['continuous_time'] and p['plant']['chua_enabled'] and p['plant']['encoding_enabled']
-    assert p['controller']['observer_enabled'] and p['controller']['chua_lc'] == 8.0
-    assert p['network']['stealthy_attack_enabled'] and p['network']['stealthy_attack_start_s'] == 5.0
-    assert p['encoding_detector']['mu'] == 0.0 and p['encoding_detector']['calibration_start_s'] == 2.0
+    assert p['plant']['observer.enabled'] and p['plant']['chua.enabled'] and p['plant']['encoding.enabled']
+    assert p['controller']['observer.enabled'] and p['controller']['chua.lc'] == 8.0
+    assert p['network']['stealthy_attack.enabled'] and p['network']['stealthy_attack.start_s'] == 5.0
+    assert p['encoding_detector']['encoding_detector.mu'] == 0.0
+    assert p['encoding_detector']['encoding_detector.calibration_start_s'] == 2.0
     # the off switches of a scenario without the layer
     q = node_parameters(load_scenario('step_response'))
-    assert not (q['plant']['continuous_time'] or q['plant']['chua_enabled']
-                or q['controller']['observer_enabled'] or q['network']['stealthy_attack_enabled'])
+    assert not (q['plant']['observer.enabled'] or q['plant']['chua.enabled']
+                or q['controller']['observer.enabled'] or q['network']['stealthy_attack.enabled'])
 
 
 def test_detector_node_publishes_only_what_the_contract_lists():
-    from spacecraft_nodes.encoding.detector_node import EncodingDetectorNode
+    from spacecraft_nodes.graph.detector_node import EncodingDetectorNode
 
     contract = load_contract()
     ctx = rclpy.Context()
@@ -220,7 +221,7 @@ def test_detector_node_publishes_only_what_the_contract_lists():
 
 def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, capsys):
     base = ContinuousLoopConfig(encoding_start_s=1.5,
-                                detector=DetectorParameters(calibration_window_s=0.2))
+                                detector=CalibratedThreshold(calibration_window_s=0.2))
     monkeypatch.setattr(sweeps_encoding, 'BASE', base)
     monkeypatch.setattr(sweeps_encoding, 'EPS_VALUES', (1e-9, 0.15))
     monkeypatch.setattr(sweeps_encoding, 'R_A_VALUES_N_M', (0.5, 1.0, 2.0))
@@ -261,9 +262,9 @@ def test_multiprocess_encoded_attack_matches_in_process(tmp_path):
 
 def test_default_master_state_parameter_is_on_the_attractor():
     from spacecraft_nodes.encoding.core.chua import attractor_state
-    from spacecraft_nodes.encoding.hooks import PLANT_PARAMETERS
 
-    assert PLANT_PARAMETERS['chua_master_initial_state'] == [float(v) for v in attractor_state()]
+    p = node_parameters(load_scenario('chua_sync'))['plant']
+    assert p['chua.master_initial_state'] == [float(v) for v in attractor_state()]
 
 
 def test_zero_cost_survives_link_delays_and_drops(tmp_path):

@@ -344,7 +344,7 @@ def test_the_detector_is_generic_a_second_source_with_its_own_sigma_and_floor(mo
     its residual topic): here /controller/residual (one channel, noise-free: sigma 0, floor)."""
     from spacecraft_nodes.graph.contract import load_contract
     from spacecraft_nodes.graph.messages import joint_state
-    from spacecraft_nodes.fault_diagnosis.detector_node import DetectorNode
+    from spacecraft_nodes.graph.detector_node import DetectorNode
 
     contract = load_contract()
     spec = contract.topics['/controller/residual']
@@ -354,10 +354,11 @@ def test_the_detector_is_generic_a_second_source_with_its_own_sigma_and_floor(mo
     rclpy.init(context=ctx)
     try:
         node = DetectorNode(context=ctx, parameter_overrides=[
-            Parameter('sources', value=['uio', 'enc', 'broken']),
-            Parameter('enc_topic', value='/controller/residual'),
-            Parameter('enc_sigma', value=[0.0]), Parameter('enc_floor', value=[1e-3]),
-            Parameter('broken_topic', value='/uio/state'), Parameter('broken_sigma', value=[1.0])])
+            Parameter('detector.sources', value=['uio', 'enc', 'broken']),
+            Parameter('detector.enc.topic', value='/controller/residual'),
+            Parameter('detector.enc.sigma', value=[0.0]), Parameter('detector.enc.floor', value=[1e-3]),
+            Parameter('detector.broken.topic', value='/uio/state'),
+            Parameter('detector.broken.sigma', value=[1.0])])
         assert set(node.sources) == {'/uio/residual', '/controller/residual', '/uio/state'}
         assert set(node.io.sub_counts) == {'/uio/residual', '/controller/residual'}  # broken: not subscribed
         enc = node.sources['/controller/residual']

@@ -7,7 +7,15 @@ import pytest
 from spacecraft_nodes.graph.commands import KINDS, CommandError, parse_command
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
-from spacecraft_nodes.fault_diagnosis.scenario import FaultSpec, parse_faults_json
+from spacecraft_nodes.fault_diagnosis.hooks import fault_from_entry
+from spacecraft_nodes.fault_diagnosis.scenario import FaultSpec
+from spacecraft_nodes.fault_diagnosis.core.faults import FaultError
+
+
+def entries(params: dict, prefix: str) -> list[dict]:
+    """The typed list parameters ``prefix.<i>.<field>`` as dicts."""
+    return [{k.split('.', 2)[2]: v for k, v in params.items() if k.startswith(f'{prefix}.{i}.')}
+            for i in range(params[f'{prefix}.count'])]
 
 SHIPPED = ('uio_pitch_gyro_bias', 'uio_angle_sensor_bias', 'uio_two_faults', 'uio_fault_free')
 
@@ -17,23 +25,23 @@ def test_shipped_scenarios_and_their_parameters():
         s = load_scenario(name)
         assert s.uio.enabled and s.detector.enabled and s.noise.gyro_sigma_deg_s == 0.05
         p = node_parameters(s)
-        assert p['plant']['publish_fault_truth'] is True
-        assert p['uio']['k_sigma'] == p['detector']['k_sigma'] == 4.0   # one set of thresholds
-        assert p['uio']['confirm_samples'] == p['detector']['confirm_samples'] == 2
-        assert p['detector']['uio_sigma'] == pytest.approx([math.radians(0.05)] * 3 + [math.radians(0.01)] * 3)
+        assert p['plant']['faults.publish_truth'] is True
+        assert p['uio']['detector.k_sigma'] == p['detector']['detector.k_sigma'] == 4.0   # one set of thresholds
+        assert p['uio']['detector.confirm_samples'] == p['detector']['detector.confirm_samples'] == 2
+        assert p['detector']['detector.uio.sigma'] == pytest.approx([math.radians(0.05)] * 3 + [math.radians(0.01)] * 3)
     s = load_scenario('uio_pitch_gyro_bias')
-    assert json.loads(node_parameters(s)['plant']['faults_json']) == [
-        {'type': 'bias', 'sensor': 2, 'start_s': 40.0, 'bias_deg_s': 0.3}]
+    assert entries(node_parameters(s)['plant'], 'faults') == [
+        {'type': 'bias', 'sensor': 2, 'start_s': 40.0, 'magnitude': pytest.approx(math.radians(0.3))}]
     assert load_scenario('uio_fault_free').duration_s == 600.0
     # the UIO starts from the scenario's initial state
     p = node_parameters(load_scenario('uio_two_faults', ['plant.initial_attitude_deg=[1.0,2.0,3.0]']))['uio']
-    assert p['known_initial_state'] and p['initial_state'][3:] == pytest.approx(
+    assert p['uio.known_initial_state'] and p['uio.initial_state'][3:] == pytest.approx(
         [math.radians(v) for v in (1, 2, 3)])
 
 
 def test_a_run_without_the_layer_is_unchanged():
     p = node_parameters(load_scenario('step_response'))
-    assert p['plant']['faults_json'] == '[]' and p['plant']['publish_fault_truth'] is False
+    assert p['plant']['faults.count'] == 0 and p['plant']['faults.publish_truth'] is False
 
 
 @pytest.mark.parametrize('override, field, needle', [
@@ -73,20 +81,18 @@ def test_wrong_unit_in_a_file_and_every_fault_type(tmp_path):
                  '  - {type: noise, sensor: 1, start_s: 3, noise_sigma_deg_s: 0.2}\n'
                  '  - {type: intermittent, sensor: sum_phi_psi, start_s: 1, bias_deg: 0.5, period_s: 2, duty_cycle: 0.5}\n')
     s = load_scenario(str(f))
-    faults, errors = parse_faults_json(node_parameters(s)['plant']['faults_json'], sensor_suite('nine'))
-    assert errors == []
+    faults = [fault_from_entry(e, sensor_suite('nine')) for e in entries(node_parameters(s)['plant'], 'faults')]
     assert [(x.kind, x.channel_name) for x in faults] == [
         ('drift', 'gyro_r'), ('stuck', 'angle_theta'), ('noise', 'gyro_p'), ('intermittent', 'sum_phi_psi')]
     assert faults[0].magnitude == pytest.approx(math.radians(0.01)) and faults[3].duty_cycle == 0.5
 
 
-def test_the_plant_parameter_is_validated_again_entry_by_entry():
-    text = json.dumps([{'type': 'bias', 'sensor': 9, 'start_s': 0, 'bias_deg': 1.0},
-                       {'type': 'bias', 'sensor': 4, 'start_s': 0, 'bias_deg': 1.0}])
-    faults, errors = parse_faults_json(text, sensor_suite('six'))
-    assert [f.channel_name for f in faults] == ['angle_phi']
-    assert len(errors) == 1 and errors[0].startswith('faults.0.sensor:')
-    assert parse_faults_json('{nope', sensor_suite('six'))[1][0].startswith('faults_json: not valid JSON')
+def test_the_plant_rejects_an_entry_outside_its_suite():
+    with pytest.raises(FaultError, match='sensor: 9 is not a sensor'):
+        fault_from_entry({'type': 'bias', 'sensor': 9, 'start_s': 0.0, 'magnitude': 0.1},
+                         sensor_suite('six'))
+    assert fault_from_entry({'type': 'bias', 'sensor': 4, 'start_s': 0.0, 'magnitude': 0.1},
+                            sensor_suite('six')).channel_name == 'angle_phi'
 
 
 def test_fault_is_a_live_command_kind_of_the_plant():

@@ -262,24 +262,33 @@ def test_network_node_logs_a_bad_attack_spec_and_keeps_forwarding():
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
-        bad = ('[{"type": "bias", "sensor": 12, "start_s": 0, "bias_deg": 1.0},'
-               ' {"type": "bias", "sensor": 4, "start_s": 0.0, "bias_deg": 1.0}]')
+        bad = [Parameter('sensor_attacks.count', value=2),
+               Parameter('sensor_attacks.0.type', value='bias'),
+               Parameter('sensor_attacks.0.channels', value=[12]),
+               Parameter('sensor_attacks.0.start_s', value=0.0),
+               Parameter('sensor_attacks.0.magnitude', value=[0.1]),
+               Parameter('sensor_attacks.1.type', value='bias'),
+               Parameter('sensor_attacks.1.channels', value=[4]),
+               Parameter('sensor_attacks.1.start_s', value=0.0),
+               Parameter('sensor_attacks.1.channel_unit', value='rad'),
+               Parameter('sensor_attacks.1.magnitude', value=[float(np.radians(1.0))])]
         node = NetworkNode(context=ctx, parameter_overrides=[
-            Parameter('sensor_attacks_json', value=bad), Parameter('publish_attack_truth', value=True)])
-        layer = node.sensor_attacks
+            *bad, Parameter('sensor_attacks.publish_truth', value=True)])
+        layer = node.hooks[0]
         assert layer.schedule is not None and layer.schedule.attacked_sensors == (4,)
         msg = joint_state(0, ['gyro_p', 'gyro_q', 'gyro_r', 'angle_phi', 'angle_theta', 'angle_psi'],
                           [0.0] * 6, 'six')
-        out = layer.sensor(msg)
+        out = layer.forward_sample(0, msg)
         assert out.position[3] == pytest.approx(np.radians(1.0))
         nan = joint_state(0, list(msg.name), [0.0, np.nan, 0.0, 0.0, 0.0, 0.0], 'six')
-        assert layer.sensor(nan) is nan                  # forwarded unchanged, attacks kept
+        assert layer.forward_sample(0, nan) is nan          # forwarded unchanged, attacks kept
         assert layer.schedule is not None
         node.destroy_node()
         garbage = NetworkNode(context=ctx, parameter_overrides=[
-            Parameter('sensor_attacks_json', value='{not json')])
-        assert garbage.sensor_attacks.schedule is None
-        assert garbage.sensor_attacks.sensor(msg) is msg      # forwarded unchanged
+            Parameter('sensor_attacks.count', value=1),
+            Parameter('sensor_attacks.0.type', value='wobble')])
+        assert garbage.hooks[0].schedule is None
+        assert garbage.hooks[0].forward_sample(0, msg) is msg      # forwarded unchanged
         garbage.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)

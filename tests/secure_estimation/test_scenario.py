@@ -11,8 +11,20 @@ from pydantic import ValidationError
 from spacecraft_nodes import cli
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
-from spacecraft_nodes.secure_estimation.scenario import (SensorAttackSpec, parse_sensor_attacks_json,
-                                           sensor_attacks_json)
+from spacecraft_nodes.secure_estimation.core.sensor_attacks import SensorAttackError
+from spacecraft_nodes.secure_estimation.hooks import attack_from_entry
+from spacecraft_nodes.secure_estimation.scenario import SensorAttackSpec, attack_entries
+
+
+def entries(params: dict, prefix: str) -> list[dict]:
+    """The typed list parameters ``prefix.<i>.<field>`` as dicts."""
+    return [{k.split('.', 2)[2]: v for k, v in params.items() if k.startswith(f'{prefix}.{i}.')}
+            for i in range(params[f'{prefix}.count'])]
+
+
+def parse(specs, suite_name):
+    params = attack_entries([SensorAttackSpec.model_validate(x) for x in specs], suite_name)
+    return [attack_from_entry(e) for e in entries(params, 'sensor_attacks')]
 
 SSE_SCENARIOS = ('sse_rate_gyro_attack', 'sse_roll_angle_attack', 'sse9_roll_angle_attack',
                  'sse9_summation_attack', 'sse_compact_roll_angle_attack')
@@ -24,11 +36,10 @@ def test_shipped_sse_scenarios_validate_and_enable_the_estimator(name):
     assert s.secure_estimator.enabled and s.sensor_attacks
     assert s.sensor_attacks[0].start_s == 40.0
     p = node_parameters(s)
-    assert p['network']['publish_attack_truth'] is True
-    attacks, errors = parse_sensor_attacks_json(p['network']['sensor_attacks_json'],
-                                                sensor_suite(s.plant.sensors), s.sample_time_s)
-    assert errors == [] and len(attacks) == 1
-    assert p['secure_estimator']['sensors'] == s.plant.sensors
+    assert p['network']['sensor_attacks.publish_truth'] is True
+    attacks = [attack_from_entry(e) for e in entries(p['network'], 'sensor_attacks')]
+    assert len(attacks) == 1
+    assert p['secure_estimator']['plant.sensors'] == s.plant.sensors
 
 
 @pytest.mark.parametrize('override, message', [
@@ -74,33 +85,20 @@ def test_every_attack_type_reaches_the_core_in_si_units():
          'frequency_hz': 0.25, 'phase_deg': 90.0},
         {'type': 'replay', 'sensor': 4, 'start_s': 3.0, 'record_start_s': 0.0, 'record_end_s': 1.0},
     ]
-    text = json.dumps(specs)
-    attacks, errors = parse_sensor_attacks_json(text, suite, 0.1)
-    assert errors == []
-    bias, ramp, sine, rep = attacks
+    bias, ramp, sine, rep = parse(specs, suite.name)
     assert bias.channels == (1, 2) and bias.magnitude == pytest.approx((math.radians(2.0),) * 2)
     assert ramp.offsets(3.0, None) == pytest.approx([math.radians(1.0)])
     assert sine.offsets(0.0, None) == pytest.approx([math.radians(1.0)])    # phase 90 deg
     assert (rep.record_start_s, rep.record_end_s, rep.channels) == (0.0, 1.0, (4,))
 
 
-def test_bad_parameter_entries_are_reported_and_the_good_ones_kept():
-    suite = sensor_suite('six')
-    text = json.dumps([{'type': 'bias', 'sensor': 4, 'start_s': 1.0, 'bias_deg': 1.0},
-                       {'type': 'bias', 'sensor': 12, 'start_s': 1.0, 'bias_deg': 1.0},
-                       {'type': 'bias', 'sensor': 1, 'start_s': 1.0, 'bias_deg': 1.0}])
-    attacks, errors = parse_sensor_attacks_json(text, suite)
-    assert len(attacks) == 1
-    assert errors[0].startswith('sensor_attacks.1.sensor: sensor number 12 is outside 1..6')
-    assert errors[1].startswith('sensor_attacks.2.bias_deg: sensor 1 (gyro_p) measures rad/s; '
-                                'give bias_deg_s instead')
-    assert parse_sensor_attacks_json('{nope', suite)[1][0].startswith('sensor_attacks_json: not valid JSON')
-    assert parse_sensor_attacks_json('[{"type": "bias", "sensor": 1, "start_s": 0, '
-                                     '"bias_deg_s": NaN}]', suite)[1] == [
-        'sensor_attacks.0.bias_deg_s: Input should be a finite number (got nan)']
+def test_a_bad_parameter_entry_is_refused_with_its_field():
+    with pytest.raises(SensorAttackError, match='unknown attack type'):
+        attack_from_entry({'type': 'wobble', 'channels': [1], 'start_s': 0.0})
     s = load_scenario('sse_roll_angle_attack')
-    assert json.loads(sensor_attacks_json(s.sensor_attacks)) == [
-        {'type': 'bias', 'sensor': 4, 'start_s': 40.0, 'bias_deg': 5.0}]
+    assert entries(node_parameters(s)['network'], 'sensor_attacks') == [
+        {'type': 'bias', 'channels': [4], 'start_s': 40.0, 'channel_unit': 'rad',
+         'magnitude': [pytest.approx(math.radians(5.0))]}]
 
 
 # ---------------------------------------------------------------------- command line

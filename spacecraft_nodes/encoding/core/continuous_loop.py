@@ -9,7 +9,8 @@ Components (each a small object a ROS node can own; the simulation only composes
 * :class:`ObserverPD` -- continuous-time observer ``x_hat' = A x_hat + B u + L (y - C x_hat)`` and
   the PD law ``u = -K x_hat`` (:func:`.control.pd_gains`).
 * :class:`~.chua.ChuaSlave` and :class:`~.encoding.Encoder` (controller side).
-* :class:`ResidualDetector` -- latching alarm on ``r = ||y - C x_hat||`` against ``mu``.
+* :class:`~spacecraft_nodes.core.detector.Detector` with the mu rule -- latching alarm on
+  ``r = ||y - C x_hat||`` against ``mu``.
 
 Link schedule (deterministic, ``t_n = n T``).  At every link sample ``t_n``:
 
@@ -42,14 +43,9 @@ Encoding starts at ``encoding_start_s = 2.0 s``: the slave error is below 1e-2 b
 the held-error coupling, reaches exactly zero (bit-identical circuits) near 1.4 s, so encoded and
 unencoded runs share the whole transient and differ only by rounding afterwards.
 
-Detector threshold ``mu``.  Unless given explicitly, ``mu = max(mu_factor * floor, mu_min)``,
-where ``floor`` is the largest residual the run shows in a trusted calibration window
-``[calibration_start_s, calibration_start_s + calibration_window_s)`` (default: the first 0.5 s
-after the encoding starts); ``mu_factor = 1e3`` (three decades above the floor) and
-``mu_min = 1e-10`` (far above float64 rounding of the residual, ``2.2e-16 |y|``, for measurements
-up to 1e5 rad).  The detector is armed at the end of the calibration window and latches at the
-first crossing ``r_n > mu`` (the attacker's copy self-stabilises, so the encoded residual decays
-back after firing).
+Detector threshold ``mu``: the calibrated rule of :class:`~spacecraft_nodes.core.detector.CalibratedThreshold`
+(by default calibrated in the first 0.5 s after the encoding starts); the attacker's copy
+self-stabilises, so the encoded residual decays back after the alarm latched.
 """
 from __future__ import annotations
 
@@ -60,6 +56,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from spacecraft_nodes.encoding.core.chua import DEFAULT_LC, ChuaMaster, ChuaParameters, ChuaSlave, check_step_resolution
+from spacecraft_nodes.core.detector import CalibratedThreshold, Detector
 from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, pd_gains
 from spacecraft_nodes.encoding.core.encoding import TIME_TOLERANCE_S, Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.core.integrators import rk4_advance
@@ -70,7 +67,7 @@ from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, Ste
 __all__ = [
     'LoopConfigError', 'DEFAULT_LINK_RATE_HZ', 'DEFAULT_SUBSTEPS', 'DEFAULT_OBSERVER_POLES',
     'DEFAULT_ENCODING_START_S', 'observer_gain', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
-    'DetectorParameters', 'ResidualDetector', 'ContinuousLoopConfig', 'LoopResult',
+    'ContinuousLoopConfig', 'LoopResult',
     'simulate_continuous_loop', 'simulate_batch', 'BATCH_FIELDS',
 ]
 
@@ -187,88 +184,6 @@ class ObserverPD:
 
 
 @dataclass(frozen=True)
-class DetectorParameters:
-    """Residual detector threshold rule (module docstring, "Detector threshold").
-
-    Attributes
-    ----------
-    mu : float or None
-        Fixed threshold; ``None`` derives it from the calibration window.
-    mu_factor : float
-        Threshold above the calibrated floor (1e3).
-    mu_min : float
-        Lower bound on ``mu`` (1e-10).
-    calibration_start_s : float or None
-        Start of the trusted window; ``None`` uses the loop's encoding start.
-    calibration_window_s : float
-        Length of the window (0.5 s); the detector is armed at its end.
-    """
-
-    mu: float | None = None
-    mu_factor: float = 1e3
-    mu_min: float = 1e-10
-    calibration_start_s: float | None = None
-    calibration_window_s: float = 0.5
-
-    def __post_init__(self):
-        if self.mu is not None and not (np.isfinite(self.mu) and self.mu > 0):
-            raise LoopConfigError(f'mu must be finite and > 0, got {self.mu}')
-        if not (np.isfinite(self.mu_factor) and self.mu_factor >= 1):
-            raise LoopConfigError(f'mu_factor must be finite and >= 1, got {self.mu_factor}')
-        if not (np.isfinite(self.mu_min) and self.mu_min > 0):
-            raise LoopConfigError(f'mu_min must be finite and > 0, got {self.mu_min}')
-        if self.calibration_start_s is not None and not (np.isfinite(self.calibration_start_s)
-                                                         and self.calibration_start_s >= 0):
-            raise LoopConfigError(f'calibration start must be >= 0 s, got '
-                                  f'{self.calibration_start_s}')
-        if not (np.isfinite(self.calibration_window_s) and self.calibration_window_s > 0):
-            raise LoopConfigError(f'calibration window must be > 0 s, got '
-                                  f'{self.calibration_window_s}')
-
-
-class ResidualDetector:
-    """Latching residual detector: calibrate ``mu`` in a trusted window, then alarm on ``r > mu``.
-
-    Parameters
-    ----------
-    params : DetectorParameters
-    calibration_start_s : float
-        Used when ``params.calibration_start_s`` is None.
-    batch_shape : tuple
-        Shape of the residual (one detector per batch member).
-    """
-
-    def __init__(self, params: DetectorParameters = DetectorParameters(),
-                 calibration_start_s: float = DEFAULT_ENCODING_START_S, batch_shape: tuple = ()):
-        self.params = params
-        start = params.calibration_start_s if params.calibration_start_s is not None \
-            else calibration_start_s
-        self.calibration_start_s = float(start)
-        self.armed_from_s = self.calibration_start_s + params.calibration_window_s
-        self.floor = np.zeros(batch_shape)
-        self.mu = np.full(batch_shape, np.nan if params.mu is None else params.mu)
-        self.alarm = np.zeros(batch_shape, dtype=bool)
-        self.alarm_time_s = np.full(batch_shape, np.nan)
-
-    def armed(self, t: float) -> bool:
-        return t >= self.armed_from_s - TIME_TOLERANCE_S
-
-    def update(self, t: float, residual: ArrayLike):
-        """Feed ``r_n`` at sample ``t``; return the latched alarm."""
-        r = np.asarray(residual, dtype=float)
-        if not self.armed(t):
-            if t >= self.calibration_start_s - TIME_TOLERANCE_S:
-                self.floor = np.fmax(self.floor, r)
-            return self.alarm
-        if self.params.mu is None and np.all(np.isnan(self.mu)):
-            self.mu = np.maximum(self.params.mu_factor * self.floor, self.params.mu_min)
-        new = (r > self.mu) & ~self.alarm
-        self.alarm_time_s = np.where(new, t, self.alarm_time_s)
-        self.alarm = self.alarm | new
-        return self.alarm
-
-
-@dataclass(frozen=True)
 class ContinuousLoopConfig:
     """Everything one run of the continuous-time encoding layer needs (SI units, radians).
 
@@ -291,7 +206,7 @@ class ContinuousLoopConfig:
     encoding_enabled, encoding, encoding_start_s
         Encoding on/off, depth and guard, and the shared start time (2 s, after sync).
     attack : StealthyAttackParameters or None
-    detector : DetectorParameters
+    detector : CalibratedThreshold
     sync_tamper : callable or None
         ``xi_rx = sync_tamper(t, xi)`` (floats): what the network delivers to the slave; the sync
         scalar crosses the link like any other message, so an attacker can tamper with it.
@@ -319,7 +234,7 @@ class ContinuousLoopConfig:
     encoding: EncodingParameters = field(default_factory=EncodingParameters)
     encoding_start_s: float = DEFAULT_ENCODING_START_S
     attack: StealthyAttackParameters | None = None
-    detector: DetectorParameters = field(default_factory=DetectorParameters)
+    detector: CalibratedThreshold = field(default_factory=CalibratedThreshold)
     sync_tamper: Callable | None = None
     record_every: int = 1
 
@@ -346,7 +261,7 @@ class ContinuousLoopConfig:
             raise LoopConfigError(
                 f'the attack starts at {self.attack.start_time_s:g} s, before the detector has '
                 f'calibrated mu and armed ({self.detector_armed_from_s:g} s); start the attack '
-                f'later or give DetectorParameters(mu=...)')
+                f'later or give CalibratedThreshold(mu=...)')
 
     @property
     def link_period_s(self) -> float:
@@ -494,7 +409,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
     attacker = StealthyAttacker(attack_params, A, Bc, C, K, n_substeps=1)
     attacker.start_time_s = np.array([np.inf if c.attack is None else c.attack.start_time_s
                                       for c in configs])
-    detector = ResidualDetector(ref.detector, ref.encoding_start_s, (B,))
+    detector = Detector.calibrated(ref.detector, B, ref.encoding_start_s)
 
     N = ref.n_samples
     keep = np.arange(0, N + 1, ref.record_every)
@@ -527,7 +442,8 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         xi_hat = slave.xi_hat.copy()
         slave.receive(xi_rx)
         u_tx = encoder.encode(t, u_cmd, xi_hat)
-        alarm = detector.update(t, r)
+        detector.update(t, r)
+        alarm = detector.latched
         u_rx = decoder.decode(t, u_tx + u_a, xi)
         plant.hold(u_rx)
         if j < n_rec and keep[j] == n:
@@ -556,7 +472,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         attacker.advance(t, T)
 
     return LoopResult(
-        t=keep * T, **rec, mu=detector.mu, alarm_time_s=detector.alarm_time_s,
+        t=keep * T, **rec, mu=detector.thresholds, alarm_time_s=detector.alarm_time_s,
         encoder_guard_count=encoder.guard_count, decoder_guard_count=decoder.guard_count,
         attack_start_s=np.array([np.nan if c.attack is None else c.attack.start_time_s
                                  for c in configs]),

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from spacecraft_nodes.encoding.core.chua import ChuaError
+from spacecraft_nodes.core.detector import CalibratedThreshold
 from spacecraft_nodes.encoding.core.continuous_loop import (
-    DEFAULT_OBSERVER_POLES, AttitudePlant, ContinuousLoopConfig, DetectorParameters,
-    LoopConfigError, ObserverPD, ResidualDetector, observer_gain, simulate_batch,
+    DEFAULT_OBSERVER_POLES, AttitudePlant, ContinuousLoopConfig,
+    LoopConfigError, ObserverPD, observer_gain, simulate_batch,
     simulate_continuous_loop)
 from spacecraft_nodes.core.control import pd_gains
 from spacecraft_nodes.encoding.core.metrics import (
@@ -25,7 +26,7 @@ ROLL = 3
 def short_config(**kw) -> ContinuousLoopConfig:
     """Encoding from 1.5 s (sync is exact by ~1.4 s), detector armed at 1.7 s, 2.2 s horizon."""
     base = dict(duration_s=2.2, encoding_start_s=1.5,
-                detector=DetectorParameters(calibration_window_s=0.2))
+                detector=CalibratedThreshold(calibration_window_s=0.2))
     base.update(kw)
     return ContinuousLoopConfig(**base)
 
@@ -121,23 +122,6 @@ def test_tampering_with_the_sync_signal_is_detected(runs):
     assert r.alarm.any() and r.alarm_time_s <= 1.9 + 0.05
 
 
-def test_residual_detector_calibrates_latches_and_fixed_mu():
-    det = ResidualDetector(DetectorParameters(calibration_window_s=0.5), 1.0)
-    for t, r in ((0.5, 1.0), (1.0, 1e-15), (1.2, 2e-15)):      # before/inside calibration
-        assert not det.update(t, r)
-    assert not det.update(1.5, 1e-11)                           # mu = max(1e3 * 2e-15, 1e-10)
-    assert det.mu == pytest.approx(1e-10)
-    assert det.update(1.6, 1e-9) and det.alarm_time_s == pytest.approx(1.6)
-    assert det.update(1.7, 0.0) and det.alarm_time_s == pytest.approx(1.6)   # latched
-    det = ResidualDetector(DetectorParameters(calibration_window_s=0.5), 1.0)
-    det.update(1.0, 1e-6)
-    det.update(1.5, 0.0)
-    assert det.mu == pytest.approx(1e-3)                        # factor 1e3 above the floor
-    fixed = ResidualDetector(DetectorParameters(mu=0.1), 0.0)
-    fixed.update(0.6, 0.2)
-    assert fixed.alarm and fixed.mu == 0.1
-
-
 def test_observer_gain_places_the_poles_exactly():
     A, B, _ = continuous_model()
     for suite in ('six', 'nine'):
@@ -182,7 +166,7 @@ def test_config_validation():
     pitch = StealthyAttackParameters(start_time_s=1.6)
     with pytest.raises(LoopConfigError, match='before the detector'):
         short_config(attack=pitch)
-    short_config(attack=pitch, detector=DetectorParameters(mu=1e-8))    # fixed mu: allowed
+    short_config(attack=pitch, detector=CalibratedThreshold(mu=1e-8))    # fixed mu: allowed
     with pytest.raises(ChuaError):
         short_config(n_substeps=1)
     with pytest.raises(LoopConfigError):

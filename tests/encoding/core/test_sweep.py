@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, DetectorParameters
+from spacecraft_nodes.core.detector import CalibratedThreshold
+from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig
 from spacecraft_nodes.encoding.core.metrics import (
     FLOAT64_RESOLUTION, MetricsError, alarm_latch_times, detection_delay_s, encoding_summary,
     false_alarm_times, first_crossing_time, peak_deviation, relative_trajectory_difference,
@@ -18,7 +19,7 @@ R_A = (0.5, 1.0, 2.0, 4.0)
 
 def _base():
     return ContinuousLoopConfig(duration_s=2.0, encoding_start_s=1.5,
-                                detector=DetectorParameters(calibration_window_s=0.2))
+                                detector=CalibratedThreshold(calibration_window_s=0.2))
 
 
 def _attack():

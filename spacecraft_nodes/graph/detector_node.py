@@ -1,67 +1,48 @@
-"""Detector node: per-channel alarms on the residuals of one or more sources (issue 3, generic).
+"""Detector node: alarms on residual topics, with the ``k sigma`` rule or the calibrated mu rule.
 
-A thin shell over :class:`~spacecraft_nodes.core.detector.Detector`, one per *source*.  A source is
-a residual topic (a ``JointState``: one channel per ``name``, residual in ``position`` in the
-channel's SI unit, stamped with the sample time ``t_k``) with the noise statistics its thresholds
-come from.  Parameters:
+A thin shell over :class:`~spacecraft_nodes.core.detector.Detector`; the roles ``detector``
+(fault diagnosis) and ``encoding_detector`` (encoding) both run it, each with its parameters
+under its role's name (``<role>.rule`` selects the rule).  The node subscribes to every contract
+topic that lists its role as a subscriber (the lockstep barrier counts on it).
 
-* ``k_sigma``, ``confirm_samples``, ``clear_hold_s`` - shared by every source (and, for the UIO
-  source, identical to the UIO's internal hypothesis: the scenario's ``detector`` section feeds
-  both);
-* ``sources`` - the source names, e.g. ``['uio']``; for each name ``<s>``:
+``k_sigma`` rule (role ``detector``): one detector per *source*, a residual topic (a
+``JointState``: one channel per ``name``, residual in ``position`` in the channel's SI unit,
+stamped ``t_k``) with the noise statistics its thresholds come from.  Parameters
+``<role>.k_sigma``, ``<role>.confirm_samples``, ``<role>.clear_hold_s`` (shared by every source
+and, for the UIO, identical to the UIO's internal hypothesis), ``<role>.sources`` and, per source
+``<s>``: ``<role>.<s>.topic``, ``<role>.<s>.sigma`` (fault-free std per channel, SI; one value =
+the same for all), ``<role>.<s>.floor`` (absolute lower bound of ``mu``; 0 = none).  Outputs (one
+source per message): ``/<role>/alarm`` (``alarm`` = any active alarm, then ``<source>/<channel>``
+0/1) for every judged sample, ``/<role>/events`` (JSON, one per alarm or cleared event, with the
+isolated set after it) and ``/<role>/thresholds`` (``mu`` per channel, once per source).  A NaN
+channel leaves its counters unchanged; a sample not newer than the last judged one of its source
+is ignored; a message with an Inf, or whose channels do not match the source's ``sigma``, is
+logged and skipped.  Adding a source: put the role in the residual topic's ``subscribers`` in the
+contract and add ``<s>`` to ``sources`` with its three parameters in the layer's builder.
 
-  - ``<s>_topic``  the residual topic (default for ``uio``: ``/uio/residual``),
-  - ``<s>_sigma``  fault-free residual std per channel (SI; one value = the same for all),
-  - ``<s>_floor``  absolute lower bound of ``mu`` (SI; one value or one per channel; 0 = none).
-
-Threshold rule (documented in :mod:`spacecraft_nodes.core.detector`): ``mu_i = max(k_sigma
-sigma_i, floor_i)``; with ``k_sigma = 4``, ``confirm_samples = 2`` a white Gaussian residual
-gives ~1.4e-4 expected false alarms in 10 min on six channels at 10 Hz.  A channel alarms after
-``confirm_samples`` consecutive ``|r| > mu`` (isolation: the channels whose alarm is active), the
-alarm is held (latched) while the residual stays above ``mu`` and clears after ``clear_hold_s``
-at or below it (a ``cleared`` event).
-
-Adding a source (another layer): put ``detector`` in the residual topic's ``subscribers`` in the
-contract (one line) and pass ``sources += ['<s>']`` with ``<s>_topic``/``<s>_sigma``/``<s>_floor``
-from the layer's parameter builder; the node declares those parameters for every listed source.
-The node subscribes to every contract topic that lists ``detector`` as a subscriber (the lockstep
-barrier counts on it) and judges those configured as a source; others are received and ignored.
-
-Outputs (one source per message): ``/detector/alarm`` (``alarm`` = any active alarm, then
-``<source>/<channel>`` 0/1) for every judged sample, ``/detector/events`` (JSON, one per alarm or
-cleared event, with the isolated set after it) and ``/detector/thresholds`` (``mu`` per channel,
-once per source at its first sample).  Policy for missing samples: a residual sample is judged
-when it arrives (samples are independent; the confirmation counts consecutive *received*
-samples of the source); a NaN channel means "no sample on that channel" and leaves its counters
-unchanged; a sample not newer than the last judged one of its source is ignored; a message with
-an Inf, or whose channels do not match the source's ``sigma``, is logged and skipped.
+mu rule (role ``encoding_detector``): one scalar residual (``/controller/residual``);
+``<role>.mu`` (> 0: fixed; 0: calibrate), ``<role>.mu_factor``, ``<role>.mu_min``,
+``<role>.calibration_start_s``, ``<role>.calibration_window_s``.  Publishes ``/<role>/alarm``
+(alarm, armed, mu, residual, floor) for every sample; the alarm latches.
 """
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from spacecraft_nodes.core.detector import Detector, DetectorError, DetectorParameters
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns
+from spacecraft_nodes.core.detector import CalibratedThreshold, Detector, DetectorError, DetectorParameters
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns
+from spacecraft_nodes.scenario import default_node_parameters
 
-__all__ = ['DetectorNode', 'main', 'PARAMETERS', 'Source']
+__all__ = ['DetectorNode', 'EncodingDetectorNode', 'main', 'main_encoding', 'Source', 'MU_ALARM_NAMES']
 
-PARAMETERS = {
-    'k_sigma': 4.0,
-    'confirm_samples': 2,
-    'clear_hold_s': 2.0,
-    'sources': ['uio'],
-    'uio_topic': '/uio/residual',
-    'uio_sigma': [math.radians(0.05)] * 3 + [math.radians(0.01)] * 3,
-    'uio_floor': [0.0],
-}
+MU_ALARM_NAMES = ('alarm', 'armed', 'mu', 'residual', 'floor')
 
 
 class Source:
@@ -95,16 +76,22 @@ class Source:
 class DetectorNode(Node):
     def __init__(self, role: str = 'detector', **kwargs):
         super().__init__(kwargs.pop('node_name', role), **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, default in PARAMETERS.items()}
-        self.params = DetectorParameters(k_sigma=float(p['k_sigma']),
-                                         confirm_samples=int(p['confirm_samples']),
-                                         clear_hold_s=float(p['clear_hold_s']))
+        role = self.role = self.get_name()   # the role, also when started as `-r __node:=<role>`
+        self.defaults = default_node_parameters()[role]
+        p = {name: self.declare_parameter(name, default).value
+             for name, default in self.defaults.items()}
         self.io = LockstepIO(self, role)
-        self.pub_alarm = self.io.publisher('/detector/alarm')
-        self.pub_events = self.io.publisher('/detector/events')
-        self.pub_thresholds = self.io.publisher('/detector/thresholds')
+        self.pub_alarm = self.io.publisher(f'/{role}/alarm')
+        if p[f'{role}.rule'] == 'mu':
+            self._init_mu_rule(p)
+            return
+        self.params = DetectorParameters(k_sigma=float(p[f'{role}.k_sigma']),
+                                         confirm_samples=int(p[f'{role}.confirm_samples']),
+                                         clear_hold_s=float(p[f'{role}.clear_hold_s']))
+        self.pub_events = self.io.publisher(f'/{role}/events')
+        self.pub_thresholds = self.io.publisher(f'/{role}/thresholds')
         self.sources: dict[str, Source] = {}   # topic -> source
-        for name in p['sources']:
+        for name in p[f'{role}.sources']:
             src = self._declare_source(name)
             if src is not None:
                 self.sources[src.topic] = src
@@ -117,10 +104,47 @@ class DetectorNode(Node):
                 self.get_logger().error(f'source {src.name!r}: the contract does not list the '
                                         f'detector as a subscriber of {topic}; source ignored')
 
+    # -- the mu rule ----------------------------------------------------------------------------
+    def _init_mu_rule(self, p) -> None:
+        r = self.role
+        mu = float(p[f'{r}.mu'])
+        rule = CalibratedThreshold(mu=mu if mu > 0 else None, mu_factor=float(p[f'{r}.mu_factor']),
+                                   mu_min=float(p[f'{r}.mu_min']),
+                                   calibration_start_s=float(p[f'{r}.calibration_start_s']),
+                                   calibration_window_s=float(p[f'{r}.calibration_window_s']))
+        self.detector = Detector.calibrated(rule)
+        self._last_stamp_ns = -1
+        self._latched = False
+        for spec in self.io.contract.subscribed_by(r):
+            self.io.subscription(spec.name, self.on_scalar_residual)
+
+    def on_scalar_residual(self, msg) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        r = joint_values(msg)
+        if t_ns <= self._last_stamp_ns:
+            return
+        if r.shape != (1,) or not np.isfinite(r[0]):
+            self.get_logger().error(f'skipped residual at t={t_ns * 1e-9:.3f} s: expected one '
+                                    f'finite value, got {r.tolist()}')
+            return
+        self._last_stamp_ns = t_ns
+        t = t_ns / 1e9
+        det = self.detector
+        det.update(t, r)
+        alarm = bool(det.latched[0])
+        if alarm and not self._latched:
+            self._latched = True
+            self.get_logger().warning(f'alarm latched at t={t:.3f} s: residual {r[0]:.3e} > mu '
+                                      f'{float(det.thresholds[0]):.3e}')
+        self.pub_alarm.publish(joint_state(
+            t_ns, MU_ALARM_NAMES, (float(alarm), float(det.armed(t)), float(det.thresholds[0]),
+                                   float(r[0]), float(det.floor[0])), self.role))
+
+    # -- the k sigma rule -----------------------------------------------------------------------
     def _declare_source(self, name: str) -> Source | None:
         def declared(key, kind):
-            full = f'{name}_{key}'
-            if full in PARAMETERS:
+            full = f'{self.role}.{name}.{key}'
+            if full in self.defaults:
                 return self.get_parameter(full).value
             return self.declare_parameter(full, kind).value
 
@@ -132,13 +156,13 @@ class DetectorNode(Node):
             self.get_logger().error(f'source {name!r} ignored: {exc}')
             return None
         if not topic or sigma is None:
-            self.get_logger().error(f'source {name!r} ignored: give {name}_topic and {name}_sigma')
+            self.get_logger().error(f'source {name!r} ignored: give {self.role}.{name}.topic and .sigma')
             return None
         floor = [0.0] if floor is None else floor
         sigma_arr, floor_arr = np.asarray(sigma, float), np.asarray(floor, float)
         if not (np.all(np.isfinite(sigma_arr)) and np.all(sigma_arr >= 0) and sigma_arr.size
                 and np.all(np.isfinite(floor_arr)) and np.all(floor_arr >= 0) and floor_arr.size):
-            self.get_logger().error(f'source {name!r} ignored: {name}_sigma and {name}_floor must be '
+            self.get_logger().error(f'source {name!r} ignored: its sigma and floor must be '
                                     f'finite and >= 0 (got {list(sigma)}, {list(floor)})')
             return None
         self.get_logger().info(f'source {name!r}: {topic}, sigma {list(sigma)}, floor {list(floor)}, '
@@ -199,8 +223,20 @@ class DetectorNode(Node):
         return out
 
 
+class EncodingDetectorNode(DetectorNode):
+    """The ``encoding_detector`` role in-process (its parameters select the mu rule)."""
+
+    def __init__(self, role: str = 'encoding_detector', **kwargs):
+        super().__init__(role, **kwargs)
+
+
 def main(args=None):
     return run_node(DetectorNode, args)
+
+
+def main_encoding(args=None):
+    """``encoding_detector_node``: the node under the ``encoding_detector`` role."""
+    return run_node(EncodingDetectorNode, args)
 
 
 if __name__ == '__main__':

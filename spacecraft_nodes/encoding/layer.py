@@ -1,0 +1,60 @@
+"""Declaration of the nonlinear-encoding layer (read by :mod:`spacecraft_nodes.layers`).
+
+Twin Chua circuits, encoder/decoder, the Lemma-1 stealthy attacker and the residual detector on
+the continuous-time observer loop; contract in ``msg_schemas/encoding.yaml``.
+"""
+from __future__ import annotations
+
+from spacecraft_nodes.encoding import analysis, cli, compare
+from spacecraft_nodes.encoding import scenario as sc
+from spacecraft_nodes.layers import Layer, Sweep
+
+__all__ = ['LAYER']
+
+
+def _plant_hook(host):
+    from spacecraft_nodes.encoding.hooks import PlantEncoding
+
+    return PlantEncoding(host)
+
+
+def _network_hook(host):
+    from spacecraft_nodes.encoding.hooks import NetworkEncoding
+
+    return NetworkEncoding(host)
+
+
+def _controller_hook(host):
+    from spacecraft_nodes.encoding.hooks import ControllerEncoding
+
+    return ControllerEncoding(host)
+
+
+LAYER = Layer(
+    name='encoding',
+    sections={
+        'observer': (sc.ObserverSpec, sc.ObserverSpec()),
+        'chua': (sc.ChuaSpec, sc.ChuaSpec()),
+        'encoding': (sc.EncodingSpec, sc.EncodingSpec()),
+        'stealthy_attack': (sc.StealthyAttackSpec, sc.StealthyAttackSpec()),
+        'encoding_detector': (sc.EncodingDetectorSpec, sc.EncodingDetectorSpec()),
+    },
+    check=sc.check_encoding_layer,
+    role_parameters={
+        'plant': sc.plant_parameters,
+        'network': sc.network_parameters,
+        'controller': sc.controller_parameters,
+        'encoding_detector': sc.encoding_detector_parameters,
+    },
+    hooks={'plant': _plant_hook, 'network': _network_hook, 'controller': _controller_hook},
+    analysis=(('encoding', analysis.encoding_section), ('alarms', analysis.alarms_section)),
+    text=analysis.encoding_text,
+    figures=analysis.encoding_figures,
+    sweeps={
+        'epsilon': Sweep(cli.epsilon, 'encoding depth eps: peak residual and detection delay of '
+                         'the Lemma-1 attack'),
+        'attack-magnitude': Sweep(cli.attack_magnitude, 'Lemma-1 attack magnitude r_a: peak '
+                                  'attitude deviation, linear fit and R^2'),
+    },
+    register_cli=compare.register,
+)
