@@ -1,8 +1,10 @@
 """Scenario files: what a run simulates, validated strictly, and its mapping to node parameters.
 
 A scenario is a YAML file (shipped ones live in ``spacecraft_nodes/scenarios/``) naming the plant,
-the sensor noise, the link, the duration, the seed and the events of the run.  Users speak in
-degrees here; :func:`node_parameters` converts to the SI ROS parameters the nodes declare.
+the sensor noise, the link, the duration, the seed and the events of the run, plus the sections
+of every layer (``Layer.sections``, off by default).  Users speak in degrees here;
+:func:`node_parameters` converts to the ROS parameters the nodes declare: dotted names equal to
+the scenario paths, SI units (the unit in the name where the scenario speaks degrees).
 
 Validation is strict: an unknown key, a wrong type or a missing file raises
 :class:`ScenarioError` with one line naming the field, e.g.::
