@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from typing import Any, Callable, Mapping
 
-__all__ = ['Hook', 'Host', 'declare_entries']
+__all__ = ['Hook', 'Host', 'declare_entries', 'entries_of']
 
 
 class Hook:
@@ -105,3 +105,9 @@ def declare_entries(host: Host, prefix: str, fields: Mapping[str, Any]) -> list[
         entry = {name: host.declare(f'{prefix}.{i}.{name}', kind) for name, kind in fields.items()}
         entries.append({k: v for k, v in entry.items() if v is not None})
     return entries
+
+
+def entries_of(params: Mapping[str, Any], prefix: str) -> list[dict]:
+    """The list ``prefix`` of a role's parameter dictionary (as a builder returns it) as dicts."""
+    return [{name.split('.', 2)[2]: value for name, value in params.items()
+             if name.startswith(f'{prefix}.{i}.')} for i in range(int(params[f'{prefix}.count']))]

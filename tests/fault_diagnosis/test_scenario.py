@@ -6,16 +6,12 @@ import pytest
 
 from spacecraft_nodes.graph.commands import KINDS, CommandError, parse_command
 from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.graph.hooks import entries_of
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
 from spacecraft_nodes.fault_diagnosis.hooks import fault_from_entry
 from spacecraft_nodes.fault_diagnosis.scenario import FaultSpec
 from spacecraft_nodes.fault_diagnosis.core.faults import FaultError
 
-
-def entries(params: dict, prefix: str) -> list[dict]:
-    """The typed list parameters ``prefix.<i>.<field>`` as dicts."""
-    return [{k.split('.', 2)[2]: v for k, v in params.items() if k.startswith(f'{prefix}.{i}.')}
-            for i in range(params[f'{prefix}.count'])]
 
 SHIPPED = ('uio_pitch_gyro_bias', 'uio_angle_sensor_bias', 'uio_two_faults', 'uio_fault_free')
 
@@ -30,7 +26,7 @@ def test_shipped_scenarios_and_their_parameters():
         assert p['uio']['detector.confirm_samples'] == p['detector']['detector.confirm_samples'] == 2
         assert p['detector']['detector.uio.sigma'] == pytest.approx([math.radians(0.05)] * 3 + [math.radians(0.01)] * 3)
     s = load_scenario('uio_pitch_gyro_bias')
-    assert entries(node_parameters(s)['plant'], 'faults') == [
+    assert entries_of(node_parameters(s)['plant'], 'faults') == [
         {'type': 'bias', 'sensor': 2, 'start_s': 40.0, 'magnitude': pytest.approx(math.radians(0.3))}]
     assert load_scenario('uio_fault_free').duration_s == 600.0
     # the UIO starts from the scenario's initial state
@@ -81,7 +77,7 @@ def test_wrong_unit_in_a_file_and_every_fault_type(tmp_path):
                  '  - {type: noise, sensor: 1, start_s: 3, noise_sigma_deg_s: 0.2}\n'
                  '  - {type: intermittent, sensor: sum_phi_psi, start_s: 1, bias_deg: 0.5, period_s: 2, duty_cycle: 0.5}\n')
     s = load_scenario(str(f))
-    faults = [fault_from_entry(e, sensor_suite('nine')) for e in entries(node_parameters(s)['plant'], 'faults')]
+    faults = [fault_from_entry(e, sensor_suite('nine')) for e in entries_of(node_parameters(s)['plant'], 'faults')]
     assert [(x.kind, x.channel_name) for x in faults] == [
         ('drift', 'gyro_r'), ('stuck', 'angle_theta'), ('noise', 'gyro_p'), ('intermittent', 'sum_phi_psi')]
     assert faults[0].magnitude == pytest.approx(math.radians(0.01)) and faults[3].duty_cycle == 0.5

@@ -10,21 +10,17 @@ from pydantic import ValidationError
 
 from spacecraft_nodes import cli
 from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.graph.hooks import entries_of
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
 from spacecraft_nodes.secure_estimation.core.sensor_attacks import SensorAttackError
 from spacecraft_nodes.secure_estimation.hooks import attack_from_entry
 from spacecraft_nodes.secure_estimation.scenario import SensorAttackSpec, attack_entries
 
 
-def entries(params: dict, prefix: str) -> list[dict]:
-    """The typed list parameters ``prefix.<i>.<field>`` as dicts."""
-    return [{k.split('.', 2)[2]: v for k, v in params.items() if k.startswith(f'{prefix}.{i}.')}
-            for i in range(params[f'{prefix}.count'])]
-
 
 def parse(specs, suite_name):
     params = attack_entries([SensorAttackSpec.model_validate(x) for x in specs], suite_name)
-    return [attack_from_entry(e) for e in entries(params, 'sensor_attacks')]
+    return [attack_from_entry(e) for e in entries_of(params, 'sensor_attacks')]
 
 SSE_SCENARIOS = ('sse_rate_gyro_attack', 'sse_roll_angle_attack', 'sse9_roll_angle_attack',
                  'sse9_summation_attack', 'sse_compact_roll_angle_attack')
@@ -37,7 +33,7 @@ def test_shipped_sse_scenarios_validate_and_enable_the_estimator(name):
     assert s.sensor_attacks[0].start_s == 40.0
     p = node_parameters(s)
     assert p['network']['sensor_attacks.publish_truth'] is True
-    attacks = [attack_from_entry(e) for e in entries(p['network'], 'sensor_attacks')]
+    attacks = [attack_from_entry(e) for e in entries_of(p['network'], 'sensor_attacks')]
     assert len(attacks) == 1
     assert p['secure_estimator']['plant.sensors'] == s.plant.sensors
 
@@ -96,7 +92,7 @@ def test_a_bad_parameter_entry_is_refused_with_its_field():
     with pytest.raises(SensorAttackError, match='unknown attack type'):
         attack_from_entry({'type': 'wobble', 'channels': [1], 'start_s': 0.0})
     s = load_scenario('sse_roll_angle_attack')
-    assert entries(node_parameters(s)['network'], 'sensor_attacks') == [
+    assert entries_of(node_parameters(s)['network'], 'sensor_attacks') == [
         {'type': 'bias', 'channels': [4], 'start_s': 40.0, 'channel_unit': 'rad',
          'magnitude': [pytest.approx(math.radians(5.0))]}]
 
