@@ -11,12 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from spacecraft_nodes.errors import BagError
 
 __all__ = ['Series', 'RunData', 'read_bag', 'BagError']
-
-
-class BagError(ValueError):
-    """The path is not a readable rosbag2 directory of this project."""
 
 
 @dataclass

@@ -25,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 
+from spacecraft_nodes.errors import SpacecraftNodesError
+
 __all__ = ['main', 'build_parser', 'SWEEPS', 'SUBCOMMANDS']
 
 # sweep name -> ("module:function", one-line description)
@@ -162,6 +164,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except SpacecraftNodesError as exc:  # bad input found below the command's own checks
+        return _err(f'error: {exc}')
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # e.g. `spacecraft analyze BAG | head`

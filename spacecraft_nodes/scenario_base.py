@@ -9,15 +9,12 @@ import math
 from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from spacecraft_nodes.errors import ScenarioError
 
 __all__ = ['ScenarioError', 'Strict', 'Finite', 'NonNegative', 'Positive', 'Probability', 'Vec3',
            'PositiveVec3', 'DEG', 'one_line_error']
 
 DEG = math.pi / 180.0
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be run; the message is one line naming the file and field."""
 
 
 class Strict(BaseModel):

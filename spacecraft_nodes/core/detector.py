@@ -49,6 +49,7 @@ from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from spacecraft_nodes.errors import DetectorError
 
 __all__ = [
     'K_SIGMA', 'CONFIRM_SAMPLES', 'CLEAR_HOLD_S', 'DetectorError', 'DetectorParameters',
@@ -61,10 +62,6 @@ CONFIRM_SAMPLES = 2
 CLEAR_HOLD_S = 2.0
 _TIME_TOLERANCE_S = 1e-9
 _MAD_TO_SIGMA = 1.482602218505602  # 1 / Phi^-1(3/4): MAD of N(0, s^2) is s / 1.4826
-
-
-class DetectorError(ValueError):
-    """Raised for a detector argument a user must correct (shape, sign, non-finite value)."""
 
 
 @dataclass(frozen=True)

@@ -21,12 +21,9 @@ from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from spacecraft_nodes.errors import IntegratorError
 
 __all__ = ['IntegratorError', 'rk4_step', 'rk4_advance']
-
-
-class IntegratorError(ValueError):
-    """Raised for a step size or sub-step count a user must correct."""
 
 
 def rk4_step(f: Callable[..., ArrayLike], t: float, x: ArrayLike, h: float,

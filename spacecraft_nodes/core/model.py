@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from spacecraft_nodes.errors import ModelError
 
 __all__ = [
     'STATE_NAMES', 'AXES', 'NOMINAL_INERTIA_KG_M2', 'SAMPLE_TIME_S',
@@ -29,10 +30,6 @@ STATE_NAMES = ('p', 'q', 'r', 'phi', 'theta', 'psi')
 AXES = ('roll', 'pitch', 'yaw')
 NOMINAL_INERTIA_KG_M2 = (10.0, 12.0, 2.0)
 SAMPLE_TIME_S = 0.1
-
-
-class ModelError(ValueError):
-    """Raised for a model argument a user must correct (shape, sign, non-finite value)."""
 
 
 def _inertia_vector(inertia_kg_m2: ArrayLike) -> NDArray[np.float64]:

@@ -42,8 +42,8 @@ from collections import OrderedDict
 import numpy as np
 
 from spacecraft_nodes.encoding.core.chua import ChuaMaster, ChuaParameters, ChuaSlave
-from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, ObserverPD, observer_gain
-from spacecraft_nodes.core.control import pd_gains
+from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, ObserverPD
+from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
 from spacecraft_nodes.encoding.core.encoding import Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.core.link import LinkDirection
 from spacecraft_nodes.core.model import STATE_NAMES, continuous_model
@@ -291,7 +291,7 @@ class ControllerEncoding:
             return
         A, B, _ = continuous_model(p['model_inertia_kg_m2'])
         C = np.asarray(node.suite.C)
-        L = observer_gain(A, C, p['observer_poles_rad_s'])
+        L = diagonal_observer_gain(A, C, p['observer_poles_rad_s'])
         self.observer = ObserverPD(A, B, C, node.K, L, np.asarray(p['observer_initial_state'], float),
                                    int(p['observer_substeps']))
         self.names = STATE_NAMES

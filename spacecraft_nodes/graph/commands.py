@@ -27,16 +27,13 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError
 
+from spacecraft_nodes.errors import CommandError
 from spacecraft_nodes.scenario_base import Strict, one_line_error
 
 __all__ = ['CommandError', 'Command', 'KINDS', 'parse_command', 'validate_spec', 'MAX_COMMAND_BYTES',
            'LinkChange', 'KindSpec']
 
 MAX_COMMAND_BYTES = 16384
-
-
-class CommandError(ValueError):
-    """A command that cannot be applied; the message is the reason sent back on the status topic."""
 
 
 @dataclass(frozen=True)

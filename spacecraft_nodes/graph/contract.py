@@ -11,12 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from spacecraft_nodes.errors import ContractError
 
 __all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'RoleSpec', 'Contract', 'load_contract', 'schema_dir']
-
-
-class ContractError(ValueError):
-    """The contract file is malformed, or a node used a topic the contract does not give it."""
 
 
 def schema_dir() -> Path:

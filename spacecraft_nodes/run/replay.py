@@ -16,16 +16,13 @@ from pathlib import Path
 
 import yaml
 
+from spacecraft_nodes.errors import ReplayError
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.scenario import Scenario, ScenarioError, apply_overrides
 
 __all__ = ['ReplaySource', 'ReplayError', 'replay_bag', 'DYNAMICS_ROLES', 'register']
 
 DYNAMICS_ROLES = ('plant', 'network', 'controller')
-
-
-class ReplayError(ValueError):
-    """The bag cannot be replayed as asked (one line, names the problem)."""
 
 
 class ReplaySource:

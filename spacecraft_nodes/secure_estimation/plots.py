@@ -20,6 +20,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
+from spacecraft_nodes.errors import PlotError
 
 __all__ = ['PlotError', 'plot_decoder_case', 'plot_sse_bias_sweep', 'plot_secure_loop_result',
            'plot_sweep_result', 'PI_FLOOR', 'FIGURE_DPI']
@@ -27,10 +28,6 @@ __all__ = ['PlotError', 'plot_decoder_case', 'plot_sse_bias_sweep', 'plot_secure
 PI_FLOOR = 1e-12
 """Scores below this are drawn at this value so exact zeros show on the log axis."""
 FIGURE_DPI = 120
-
-
-class PlotError(ValueError):
-    """Raised for plot inputs of inconsistent shape."""
 
 
 def _save(fig: Figure, out_path: str | Path) -> Path:

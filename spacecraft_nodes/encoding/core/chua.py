@@ -67,6 +67,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import ChuaError
 from spacecraft_nodes.core.integrators import rk4_advance, rk4_step
 
 __all__ = [
@@ -80,10 +81,6 @@ __all__ = [
 DEFAULT_LC = 8.0
 DEFAULT_TIME_SCALE = 50.0
 COUPLINGS = ('pecora_carroll', 'x_only')
-
-
-class ChuaError(ValueError):
-    """Raised for a Chua parameter, coupling or step size a user must correct."""
 
 
 @dataclass(frozen=True)

@@ -59,8 +59,9 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import LoopConfigError
 from spacecraft_nodes.encoding.core.chua import DEFAULT_LC, ChuaMaster, ChuaParameters, ChuaSlave, check_step_resolution
-from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, pd_gains
+from spacecraft_nodes.core.control import DAMPING_RATIO, DEFAULT_OBSERVER_POLES, NATURAL_FREQUENCY_RAD_S, diagonal_observer_gain, pd_gains
 from spacecraft_nodes.encoding.core.encoding import TIME_TOLERANCE_S, Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.core.integrators import rk4_advance
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
@@ -69,41 +70,16 @@ from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, Ste
 
 __all__ = [
     'LoopConfigError', 'DEFAULT_LINK_RATE_HZ', 'DEFAULT_SUBSTEPS', 'DEFAULT_OBSERVER_POLES',
-    'DEFAULT_ENCODING_START_S', 'observer_gain', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
+    'DEFAULT_ENCODING_START_S', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
     'DetectorParameters', 'ResidualDetector', 'ContinuousLoopConfig', 'LoopResult',
     'simulate_continuous_loop', 'simulate_batch', 'BATCH_FIELDS',
 ]
 
 DEFAULT_LINK_RATE_HZ = 1000.0
 DEFAULT_SUBSTEPS = 4
-DEFAULT_OBSERVER_POLES = (-5.0, -5.0, -5.0, -4.0, -4.0, -4.0)
 DEFAULT_ENCODING_START_S = 2.0
 BATCH_FIELDS = ('encoding_enabled', 'encoding', 'attack', 'sync_tamper')
 """Configuration fields that may differ between the members of one :func:`simulate_batch`."""
-
-
-class LoopConfigError(ValueError):
-    """Raised for a loop configuration a user must correct."""
-
-
-def observer_gain(A: ArrayLike, C: ArrayLike, poles: ArrayLike = DEFAULT_OBSERVER_POLES):
-    """Observer gain ``L = (A - Lambda) C^+`` giving ``A - L C = Lambda = diag(poles)`` exactly.
-
-    Raises
-    ------
-    LoopConfigError
-        If ``C`` lacks full column rank (the construction needs ``C^+ C = I``) or a pole is not
-        real and negative.
-    """
-    A = np.asarray(A, dtype=float)
-    C = np.asarray(C, dtype=float)
-    poles = np.asarray(poles, dtype=float)
-    if poles.shape != (A.shape[0],) or not np.all(np.isfinite(poles)) or np.any(poles >= 0):
-        raise LoopConfigError(f'observer poles must be {A.shape[0]} finite negative reals (rad/s), '
-                              f'got {poles.tolist()}')
-    if np.linalg.matrix_rank(C) < A.shape[0]:
-        raise LoopConfigError('observer_gain needs C with full column rank')
-    return (A - np.diag(poles)) @ np.linalg.pinv(C)
 
 
 def observer_rhs(t: float, x_hat: NDArray, A: NDArray, B: NDArray, u: NDArray, L: NDArray,
@@ -474,7 +450,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
     A, Bc, _ = continuous_model(ref.inertia_kg_m2)
     C = np.asarray(sensor_suite(ref.sensor_suite).C)
     K = pd_gains(ref.inertia_kg_m2, ref.natural_frequency_rad_s, ref.damping_ratio)
-    L = observer_gain(A, C, ref.observer_poles)
+    L = diagonal_observer_gain(A, C, ref.observer_poles)
     T = ref.link_period_s
     n_sub = ref.n_substeps
     x0 = np.tile(ref.x0(), (B, 1))

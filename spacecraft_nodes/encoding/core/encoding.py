@@ -32,6 +32,7 @@ from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from spacecraft_nodes.errors import EncodingError, EncodingGuardError
 
 __all__ = [
     'EncodingError', 'EncodingGuardError', 'EncodingParameters', 'DEFAULT_EPS', 'GUARD',
@@ -43,14 +44,6 @@ GUARD = 0.5
 XI_BOUND = 2.3
 TIME_TOLERANCE_S = 1e-9
 """Scheduling tolerance: a component is active at sample ``t`` when ``t >= start - 1e-9 s``."""
-
-
-class EncodingError(ValueError):
-    """Raised for an encoding argument a user must correct (shape, sign, non-finite value)."""
-
-
-class EncodingGuardError(EncodingError):
-    """Raised for an encoding depth ``eps`` the guard cannot support on the attractor."""
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from typing import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
+from spacecraft_nodes.errors import MetricsError
 
 __all__ = [
     'MetricsError', 'FLOAT64_RESOLUTION', 'sync_error_at', 'sync_error_at_0_3s',
@@ -40,10 +41,6 @@ FLOAT64_RESOLUTION = float(np.finfo(float).eps)
 SYNC_WINDOW_S = 0.05
 PRE_WINDOW_S = 0.5
 POST_WINDOW_S = 0.5
-
-
-class MetricsError(ValueError):
-    """Raised for arrays that cannot be scored (shape mismatch, empty window)."""
 
 
 def _time(t: ArrayLike) -> np.ndarray:

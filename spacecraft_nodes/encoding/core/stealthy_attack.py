@@ -25,6 +25,7 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import AttackError
 from spacecraft_nodes.core.integrators import rk4_advance
 from spacecraft_nodes.core.model import AXES
 
@@ -34,10 +35,6 @@ __all__ = ['AttackError', 'StealthyAttackParameters', 'StealthyAttacker', 'linea
 DEFAULT_R_A_N_M = 1.0
 DEFAULT_ATTACK_START_S = 40.0
 _TIME_TOLERANCE_S = 1e-9
-
-
-class AttackError(ValueError):
-    """Raised for an attack parameter a user must correct."""
 
 
 def _axis_index(axis) -> int:

@@ -45,6 +45,7 @@ from typing import Any, Iterable, Mapping, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import FaultError
 from spacecraft_nodes.core.sensors import SensorSuite
 
 __all__ = [
@@ -60,10 +61,6 @@ FAULT_KIND_ALIASES = {
 TIME_TOLERANCE_S = 1e-9
 FAULT_STREAM = 'plant/sensor_faults'
 """Name of the random stream (:func:`spacecraft_nodes.core.rng.stream`) for fault draws."""
-
-
-class FaultError(ValueError):
-    """Raised for a fault specification a user must correct (kind, times, magnitude, channel)."""
 
 
 def _finite(name: str, value: Any, *, allow_none: bool = False) -> float | None:

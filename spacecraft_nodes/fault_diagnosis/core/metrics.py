@@ -35,6 +35,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from spacecraft_nodes.errors import FaultMetricsError
 from spacecraft_nodes.core.sensors import sensor_suite
 
 __all__ = [
@@ -47,10 +48,6 @@ LOCK_TOLERANCE_FRACTION = 0.1
 LOCK_HOLD_SAMPLES = 3
 GRACE_S = 1.0
 _TIME_TOLERANCE_S = 1e-9
-
-
-class FaultMetricsError(ValueError):
-    """Raised for inconsistent scoring inputs (shapes, unknown channels, non-finite values)."""
 
 
 def degree_unit(si_unit: str) -> str:

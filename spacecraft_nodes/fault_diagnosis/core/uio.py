@@ -91,6 +91,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import null_space
 
+from spacecraft_nodes.errors import GainDesignError, UIOError
+from spacecraft_nodes.core.control import place
 from spacecraft_nodes.core.detector import Detector, DetectorEvent, DetectorParameters
 from spacecraft_nodes.core.model import AttitudeModel
 from spacecraft_nodes.core.noise import channel_sigmas
@@ -114,10 +116,6 @@ OUTLIER_GATE_SIGMA = 3.0
 """Single-sample innovation gate, in innovation standard deviations."""
 UNMODELLED_ACCELERATION_SIGMA_RAD_S2 = 1e-5
 """White angular-acceleration noise of the robust observer, rad/s^2 (see :class:`UIOParameters`)."""
-
-
-class UIOError(ValueError):
-    """Raised for an observer argument a user must correct (shape, rank, non-finite value)."""
 
 
 def channel_noise_sigma(suite: SensorSuite,
@@ -337,11 +335,10 @@ def design_uio(A: ArrayLike, C: ArrayLike, B_f: ArrayLike, D_f: ArrayLike,
         if N.shape[0] == 0:
             raise UIOError('no free gain: every output direction is hypothesised faulty, so '
                            'F = S and E = A - S O_L (the collapsed design)')
-        from scipy.signal import place_poles
         try:
-            G = place_poles(A1.T, C1.T, np.asarray(poles)).gain_matrix.T
-        except ValueError as err:
-            raise UIOError(f'cannot place the observer poles {list(poles)}: {err}') from None
+            G = place(A1.T, C1.T, poles).T          # eig(A1 - G C1) = poles, on the dual pair
+        except GainDesignError as err:
+            raise UIOError(f'observer poles of E: {err}') from None
     G = np.zeros((n, N.shape[0])) if G is None else np.asarray(G, dtype=float).reshape(n, N.shape[0])
     F = S + G @ N
     E = A1 - G @ C1

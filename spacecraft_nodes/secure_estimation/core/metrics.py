@@ -17,14 +17,11 @@ from typing import Iterable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import SSEMetricsError
 from spacecraft_nodes.core.model import STATE_NAMES
 
 __all__ = ['SSEMetricsError', 'decoded_correct_fraction', 'StateErrorRMS', 'state_error_rms',
            'post_attack_mask']
-
-
-class SSEMetricsError(ValueError):
-    """Raised for metric inputs a user must correct (shapes, empty windows, sensor numbers)."""
 
 
 def post_attack_mask(t_s: ArrayLike, start_s: float, end_s: float | None = None

@@ -56,6 +56,7 @@ from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from spacecraft_nodes.errors import ObservabilityError
 
 __all__ = [
     'ObservabilityError', 'obsv', 'observability_rank', 'is_observable', 'sensor_groups',
@@ -63,10 +64,6 @@ __all__ = [
     'ObservabilityReport', 'attack_is_isolable', 'analyze_observability',
     'analyze_suite_observability',
 ]
-
-
-class ObservabilityError(ValueError):
-    """Raised for an argument of the observability analysis a user must correct."""
 
 
 def _as_system(A: ArrayLike, C: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -67,33 +67,20 @@ from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import solve_discrete_are
 
+from spacecraft_nodes.core.control import current_estimator_gain, dare_doubling
+from spacecraft_nodes.errors import ObserverDesignError, SecureEstimatorError
 from spacecraft_nodes.secure_estimation.core.observability import ObservabilityReport, analyze_observability, sensor_groups, subset_rows
 
 __all__ = [
     'SecureEstimatorError', 'ObserverDesignError', 'ObserverDesign', 'dare_doubling',
-    'observer_gain',
     'ObserverSpec', 'SecureEstimate', 'SecureStateEstimator', 'LoopSecureStateEstimator',
     'AMBIGUITY_TOLERANCE',
 ]
 
-DOUBLING_MAX_ITERATIONS = 64
-"""Iteration cap of :func:`dare_doubling` (it typically converges in 5-8 iterations)."""
-DOUBLING_RTOL = 1e-13
-"""Relative change of the Riccati iterate at which :func:`dare_doubling` stops."""
-
 AMBIGUITY_TOLERANCE = 1e-9
 """Default tie tolerance on ``pi_S``: scores closer than this count as equal (round-off level of
 noise-free runs; raise it to the noise level of ``pi`` for noisy data)."""
-
-
-class SecureEstimatorError(ValueError):
-    """Raised for an estimator argument or measurement a user must correct."""
-
-
-class ObserverDesignError(SecureEstimatorError):
-    """Raised when no Schur-stable observer gain can be computed for a sensor subset."""
 
 
 @dataclass(frozen=True)
@@ -133,89 +120,6 @@ class ObserverDesign:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ObserverDesignError(f'{name} must be finite and > 0, got {value}')
-
-
-def dare_doubling(a: NDArray, b: NDArray, q: NDArray, r: NDArray,
-                  max_iterations: int = DOUBLING_MAX_ITERATIONS,
-                  rtol: float = DOUBLING_RTOL) -> NDArray[np.float64] | None:
-    """Stabilising solution of ``X = a^T X a - a^T X b (r + b^T X b)^-1 b^T X a + q``.
-
-    Structure-preserving doubling (Chu, Fan, Lin 2005) on ``X = a^T X (I + G X)^-1 a + q`` with
-    ``G = b r^-1 b^T``::
-
-        W_k = I + G_k H_k
-        A_k+1 = A_k W_k^-1 A_k
-        G_k+1 = G_k + A_k W_k^-1 G_k A_k^T
-        H_k+1 = H_k + A_k^T H_k W_k^-1 A_k
-
-    starting from ``(a, G, q)``; ``H_k -> X`` quadratically.  Returns ``None`` when it does not
-    converge within ``max_iterations`` (relative 1-norm change below ``rtol``) or breaks down.
-    """
-    n = a.shape[0]
-    I = np.eye(n)
-    Ak, Hk = a.copy(), q.copy()
-    Gk = b @ np.linalg.solve(r, b.T)
-    with np.errstate(over='ignore', invalid='ignore'):    # divergence is reported as None
-        for _ in range(max_iterations):
-            W = I + Gk @ Hk
-            try:
-                WA = np.linalg.solve(W, Ak)
-                WG = np.linalg.solve(W, Gk)
-            except np.linalg.LinAlgError:
-                return None
-            H_next = Hk + Ak.T @ Hk @ WA
-            Gk = Gk + Ak @ WG @ Ak.T
-            Ak = Ak @ WA
-            if not (np.all(np.isfinite(H_next)) and np.all(np.isfinite(Ak))):
-                return None
-            if np.linalg.norm(H_next - Hk, 1) <= rtol * max(1.0, np.linalg.norm(H_next, 1)):
-                return 0.5 * (H_next + H_next.T)
-            Hk = H_next
-    return None
-
-
-def observer_gain(A: ArrayLike, C_J: ArrayLike, design: ObserverDesign = ObserverDesign()
-                  ) -> NDArray[np.float64]:
-    """Current-estimator gain ``L_J`` with all poles of ``(I - L_J C_J) A`` inside ``|z| < rho``.
-
-    Parameters
-    ----------
-    A : array_like (n, n)
-    C_J : array_like (p, n)
-        Rows of the sensors of subset ``J``; ``(A, C_J)`` must be observable.
-    design : ObserverDesign
-
-    Returns
-    -------
-    L_J : ndarray (n, p)
-
-    Raises
-    ------
-    ObserverDesignError
-        If the Riccati equation has no stabilising solution (``(A, C_J)`` not detectable) or the
-        resulting error matrix is not inside the requested radius.
-    """
-    A = np.asarray(A, dtype=float)
-    C_J = np.atleast_2d(np.asarray(C_J, dtype=float))
-    n, p = A.shape[0], C_J.shape[0]
-    rho = design.decay_radius
-    Q = design.process_weight * np.eye(n)
-    R = design.measurement_weight * np.eye(p)
-    P = None
-    if design.riccati_solver == 'doubling':
-        P = dare_doubling((A / rho).T, C_J.T, Q, R)
-    if P is None:
-        try:
-            P = solve_discrete_are((A / rho).T, C_J.T, Q, R)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise ObserverDesignError(f'no stabilising observer gain exists for this {p}-row '
-                                      f'sensor subset (is (A, C_J) observable?): {exc}') from None
-    L = np.linalg.solve(C_J @ P @ C_J.T + R, C_J @ P).T
-    radius = float(np.max(np.abs(np.linalg.eigvals((np.eye(n) - L @ C_J) @ A))))
-    if not radius < rho * (1.0 + 1e-9):
-        raise ObserverDesignError(f'the observer for this sensor subset has an error pole at '
-                                  f'|z| = {radius:.4f}, outside the requested radius {rho}')
-    return L
 
 
 @dataclass(frozen=True)
@@ -397,7 +301,9 @@ class SecureStateEstimator:
         for level, subsets in ((1, level1), (2, level2)):
             for J in subsets:
                 rows = tuple(subset_rows(grp, [i - 1 for i in J]))
-                L = observer_gain(A, C[list(rows)], design)
+                L = current_estimator_gain(A, C[list(rows)], design.decay_radius,
+                                           design.process_weight, design.measurement_weight,
+                                           design.riccati_solver)
                 radius = float(np.max(np.abs(np.linalg.eigvals(
                     (np.eye(n) - L @ C[list(rows)]) @ A))))
                 specs.append(ObserverSpec(J, level, rows, L, radius))

@@ -26,6 +26,7 @@ from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from spacecraft_nodes.errors import SensorAttackError
 
 __all__ = [
     'SensorAttackError', 'SensorAttack', 'BiasAttack', 'RampAttack', 'SinusoidAttack',
@@ -38,10 +39,6 @@ REPLAY_TIME_TOLERANCE_S = 1e-9
 """Slack when looking up a recorded sample, so ``t = k Ts`` round-off never misses a sample."""
 
 Channel = str | int
-
-
-class SensorAttackError(ValueError):
-    """Raised for an attack definition or input a user must correct."""
 
 
 def _finite(value: Any, name: str, allow_inf: bool = False) -> float:

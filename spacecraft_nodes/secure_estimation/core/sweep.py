@@ -27,6 +27,7 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from spacecraft_nodes.errors import SweepError
 from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, pd_gains
 from spacecraft_nodes.core.model import AttitudeModel
 from spacecraft_nodes.secure_estimation.core.secure_estimator import ObserverDesign, SecureStateEstimator
@@ -43,10 +44,6 @@ __all__ = [
 RATE_MAGNITUDES_DEG_S = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 ANGLE_MAGNITUDES_DEG = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0, 90.0)
 _UNIT_DISPLAY = {'rad': 'deg', 'rad/s': 'deg/s'}
-
-
-class SweepError(ValueError):
-    """Raised for a closed-loop or sweep setting a user must correct."""
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ import pytest
 from spacecraft_nodes.encoding.core.chua import ChuaError
 from spacecraft_nodes.encoding.core.continuous_loop import (
     DEFAULT_OBSERVER_POLES, AttitudePlant, ContinuousLoopConfig, DetectorParameters,
-    LoopConfigError, ObserverPD, ResidualDetector, observer_gain, simulate_batch,
+    LoopConfigError, ObserverPD, ResidualDetector, simulate_batch,
     simulate_continuous_loop)
-from spacecraft_nodes.core.control import pd_gains
+from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
 from spacecraft_nodes.encoding.core.metrics import (
     detection_delay_s, relative_trajectory_difference, residual_floor, residual_jump_decades)
 from spacecraft_nodes.core.integrators import IntegratorError, rk4_advance, rk4_step
@@ -138,22 +138,10 @@ def test_residual_detector_calibrates_latches_and_fixed_mu():
     assert fixed.alarm and fixed.mu == 0.1
 
 
-def test_observer_gain_places_the_poles_exactly():
-    A, B, _ = continuous_model()
-    for suite in ('six', 'nine'):
-        C = np.asarray(sensor_suite(suite).C)
-        L = observer_gain(A, C)
-        assert np.allclose(A - L @ C, np.diag(DEFAULT_OBSERVER_POLES), atol=1e-12)
-    with pytest.raises(LoopConfigError):
-        observer_gain(A, np.eye(6), poles=(1.0,) * 6)
-    with pytest.raises(LoopConfigError):
-        observer_gain(A, np.eye(6)[:3])
-
-
 def test_observer_at_truth_is_an_exact_fixed_point_and_converges_otherwise():
     A, B, C = continuous_model()
     K = pd_gains(NOMINAL_INERTIA_KG_M2)
-    L = observer_gain(A, C)
+    L = diagonal_observer_gain(A, C)
     x0 = np.array([0.01, 0.0, -0.02, 0.1, -0.05, 0.03])
     plant = AttitudePlant(A, B, C, x0, 4)
     exact = ObserverPD(A, B, C, K, L, x0, 4)

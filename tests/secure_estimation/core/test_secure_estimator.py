@@ -6,7 +6,7 @@ from spacecraft_nodes.core.control import pd_gains
 from spacecraft_nodes.core.model import AttitudeModel
 from spacecraft_nodes.secure_estimation.core.secure_estimator import (
     LoopSecureStateEstimator, ObserverDesign, ObserverDesignError, SecureEstimatorError,
-    SecureStateEstimator, dare_doubling, observer_gain)
+    SecureStateEstimator)
 from spacecraft_nodes.secure_estimation.core.sensor_attacks import (
     BiasAttack, RampAttack, SensorAttackSchedule, SinusoidAttack)
 from spacecraft_nodes.core.sensors import sensor_suite
@@ -129,17 +129,6 @@ def test_every_observer_is_schur_within_the_design_radius(estimators):
     assert max(spec.spectral_radius for spec in fast.observers) < 0.5
 
 
-def test_doubling_and_scipy_riccati_give_the_same_gains():
-    C = sensor_suite('nine').C
-    for rows in ([3, 4, 5], [0, 3, 4, 5], [1, 2, 5, 6, 7, 8], list(range(9))):
-        for rho in (1.0, 0.9, 0.6):
-            fast = observer_gain(MODEL.A_d, C[rows], ObserverDesign(decay_radius=rho))
-            ref = observer_gain(MODEL.A_d, C[rows], ObserverDesign(decay_radius=rho,
-                                                                    riccati_solver='scipy'))
-            np.testing.assert_allclose(fast, ref, rtol=1e-9, atol=1e-12)
-    assert dare_doubling(MODEL.A_d.T / 0.9, np.eye(6)[:3].T, np.eye(6), np.eye(3)) is None
-
-
 def test_observers_share_initial_estimate_and_first_step_ignores_u(estimators):
     est = estimators['nine']
     x0 = np.arange(6) * 0.01
@@ -208,5 +197,3 @@ def test_bad_construction_arguments():
         SecureStateEstimator(MODEL.A_d, MODEL.B_d, np.eye(6), x_hat0=np.zeros(3))
     with pytest.raises(ObserverDesignError, match='decay_radius'):
         ObserverDesign(decay_radius=1.5)
-    with pytest.raises(ObserverDesignError, match='observable'):
-        observer_gain(MODEL.A_d, np.eye(6)[:3])            # rate gyros alone
