@@ -71,7 +71,7 @@ from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, Ste
 __all__ = [
     'LoopConfigError', 'DEFAULT_LINK_RATE_HZ', 'DEFAULT_SUBSTEPS', 'DEFAULT_OBSERVER_POLES',
     'DEFAULT_ENCODING_START_S', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
-    'DetectorParameters', 'ResidualDetector', 'ContinuousLoopConfig', 'LoopResult',
+    'DetectorParameters', 'ResidualDetector', 'ContinuousLoopConfig', 'ContinuousLoopResult',
     'simulate_continuous_loop', 'simulate_batch', 'BATCH_FIELDS',
 ]
 
@@ -353,7 +353,7 @@ class ContinuousLoopConfig:
 
 
 @dataclass(frozen=True)
-class LoopResult:
+class ContinuousLoopResult:
     """Arrays recorded at the link samples (time first; batched runs add a member axis).
 
     ``t (N,)``; ``x, x_hat, x_a (N, [B,] 6)``; ``y (N, [B,] ny)`` as received by the controller;
@@ -397,7 +397,7 @@ class LoopResult:
         """Number of batch members."""
         return len(self.configs)
 
-    def member(self, i: int) -> 'LoopResult':
+    def member(self, i: int) -> 'ContinuousLoopResult':
         """The ``i``-th member of a batched result as an un-batched result."""
         if not self.batched:
             if i != 0:
@@ -419,7 +419,7 @@ class LoopResult:
                 values[f.name] = v[:, i]
             else:
                 values[f.name] = v
-        return LoopResult(**values)
+        return ContinuousLoopResult(**values)
 
 
 def _check_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopConfig:
@@ -437,12 +437,12 @@ def _check_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopConfi
     return ref
 
 
-def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
+def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopResult:
     """Simulate several runs that differ only in :data:`BATCH_FIELDS`, vectorised.
 
     Each member gets its own plant, observer, slave, encoder/decoder, attacker and detector
     state (a leading batch axis); they share the master circuit, which no member can influence.
-    Returns a batched :class:`LoopResult` (member axis after time).
+    Returns a batched :class:`ContinuousLoopResult` (member axis after time).
     """
     ref = _check_batch(configs)
     configs = tuple(configs)
@@ -531,7 +531,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         slave.advance(t, T, n_sub)
         attacker.advance(t, T)
 
-    return LoopResult(
+    return ContinuousLoopResult(
         t=keep * T, **rec, mu=detector.mu, alarm_time_s=detector.alarm_time_s,
         encoder_guard_count=encoder.guard_count, decoder_guard_count=decoder.guard_count,
         attack_start_s=np.array([np.nan if c.attack is None else c.attack.start_time_s
@@ -540,6 +540,6 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         K=K, L=L, configs=configs, batched=True)
 
 
-def simulate_continuous_loop(config: ContinuousLoopConfig = ContinuousLoopConfig()) -> LoopResult:
+def simulate_continuous_loop(config: ContinuousLoopConfig = ContinuousLoopConfig()) -> ContinuousLoopResult:
     """Simulate one run of the continuous-time encoding layer (see the module docstring)."""
     return simulate_batch([config]).member(0)

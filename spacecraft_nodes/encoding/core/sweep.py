@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, LoopConfigError, LoopResult, simulate_batch
+from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, LoopConfigError, ContinuousLoopResult, simulate_batch
 from spacecraft_nodes.encoding.core.encoding import EncodingParameters
 from spacecraft_nodes.encoding.core.metrics import residual_jump_decades
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttackParameters
@@ -215,7 +215,7 @@ def sweep_attack_magnitude(r_a_values_n_m: ArrayLike = DEFAULT_R_A_VALUES_N_M,
     members = [replace(cfg, attack=None)] + [replace(cfg, attack=replace(cfg.attack,
                                                                          r_a_n_m=float(v)))
                                              for v in r_a]
-    result: LoopResult = simulate_batch(members)
+    result: ContinuousLoopResult = simulate_batch(members)
     angle = 3 + cfg.attack.axis_index
     ref_x = result.x[:, 0, angle]
     ref_xh = result.x_hat[:, 0, angle]

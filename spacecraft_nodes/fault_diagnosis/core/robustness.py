@@ -33,8 +33,9 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, closed_loop_matrix, pd_gains, pd_torque
+from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, closed_loop_matrix, pd_gains
 from spacecraft_nodes.core.detector import DetectorEvent, confirmed_residual
+from spacecraft_nodes.core.loop import reference_tick, simulate_discrete_loop
 from spacecraft_nodes.fault_diagnosis.core.faults import FAULT_STREAM, FaultSchedule
 from spacecraft_nodes.core.model import AttitudeModel, ModelError, spectral_radius
 from spacecraft_nodes.core.noise import SensorNoise
@@ -46,7 +47,7 @@ from spacecraft_nodes.fault_diagnosis.core.uio import UIOParameters, UnknownInpu
 
 __all__ = [
     'SWEEP_DELTAS', 'STEP_DEG', 'STEP_TIME_S', 'SWEEP_DURATION_S', 'SETTLING_BAND',
-    'ClosedLoopRun', 'simulate_closed_loop', 'InertiaSweepConfig', 'SweepCase',
+    'ClosedLoopRun', 'simulate_closed_loop', 'InertiaSweepConfig', 'InertiaCaseResult',
     'InertiaSweepResult', 'inertia_sweep',
 ]
 
@@ -97,9 +98,9 @@ def simulate_closed_loop(duration_s: float, *, delta: float = 0.0,
                          damping_ratio: float = DAMPING_RATIO) -> ClosedLoopRun:
     """Simulate plant, sensors, faults, PD controller and UIO for ``duration_s``.
 
-    Per tick, in the order of the nodes (:func:`spacecraft_nodes.core.loop.simulate_loop`):
-    ``y(k) = C x(k) + n(k)``, faults applied to ``y(k)``, ``u(k) = -K (C^+ y(k) - x_ref(k))``,
-    the UIO processes ``(y(k), u(k))``, the plant integrates ``x(k) -> x(k+1)`` under ``u(k)``.
+    The discrete reference loop (:func:`spacecraft_nodes.core.loop.simulate_discrete_loop`) with
+    the fault schedule corrupting ``y(k) = C x(k) + n(k)`` and the UIO monitoring
+    ``(y(k), u(k))``; ``u(k) = -K (C^+ y(k) - x_ref(k))`` acts on the faulty measurement.
 
     Parameters
     ----------
@@ -141,36 +142,35 @@ def simulate_closed_loop(duration_s: float, *, delta: float = 0.0,
     sensor_noise = SensorNoise(sigma, stream(seed, 'plant/sensor_noise'), noise)
     fault_rng = stream(seed, FAULT_STREAM)
     K = pd_gains(model.inertia, natural_frequency_rad_s, damping_ratio)
-    C, C_pinv = suite.C, np.linalg.pinv(suite.C)
     n = int(round(duration_s / Ts))
-    time_s = np.arange(n) * Ts
     reference = np.asarray(reference_rad, dtype=float)
     if schedule is not None:
         schedule.reset()
     uio = UnknownInputObserver(model, suite, sigma, uio_params, uio_x0, uio_x0_sigma)
     p = suite.size
     out = {name: np.zeros((n, width)) for name, width in
-           (('x', 6), ('y', p), ('u', 3), ('x_ref', 6), ('a_true', p), ('x_hat', 6),
-            ('x_hat_nominal', 6), ('a_hat', p), ('residual', p), ('eta_hat', 3))}
+           (('a_true', p), ('x_hat', 6), ('x_hat_nominal', 6), ('a_hat', p), ('residual', p),
+            ('eta_hat', 3))}
     active = np.zeros((n, p), dtype=bool)
     hypothesis = np.zeros((n, p), dtype=bool)
-    x_ref = np.zeros(6)
-    for k, t in enumerate(time_s):
-        x = plant.x.copy()
-        y = C @ x + sensor_noise.sample()
-        if schedule is not None:
-            y, active[k], out['a_true'][k] = schedule.apply(t, y, fault_rng)
-        if t >= reference_time_s - 1e-9:
-            x_ref[3:] = reference
-        u = pd_torque(K, C_pinv @ y, x_ref)
+
+    def apply_faults(k, t, y):
+        y, active[k], out['a_true'][k] = schedule.apply(t, y, fault_rng)
+        return y
+
+    def run_uio(k, t, y, u):
         step = uio.step(y, u, t)
-        for name, value in (('x', x), ('y', y), ('u', u), ('x_ref', x_ref), ('x_hat', step.x_hat),
-                            ('x_hat_nominal', step.x_hat_nominal), ('a_hat', step.a_hat),
-                            ('residual', step.residual), ('eta_hat', step.eta_hat)):
-            out[name][k] = value
+        for name in ('x_hat', 'x_hat_nominal', 'a_hat', 'residual', 'eta_hat'):
+            out[name][k] = getattr(step, name)
         hypothesis[k] = step.hypothesis
-        plant.step(u)
-    return ClosedLoopRun(time_s=time_s, fault_active=active, hypothesis=hypothesis,
+
+    step_tick = reference_tick(np.arange(n) * Ts, reference_time_s)
+    loop = simulate_discrete_loop(
+        plant, suite.C, K, n, Ts, noise=sensor_noise,
+        reference_by_tick={step_tick: reference} if step_tick < n else None,
+        corrupt=apply_faults if schedule is not None else None, monitor=run_uio)
+    return ClosedLoopRun(time_s=loop.t_s, x=loop.x, y=loop.y, u=loop.u, x_ref=loop.x_ref,
+                         fault_active=active, hypothesis=hypothesis,
                          thresholds=uio.thresholds.copy(), events=tuple(uio.events),
                          channel_names=suite.channel_names, **out)
 
@@ -194,7 +194,7 @@ class InertiaSweepConfig:
 
 
 @dataclass(frozen=True)
-class SweepCase:
+class InertiaCaseResult:
     """Result for one ``delta`` (angles in rad, residuals in SI, one entry per channel)."""
 
     delta: float
@@ -233,7 +233,7 @@ class InertiaSweepResult:
     """All cases of the sweep plus the thresholds ``mu`` they are judged against."""
 
     config: InertiaSweepConfig
-    cases: tuple[SweepCase, ...]
+    cases: tuple[InertiaCaseResult, ...]
     thresholds: NDArray
     channel_names: tuple[str, ...]
     units: tuple[str, ...]
@@ -315,7 +315,7 @@ def inertia_sweep(config: InertiaSweepConfig = InertiaSweepConfig(), *,
         metrics = [step_metrics(clean.time_s, clean.x[:, 3 + j], step[j], config.step_time_s,
                                 config.settling_band, y0=0.0) for j in range(3)]
         nominal_error = clean.y - clean.x_hat_nominal @ suite.C.T
-        cases.append(SweepCase(
+        cases.append(InertiaCaseResult(
             delta=float(delta),
             spectral_radius=spectral_radius(closed_loop_matrix(truth.A_d, truth.B_d, K)),
             time_s=clean.time_s, angles=clean.x[:, 3:].copy(),

@@ -29,7 +29,9 @@ from numpy.typing import NDArray
 
 from spacecraft_nodes.errors import SweepError
 from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, pd_gains
+from spacecraft_nodes.core.loop import simulate_discrete_loop
 from spacecraft_nodes.core.model import AttitudeModel
+from spacecraft_nodes.core.plant import LinearPlant
 from spacecraft_nodes.secure_estimation.core.secure_estimator import ObserverDesign, SecureStateEstimator
 from spacecraft_nodes.secure_estimation.core.sensor_attacks import BiasAttack, SensorAttack, SensorAttackSchedule
 from spacecraft_nodes.core.sensors import SensorSuite, sensor_suite
@@ -218,31 +220,34 @@ def simulate_secure_loop(suite: SensorSuite | str, attacks: Sequence[SensorAttac
         np.radians(config.initial_estimate_deg)
     estimator.reset(x0_hat)
     K = pd_gains(model.inertia, config.natural_frequency_rad_s, config.damping_ratio)
-    A, B, C = model.A_d, model.B_d, suite.C
-    x = np.radians(np.concatenate([config.initial_rate_deg_s, config.initial_attitude_deg]))
-    x_ref = np.radians(np.concatenate([[0.0, 0.0, 0.0], config.reference_attitude_deg]))
+    x0 = np.radians(np.concatenate([config.initial_rate_deg_s, config.initial_attitude_deg]))
+    plant = LinearPlant(tuple(model.inertia), model.sample_time_s, x0)
     Ts = model.sample_time_s
     n_steps = int(np.ceil(config.duration_s / Ts - 1e-9))
-    N, nS = suite.size, len(estimator.subsets)
-    t_s = np.arange(n_steps) * Ts
-    X, XH = np.empty((n_steps, 6)), np.empty((n_steps, 6))
-    Y, Aat, U = np.empty((n_steps, N)), np.empty((n_steps, N)), np.empty((n_steps, 3))
+    nS = len(estimator.subsets)
+    N = suite.size
+    XH, Aat = np.empty((n_steps, 6)), np.empty((n_steps, N))
     SIG, PI = np.empty(n_steps, dtype=np.intp), np.empty((n_steps, nS))
     AMB = np.empty(n_steps, dtype=bool)
-    u_prev = np.zeros(3)
-    for k in range(n_steps):
-        y, a = schedule.apply(t_s[k], C @ x)
+
+    def attack(k, t, y):
+        y, Aat[k] = schedule.apply(t, y)
+        return y
+
+    def secure_estimate(k, t, y, u_prev):
         est = estimator.step(y, u_prev)
-        u = -K @ (est.x_hat - x_ref)
-        X[k], XH[k], Y[k], Aat[k], U[k] = x, est.x_hat, y, a, u
-        SIG[k], PI[k], AMB[k] = est.sigma_index, est.pi, est.ambiguous
-        x = A @ x + B @ u
-        u_prev = u
+        XH[k], SIG[k], PI[k], AMB[k] = est.x_hat, est.sigma_index, est.pi, est.ambiguous
+        return est.x_hat
+
+    loop = simulate_discrete_loop(plant, suite.C, K, n_steps, Ts,
+                                  reference_by_tick={0: np.radians(config.reference_attitude_deg)},
+                                  corrupt=attack, estimate=secure_estimate)
     start = attack_start_s if attack_start_s is not None else (
         schedule.first_start_s if np.isfinite(schedule.first_start_s) else config.attack_start_s)
     return SecureLoopResult(
         suite=suite.name, channel_names=tuple(suite.channel_names), units=tuple(suite.units),
-        C=np.array(C), t_s=t_s, x_true=X, x_hat=XH, y=Y, a=Aat, u=U, sigma_index=SIG, pi=PI,
+        C=np.array(suite.C), t_s=loop.t_s, x_true=loop.x, x_hat=XH, y=loop.y, a=Aat, u=loop.u,
+        sigma_index=SIG, pi=PI,
         ambiguous=AMB,
         subsets=estimator.subsets, excluded=estimator.excluded,
         attacked_sensors=schedule.attacked_sensors, attack_start_s=float(start))
