@@ -8,14 +8,12 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from spacecraft_nodes.bag import RunData  # noqa: E402
-from spacecraft_nodes.core.model import AXES  # noqa: E402
+from spacecraft_nodes.bag import RunData
+from spacecraft_nodes.core.model import AXES
+from spacecraft_nodes.plot_style import save_figure
 
 __all__ = ['step_response_figure', 'step_response_figures', 'write_plots', 'FIGURES']
 
@@ -45,10 +43,7 @@ def step_response_figure(run: RunData, control: dict, path: Path) -> Path | None
     axes[-1].set_xlabel('time [s]')
     fig.suptitle(f"Closed-loop step response — {run.scenario.get('name', '')}")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def step_response_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:

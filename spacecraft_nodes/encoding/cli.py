@@ -16,14 +16,12 @@ print a table (or the JSON with ``--json``) and write the figure and the JSON in
 from __future__ import annotations
 
 import json
-import sys
-import threading
-import time
 from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
+from spacecraft_nodes.progress import SweepProgress
 from spacecraft_nodes.encoding.core.sweep import (DEFAULT_EPS_VALUES, DEFAULT_R_A_VALUES_N_M, AttackMagnitudeSweep,
                                    EpsilonSweep, sweep_attack_magnitude, sweep_epsilon)
 
@@ -39,61 +37,29 @@ EPSILON_POST_ATTACK_S = 2.0            # horizon after the injection
 ATTACK_MAGNITUDE_POST_ATTACK_S = 20.0
 
 
-def _progress(msg: str) -> None:
-    print(f'[sweep] {msg}', file=sys.stderr, flush=True)
-
-
 def _chunks(values, n=BATCH):
     values = list(values)
     return [values[i:i + n] for i in range(0, len(values), n)]
 
 
-def run_epsilon_sweep(eps_values=DEFAULT_EPS_VALUES, progress=_progress, **kw) -> EpsilonSweep:
-    """:func:`sweep_epsilon` in batches of :data:`BATCH`, concatenated, with progress messages."""
-    parts, done, t0 = [], 0, time.monotonic()
+def run_epsilon_sweep(eps_values=DEFAULT_EPS_VALUES, progress=None, **kw) -> EpsilonSweep:
+    """:func:`sweep_epsilon` in batches of :data:`BATCH`, concatenated; ``progress(done, total,
+    what)`` after each batch."""
+    parts, done = [], 0
     for chunk in _chunks(eps_values):
         parts.append(sweep_epsilon(chunk, **kw))
         done += len(chunk)
-        progress(f'epsilon: {done}/{len(eps_values)} values ({time.monotonic() - t0:.1f} s)')
+        if progress is not None:
+            progress(done, len(eps_values), f'eps <= {max(chunk):g}')
     arrays = {f.name: np.concatenate([getattr(p, f.name) for p in parts])
               for f in fields(EpsilonSweep) if isinstance(getattr(parts[0], f.name), np.ndarray)}
     scalars = {f.name: getattr(parts[0], f.name) for f in fields(EpsilonSweep) if f.name not in arrays}
     return EpsilonSweep(**arrays, **scalars)
 
 
-class _Heartbeat:
-    """Prints the elapsed time on stderr every ``every_s`` while a single batch runs."""
-
-    def __init__(self, label: str, progress, every_s: float = 2.0):
-        self.label, self.progress, self.every_s = label, progress, every_s
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self):
-        t0 = time.monotonic()
-        while not self._stop.wait(self.every_s):
-            self.progress(f'{self.label}: running ({time.monotonic() - t0:.0f} s)')
-
-    def __enter__(self):
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self._stop.set()
-        self._thread.join()
-
-
-def run_attack_magnitude_sweep(r_a_values=DEFAULT_R_A_VALUES_N_M, progress=_progress,
-                               **kw) -> AttackMagnitudeSweep:
-    """:func:`sweep_attack_magnitude` as one vectorised batch (one shared un-attacked reference),
-    with a heartbeat on stderr."""
-    t0 = time.monotonic()
-    progress(f'attack-magnitude: {len(r_a_values)} values and the un-attacked reference in one '
-             'vectorised batch')
-    with _Heartbeat('attack-magnitude', progress):
-        sweep = sweep_attack_magnitude(r_a_values, **kw)
-    progress(f'attack-magnitude: done ({time.monotonic() - t0:.1f} s)')
-    return sweep
+def run_attack_magnitude_sweep(r_a_values=DEFAULT_R_A_VALUES_N_M, **kw) -> AttackMagnitudeSweep:
+    """:func:`sweep_attack_magnitude` as one vectorised batch (one shared un-attacked reference)."""
+    return sweep_attack_magnitude(r_a_values, **kw)
 
 
 def _write(out: Path, stem: str, doc: dict, plot, sweep) -> tuple[Path, Path]:
@@ -112,7 +78,9 @@ def epsilon(args) -> int:
     """``spacecraft sweep epsilon``."""
     from spacecraft_nodes.encoding.plots import plot_epsilon_sweep
 
-    sweep = run_epsilon_sweep(EPS_VALUES, base=BASE, post_attack_s=EPSILON_POST_ATTACK_S)
+    with SweepProgress('epsilon', len(EPS_VALUES), unit='value') as progress:
+        sweep = run_epsilon_sweep(EPS_VALUES, progress, base=BASE,
+                                  post_attack_s=EPSILON_POST_ATTACK_S)
     doc = {'sweep': 'epsilon', **sweep.to_dict()}
     fig, data = _write(Path(args.out), 'epsilon_sweep', doc, plot_epsilon_sweep, sweep)
     if args.json:
@@ -137,8 +105,11 @@ def attack_magnitude(args) -> int:
     """``spacecraft sweep attack-magnitude``."""
     from spacecraft_nodes.encoding.plots import plot_attack_magnitude_sweep
 
-    sweep = run_attack_magnitude_sweep(R_A_VALUES_N_M, base=BASE,
-                                       post_attack_s=ATTACK_MAGNITUDE_POST_ATTACK_S)
+    # one vectorised batch: the bar shows the elapsed time until it completes
+    with SweepProgress('attack-magnitude', 1, unit='batch', heartbeat_s=2.0) as progress:
+        sweep = run_attack_magnitude_sweep(R_A_VALUES_N_M, base=BASE,
+                                           post_attack_s=ATTACK_MAGNITUDE_POST_ATTACK_S)
+        progress(1, 1, f'{len(R_A_VALUES_N_M)} values and the un-attacked reference')
     doc = {'sweep': 'attack-magnitude', **sweep.to_dict()}
     fig, data = _write(Path(args.out), 'attack_magnitude_sweep', doc, plot_attack_magnitude_sweep,
                        sweep)

@@ -11,7 +11,6 @@ degrees (an edge).
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -20,6 +19,7 @@ from numpy.typing import ArrayLike
 
 from spacecraft_nodes.encoding.core.sweep import AttackMagnitudeSweep, EpsilonSweep
 from spacecraft_nodes.core.model import AXES
+from spacecraft_nodes.plot_style import save_figure
 
 __all__ = ['plot_sync', 'plot_encoding_comparison', 'plot_epsilon_sweep',
            'plot_attack_magnitude_sweep']
@@ -36,8 +36,7 @@ def _figure(n_rows: int, height_in: float) -> Figure:
 
 def _save(fig: Figure, path) -> Figure:
     if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path)
     return fig
 
 

@@ -21,32 +21,11 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 
 __all__ = ['inertia', 'run_inertia_sweep', 'sweep_document', 'table_text', 'CONFIG']
 
 CONFIG = None   # None: the core's InertiaSweepConfig() (module level so a test can shrink it)
-
-
-class _Bar:
-    """A progress bar on stderr: redrawn on a terminal, one line per delta otherwise."""
-
-    def __init__(self, stream=None):
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
-        self.t0 = time.monotonic()
-
-    def __call__(self, done: int, total: int, delta: float) -> None:
-        elapsed = time.monotonic() - self.t0
-        width = 26
-        bar = '#' * int(width * done / total) + '.' * (width - int(width * done / total))
-        text = f'[sweep inertia] [{bar}] {done}/{total} delta {100 * delta:+.0f} % ({elapsed:.1f} s)'
-        if self.tty:
-            self.stream.write('\r' + text + ('\n' if done == total else ''))
-        else:
-            self.stream.write(text + '\n')
-        self.stream.flush()
 
 
 def run_inertia_sweep(config=None, progress=None):
@@ -106,6 +85,7 @@ def table_text(doc: dict) -> str:
 def inertia(args) -> int:
     """``spacecraft sweep inertia [--out DIR] [--json]``."""
     from spacecraft_nodes.fault_diagnosis.plots import plot_inertia_sweep
+    from spacecraft_nodes.progress import SweepProgress
 
     out = Path(args.out)
     try:
@@ -113,7 +93,9 @@ def inertia(args) -> int:
     except OSError as exc:
         print(f'error: --out {out}: cannot create the directory ({exc.strerror})', file=sys.stderr)
         return 2
-    result = run_inertia_sweep(progress=_Bar())
+    with SweepProgress('inertia', unit='delta') as progress:
+        result = run_inertia_sweep(progress=lambda done, total, delta:
+                                   progress(done, total, f'delta {100 * delta:+.0f} %'))
     fig = plot_inertia_sweep(result, out / 'inertia_sweep.png')
     doc = {**sweep_document(result), 'figure': str(fig), 'json': str(out / 'inertia_sweep.json')}
     (out / 'inertia_sweep.json').write_text(json.dumps(doc, indent=2))

@@ -11,24 +11,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import ArrayLike
 
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from numpy.typing import ArrayLike  # noqa: E402
-
-from spacecraft_nodes.fault_diagnosis.core.robustness import InertiaSweepResult  # noqa: E402
+from spacecraft_nodes.fault_diagnosis.core.robustness import InertiaSweepResult
+from spacecraft_nodes.plot_style import save_figure
 
 __all__ = ['plot_inertia_sweep', 'plot_fault_reconstruction']
-
-
-def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150, bbox_inches='tight')
-    plt.close(fig)
-    return path
 
 
 def plot_inertia_sweep(result: InertiaSweepResult, path: str | Path, axis: int = 1) -> Path:
@@ -60,7 +50,7 @@ def plot_inertia_sweep(result: InertiaSweepResult, path: str | Path, axis: int =
     right.set(xlabel='inertia error δ (%)', ylabel='worst fault-free residual / μ',
               title='Worst-case residual vs μ', ylim=(0, 1.3))
     right.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_fault_reconstruction(time_s: ArrayLike, measured: ArrayLike, estimated: ArrayLike,
@@ -84,4 +74,4 @@ def plot_fault_reconstruction(time_s: ArrayLike, measured: ArrayLike, estimated:
     bottom.plot(t, deg(np.asarray(a_true)), color='k', lw=1.4, label='injected fault')
     bottom.set(xlabel='time (s)', ylabel=f'fault ({unit})')
     bottom.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)

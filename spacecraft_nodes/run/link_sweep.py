@@ -11,13 +11,12 @@ same mean loss rate), scored by ``spacecraft analyze`` on the bag:
   reconstruction RMSE over the noise floor, false alarms — the control loop degrades through the
   lossy link, the onboard diagnosis should not.
 
-Prints a table (or JSON with ``--json``), progress on stderr, and writes ``loss_sweep.png`` and
-``loss_sweep.json`` into ``--out``.
+Prints a table (or JSON with ``--json``), a progress bar on stderr, and writes ``loss_sweep.png``,
+``loss_sweep.json`` and the nodes' console output ``loss_sweep.log`` into ``--out``.
 """
 from __future__ import annotations
 
 import json
-import sys
 import tempfile
 from pathlib import Path
 
@@ -97,10 +96,9 @@ def _table(rows) -> str:
 
 
 def _figure(rows, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from spacecraft_nodes.plot_style import save_figure
 
     panels = [('sse_rate_gyro_attack', 'decoded_correct_fraction', 'SSE: decoded correctly (share)'),
               ('sse_rate_gyro_attack', 'angle_error_rms_deg', 'SSE: angle error RMS [deg]'),
@@ -118,20 +116,19 @@ def _figure(rows, path: Path) -> None:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def loss(args) -> int:
     """CLI entry (``spacecraft sweep loss``)."""
-    def bar(i, n, row):
-        print(f"\r[{'#' * (20 * i // n):<20}] {i}/{n} {row['scenario']} loss={row['loss']:.2f}"
-              f"{' bursty' if row['bursty'] else ''}", end='' if i < n else '\n', file=sys.stderr, flush=True)
+    from spacecraft_nodes.progress import SweepProgress
 
-    rows = run_loss_sweep(progress=bar)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    # the nodes' console lines go to loss_sweep.log, not into the bar
+    with SweepProgress('loss', log_path=out / 'loss_sweep.log') as progress:
+        rows = run_loss_sweep(progress=lambda i, n, row: progress(
+            i, n, f"{row['scenario']} loss={row['loss']:.2f}{' bursty' if row['bursty'] else ''}"))
     (out / 'loss_sweep.json').write_text(json.dumps(rows, indent=2))
     _figure(rows, out / 'loss_sweep.png')
     if args.json:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -98,36 +97,10 @@ def cmd_observability(args) -> int:
     return 0
 
 
-class _Progress:
-    """Progress on stderr: a redrawn bar on a terminal; otherwise one line per finished case
-    (``case_ends`` are the run counts at which a case is complete)."""
-
-    def __init__(self, label: str, case_ends, stream=None):
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
-        self.label = label
-        self.case_ends = set(case_ends)
-        self.t0 = time.monotonic()
-
-    def __call__(self, done: int, total: int, row) -> None:
-        elapsed = time.monotonic() - self.t0
-        what = f'{row.suite} sensor {row.sensor} ({row.channel})'
-        if self.tty:
-            width = 30
-            filled = int(width * done / total)
-            self.stream.write(f'\r[{self.label}] [{"#" * filled}{"." * (width - filled)}] '
-                              f'{done}/{total} {what} {row.magnitude:g} {row.unit}      ')
-            if done == total:
-                self.stream.write(f'\n[{self.label}] {total} runs in {elapsed:.1f} s\n')
-        elif done in self.case_ends:
-            self.stream.write(f'[{self.label}] {done}/{total} runs ({elapsed:.1f} s): {what} '
-                              f'done\n')
-        self.stream.flush()
-
-
 def cmd_sweep_sse_bias(args) -> int:
     """``spacecraft sweep sse-bias``: the deterministic bias sweep, table + figure + JSON."""
     from spacecraft_nodes.secure_estimation.core.sweep import SSEBiasSweepConfig, default_sweep_cases, sweep_sse_bias
+    from spacecraft_nodes.progress import SweepProgress
     from spacecraft_nodes.secure_estimation.plots import plot_sweep_result
 
     out = Path(args.out)
@@ -136,8 +109,10 @@ def cmd_sweep_sse_bias(args) -> int:
     except OSError as exc:
         return _err(f'error: --out {out}: cannot create the directory ({exc.strerror})')
     cases = default_sweep_cases()
-    progress = _Progress('sse-bias', np.cumsum([len(c.magnitudes) for c in cases]).tolist())
-    result = sweep_sse_bias(SSEBiasSweepConfig(cases=cases), progress=progress)
+    with SweepProgress('sse-bias', sum(len(c.magnitudes) for c in cases)) as progress:
+        result = sweep_sse_bias(SSEBiasSweepConfig(cases=cases), progress=lambda done, total, row:
+                                progress(done, total, f'{row.suite} sensor {row.sensor} '
+                                         f'({row.channel}) {row.magnitude:g} {row.unit}'))
     fig = plot_sweep_result(result, out / 'sse_bias_sweep.png')
     doc = {**result.to_dict(), 'figure': str(fig), 'json': str(out / 'sse_bias_sweep.json')}
     (out / 'sse_bias_sweep.json').write_text(json.dumps(doc, indent=2))

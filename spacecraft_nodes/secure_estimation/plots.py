@@ -17,25 +17,16 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 from spacecraft_nodes.errors import PlotError
+from spacecraft_nodes.plot_style import FIGURE_DPI, save_figure
 
 __all__ = ['PlotError', 'plot_decoder_case', 'plot_sse_bias_sweep', 'plot_secure_loop_result',
            'plot_sweep_result', 'PI_FLOOR', 'FIGURE_DPI']
 
 PI_FLOOR = 1e-12
 """Scores below this are drawn at this value so exact zeros show on the log axis."""
-FIGURE_DPI = 120
-
-
-def _save(fig: Figure, out_path: str | Path) -> Path:
-    out = Path(out_path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    FigureCanvasAgg(fig)
-    fig.savefig(out, dpi=FIGURE_DPI)
-    return out
 
 
 def plot_decoder_case(t_s: ArrayLike, pi: ArrayLike, subset_labels: Sequence[str],
@@ -124,7 +115,7 @@ def plot_decoder_case(t_s: ArrayLike, pi: ArrayLike, subset_labels: Sequence[str
             ax.axvline(attack_start_s, color='red', lw=0.8, alpha=0.5)
     if title:
         fig.suptitle(title)
-    return _save(fig, out_path)
+    return save_figure(fig, out_path)
 
 
 def plot_sse_bias_sweep(cases: Sequence[Mapping], out_path: str | Path, *,
@@ -163,7 +154,7 @@ def plot_sse_bias_sweep(cases: Sequence[Mapping], out_path: str | Path, *,
     axes[0].set_ylabel('post-attack samples decoded correctly (%)')
     if title:
         fig.suptitle(title)
-    return _save(fig, out_path)
+    return save_figure(fig, out_path)
 
 
 _DISPLAY = {'rad': ('deg', np.degrees), 'rad/s': ('deg/s', np.degrees)}

@@ -228,13 +228,13 @@ def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, c
     monkeypatch.setattr(sweeps_encoding, 'ATTACK_MAGNITUDE_POST_ATTACK_S', 0.5)
     assert cli_main(['sweep', 'epsilon', '--out', str(tmp_path)]) == 0
     out = capsys.readouterr()
-    assert 'peak_residual' in out.out and '[sweep] epsilon: 2/2' in out.err
+    assert 'peak_residual' in out.out and '[epsilon]' in out.err and '2/2' in out.err
     data = json.loads((tmp_path / 'epsilon_sweep.json').read_text())
     assert data['detection_delay_s'][0] is None and data['detection_delay_s'][1] <= 0.05
     assert (tmp_path / 'epsilon_sweep.png').is_file()
     assert cli_main(['sweep', 'attack-magnitude', '--out', str(tmp_path)]) == 0
     out = capsys.readouterr()
-    assert 'R^2 = ' in out.out and '[sweep] attack-magnitude' in out.err
+    assert 'R^2 = ' in out.out and '[attack-magnitude]' in out.err
     data = json.loads((tmp_path / 'attack_magnitude_sweep.json').read_text())
     assert data['r_squared'] > 0.999999
     assert (tmp_path / 'attack_magnitude_sweep.png').is_file()

@@ -160,7 +160,7 @@ def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_
     assert 'six      sensor 2 (gyro_q): 8/8 correct for 0.05-10 deg/s -> decoded correctly' in out
     assert 'six      sensor 4 (angle_phi): 0/8 correct for 0.5-90 deg -> decoded wrongly' in out
     assert 'nine     sensor 4 (angle_phi): 8/8 correct for 0.5-90 deg -> decoded correctly' in out
-    assert '[sse-bias] 56/56 runs' in err                 # progress on stderr
+    assert '[sse-bias]' in err and '56/56' in err          # the progress bar on stderr
     assert (tmp_path / 'sse_bias_sweep.png').stat().st_size > 10_000
     doc = json.loads((tmp_path / 'sse_bias_sweep.json').read_text())
     rows = doc['rows']

@@ -6,7 +6,7 @@ import pytest
 
 from spacecraft_nodes.encoding.core.chua import ChuaError
 from spacecraft_nodes.encoding.core.continuous_loop import (
-    DEFAULT_OBSERVER_POLES, AttitudePlant, ContinuousLoopConfig, DetectorParameters,
+    AttitudePlant, ContinuousLoopConfig, DetectorParameters,
     LoopConfigError, ObserverPD, ResidualDetector, simulate_batch,
     simulate_continuous_loop)
 from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
@@ -14,7 +14,6 @@ from spacecraft_nodes.encoding.core.metrics import (
     detection_delay_s, relative_trajectory_difference, residual_floor, residual_jump_decades)
 from spacecraft_nodes.core.integrators import IntegratorError, rk4_advance, rk4_step
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
-from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttackParameters
 
 T_ATTACK = 1.8
