@@ -19,15 +19,20 @@ from spacecraft_nodes.bag import RunData, read_bag
 from spacecraft_nodes.core.model import AXES
 from spacecraft_nodes.core.step_metrics import step_metrics
 
-__all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'format_text']
+__all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'format_text', 'json_number']
 
 SCHEMA = 'spacecraft_nodes.analysis/1'
 _ANGLE_COLUMNS = ('phi', 'theta', 'psi')
 _REF_COLUMNS = ('x', 'y', 'z')
 
 
-def _finite(v):
-    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+def json_number(v) -> float | None:
+    """``float(v)``, or ``None`` for ``None``, NaN or infinity: JSON has no NaN, and a metric that
+    never happened (no detection, no settling) reads as null."""
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
 
 
 def control_metrics(run: RunData, band: float = 0.02) -> dict:
@@ -56,7 +61,7 @@ def control_metrics(run: RunData, band: float = 0.02) -> dict:
                         'step_deg': m.step_size,
                         'reference_deg': r,
                         'overshoot_pct': m.overshoot_pct,
-                        'settling_s': _finite(m.settling_s),
+                        'settling_s': json_number(m.settling_s),
                         'settling_band_pct': band * 100.0,
                         'final_error_deg': m.final_error,
                         'peak_deg': m.peak,

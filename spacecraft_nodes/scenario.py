@@ -142,7 +142,7 @@ class Scenario(Strict):
     secure_estimator: SecureEstimatorSpec = SecureEstimatorSpec()
     sensor_attacks: list[ScheduledSensorAttack] = []
     # issue 5, nonlinear encoding (scenario_encoding.py): all off by default
-    observer: _enc.ObserverSpec = _enc.ObserverSpec()
+    observer: _enc.ContinuousObserverSpec = _enc.ContinuousObserverSpec()
     chua: _enc.ChuaSpec = _enc.ChuaSpec()
     encoding: _enc.EncodingSpec = _enc.EncodingSpec()
     stealthy_attack: _enc.StealthyAttackSpec = _enc.StealthyAttackSpec()

@@ -1,4 +1,4 @@
-"""Analysis of the nonlinear-encoding layer (issue 5), from the bag only.
+"""Analysis of the nonlinear-encoding layer, from the bag only.
 
 Sections of ``spacecraft analyze --json`` (registered in :data:`spacecraft_nodes.analysis.SECTIONS`;
 definitions in ``docs/analysis.md`` and :mod:`spacecraft_nodes.encoding.core.metrics`):
@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spacecraft_nodes.analysis import json_number
 from spacecraft_nodes.bag import RunData, Series
 from spacecraft_nodes.encoding.core import metrics as em
 from spacecraft_nodes.core.model import AXES
@@ -69,13 +70,6 @@ def _nonempty(run: RunData, topic: str) -> Series | None:
     return Series(s.topic, s.stamp_s[first], s.log_s[first], s.values[first], s.columns)
 
 
-def _f(v):
-    if v is None:
-        return None
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
 def attack_start_s(run: RunData) -> float | None:
     """First sample at which the Lemma-1 attacker is active (``/network/stealthy_attack``)."""
     truth = _nonempty(run, '/network/stealthy_attack')
@@ -105,12 +99,12 @@ def _sync_block(run: RunData) -> dict | None:
     xi, xi_hat = sync.column('xi')[i], est.column('xi_hat')[j]
     err = np.abs(xi - xi_hat)
     out = {'sync_error_at_0_3s': None, 'sync_error_at_1s': None,
-           'sync_error_final': _f(np.max(err[t >= t[-1] - em.SYNC_WINDOW_S])),
+           'sync_error_final': json_number(np.max(err[t >= t[-1] - em.SYNC_WINDOW_S])),
            'sync_below_1e_2_from_s': _first_time_always_below(t, err, SYNC_THRESHOLD),
            'sync_exact_from_s': _first_time_always_below(t, err, 0.0)}
     for key, at in (('sync_error_at_0_3s', 0.3), ('sync_error_at_1s', 1.0)):
         try:
-            out[key] = _f(em.sync_error_at(t, xi, xi_hat, at))
+            out[key] = json_number(em.sync_error_at(t, xi, xi_hat, at))
         except em.MetricsError:
             pass
     return out
@@ -132,13 +126,13 @@ def _residual_block(run: RunData, t_attack: float | None) -> dict:
     if res is None:
         return out
     t_r, r = res.stamp_s, res.column('residual')
-    out['residual_max'] = _f(np.max(r))
+    out['residual_max'] = json_number(np.max(r))
     alarm = _alarm_record(run)
     mu = None
     if alarm is not None:
         mus = alarm.column('mu')
         mus = mus[np.isfinite(mus)]
-        mu = _f(mus[-1]) if mus.size else None
+        mu = json_number(mus[-1]) if mus.size else None
         out['mu'] = mu
         out['false_alarms_s'] = em.false_alarm_times(alarm.stamp_s, alarm.column('alarm') > 0.5,
                                                      t_attack)
@@ -154,16 +148,16 @@ def _residual_block(run: RunData, t_attack: float | None) -> dict:
     if pre > 0:
         try:
             out['residual_floor'] = em.residual_floor(t, r_p, t_attack, pre, y)
-            out['residual_jump_decades'] = _f(em.residual_jump_decades(
+            out['residual_jump_decades'] = json_number(em.residual_jump_decades(
                 t, r_p, t_attack, pre, em.POST_WINDOW_S, y))
         except em.MetricsError:
             pass
     post = (t_r >= t_attack - 1e-9) & (t_r <= t_attack + em.POST_WINDOW_S + 1e-9)
     if post.any():
         peak = float(np.max(r[post]))
-        out['residual_peak_after_attack'] = _f(peak)
+        out['residual_peak_after_attack'] = json_number(peak)
         if mu and peak > 0:
-            out['residual_peak_over_mu_decades'] = _f(math.log10(peak / mu))
+            out['residual_peak_over_mu_decades'] = json_number(math.log10(peak / mu))
     if alarm is not None:
         delay = em.detection_delay_s(alarm.stamp_s, alarm.column('alarm') > 0.5, t_attack)
         out['detection_delay_s'] = None if delay is None else round(float(delay), 9)  # stamps: ns
@@ -180,21 +174,21 @@ def _attack_block(run: RunData, t_attack: float) -> dict | None:
     u_a0 = np.array([truth.column(c)[k0] for c in ('u_a_x', 'u_a_y', 'u_a_z')])
     axis = int(np.argmax(np.abs(u_a0)))
     angle = _ANGLES[axis]
-    out = {'start_s': t_attack, 'target_axis': AXES[axis], 'r_a_n_m': _f(u_a0[axis]),
-           'injected_deviation_deg': _f(np.rad2deg(np.max(np.abs(
+    out = {'start_s': t_attack, 'target_axis': AXES[axis], 'r_a_n_m': json_number(u_a0[axis]),
+           'injected_deviation_deg': json_number(np.rad2deg(np.max(np.abs(
                truth.column(f'x_a_{angle}')[k0:])))),
            'true_angle_change_deg': None, 'estimate_change_deg': None,
            'deception_gap_deg': None}
     post = state.stamp_s >= t_attack - 1e-9
     theta = state.column(angle)[post]
-    out['true_angle_change_deg'] = _f(np.rad2deg(theta[-1] - theta[0]))
+    out['true_angle_change_deg'] = json_number(np.rad2deg(theta[-1] - theta[0]))
     if est is not None:
         t, (i, j) = paired(state, est)
         keep = t >= t_attack - 1e-9
         th, th_hat = state.column(angle)[i][keep], est.column(angle)[j][keep]
         if th.size:
-            out['estimate_change_deg'] = _f(np.rad2deg(th_hat[-1] - th_hat[0]))
-            out['deception_gap_deg'] = _f(np.rad2deg(np.max(np.abs(th - th_hat))))
+            out['estimate_change_deg'] = json_number(np.rad2deg(th_hat[-1] - th_hat[0]))
+            out['deception_gap_deg'] = json_number(np.rad2deg(np.max(np.abs(th - th_hat))))
     return out
 
 

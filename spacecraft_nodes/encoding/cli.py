@@ -1,4 +1,4 @@
-"""``spacecraft sweep epsilon`` and ``spacecraft sweep attack-magnitude`` (issue 5).
+"""``spacecraft sweep epsilon`` and ``spacecraft sweep attack-magnitude``.
 
 Both run the pure-numpy loop of :mod:`spacecraft_nodes.encoding.core.sweep` (the node graph
 reproduces that loop bit for bit, tests/encoding/test_graph.py), vectorised over the swept

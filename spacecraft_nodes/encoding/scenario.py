@@ -53,8 +53,8 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from spacecraft_nodes.scenario_base import DEG, Finite, NonNegative, Positive, Strict, Vec3
 
-__all__ = ['ObserverSpec', 'ChuaSpec', 'EncodingSpec', 'StealthyAttackSpec',
-           'EncodingDetectorSpec', 'check_encoding_layer', 'layer_enabled', 'plant_parameters',
+__all__ = ['ContinuousObserverSpec', 'ChuaSpec', 'EncodingSpec', 'StealthyAttackSpec',
+           'EncodingDetectorSpec', 'check_encoding_layer', 'plant_parameters',
            'network_parameters', 'controller_parameters', 'encoding_detector_parameters',
            'loop_config', 'chua_parameters', 'encoding_parameters']
 
@@ -62,7 +62,7 @@ Negative = Annotated[float, Field(lt=0.0, allow_inf_nan=False)]
 Substeps = Annotated[int, Field(ge=1, le=1000)]
 
 
-class ObserverSpec(Strict):
+class ContinuousObserverSpec(Strict):
     """The continuous-time loop: observer + PD at the controller, RK4 plant (module docstring)."""
 
     enabled: bool = False
@@ -121,11 +121,6 @@ class EncodingDetectorSpec(Strict):
 
 
 # -- the cross-section rules --------------------------------------------------------------------
-def layer_enabled(s) -> bool:
-    """The continuous-time layer runs (the observer mode is its root)."""
-    return bool(s.observer.enabled)
-
-
 def chua_parameters(s):
     from spacecraft_nodes.encoding.core.chua import ChuaParameters
 

@@ -1,4 +1,4 @@
-"""The ``fault_diagnosis`` section of ``spacecraft analyze`` (issue 3), its text and figures.
+"""The ``fault_diagnosis`` section of ``spacecraft analyze``, its text and figures.
 
 Everything is computed from the bag: the injected faults from their ground truth
 (``/plant/fault_truth``: ``a(k)`` and the active flags per channel - never from the scenario's
@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spacecraft_nodes.analysis import json_number
 from spacecraft_nodes.bag import RunData
 from spacecraft_nodes.core.detector import confirmed_residual
 from spacecraft_nodes.fault_diagnosis.core.metrics import GRACE_S, degree_unit, score_faults
@@ -49,13 +50,6 @@ __all__ = ['fault_diagnosis_section', 'fault_diagnosis_text', 'fault_diagnosis_f
 CHANNEL_LABELS = {'gyro_p': 'roll rate', 'gyro_q': 'pitch rate', 'gyro_r': 'yaw rate',
                   'angle_phi': 'roll angle', 'angle_theta': 'pitch angle', 'angle_psi': 'yaw angle'}
 UIO_SOURCE = 'uio'
-
-
-def _f(v):
-    if v is None:
-        return None
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def _nonempty(run: RunData, topic: str):
@@ -173,10 +167,10 @@ def fault_diagnosis_section(run: RunData) -> dict | None:
         'ground_truth_recorded': truth is not None,
         'k_sigma': k_sigma,
         'confirm_samples': confirm,
-        'clear_hold_s': _f(det.get('clear_hold_s', 2.0)),
+        'clear_hold_s': json_number(det.get('clear_hold_s', 2.0)),
         'units': dict(zip(names, units)),
-        'noise_sigma': {n: _f(math.degrees(s)) for n, s in zip(names, sigma)},
-        'thresholds': {n: _f(math.degrees(m)) for n, m in zip(names, mu)},
+        'noise_sigma': {n: json_number(math.degrees(s)) for n, s in zip(names, sigma)},
+        'thresholds': {n: json_number(math.degrees(m)) for n, m in zip(names, mu)},
         'thresholds_from': mu_from,
     }
     # -- what was injected (ground truth alone) -----------------------------------------------
@@ -187,9 +181,9 @@ def fault_diagnosis_section(run: RunData) -> dict | None:
         for i, n in enumerate(names):
             idx = np.flatnonzero(act_all[:, i])
             if idx.size:
-                injected[n] = {'sensor': i + 1, 'unit': units[i], 'onset_s': _f(t_all[idx[0]]),
-                               'end_s': _f(t_all[idx[-1]]), 'active_samples': int(idx.size),
-                               'peak_abs': _f(math.degrees(np.max(np.abs(a_all[idx, i]))))}
+                injected[n] = {'sensor': i + 1, 'unit': units[i], 'onset_s': json_number(t_all[idx[0]]),
+                               'end_s': json_number(t_all[idx[-1]]), 'active_samples': int(idx.size),
+                               'peak_abs': json_number(math.degrees(np.max(np.abs(a_all[idx, i]))))}
     # without any ground truth (a replay bag: the plant did not run) nothing can be scored
     out['faulty_channels'] = list(injected) if truth is not None else None
     out['injected'] = injected if truth is not None else None
@@ -207,9 +201,9 @@ def fault_diagnosis_section(run: RunData) -> dict | None:
         for s in score.channels:
             d = s.as_dict()
             d['sensor'] = s.channel + 1
-            d['noise_sigma'] = _f(math.degrees(sigma[s.channel]))
-            d['rmse_over_noise_sigma'] = _f(s.reconstruction_rmse / math.degrees(sigma[s.channel]))
-            d['reconstruction_rmse'] = _f(s.reconstruction_rmse)
+            d['noise_sigma'] = json_number(math.degrees(sigma[s.channel]))
+            d['rmse_over_noise_sigma'] = json_number(s.reconstruction_rmse / math.degrees(sigma[s.channel]))
+            d['reconstruction_rmse'] = json_number(s.reconstruction_rmse)
             channels[s.channel_name] = d
         if alarm is not None:
             false_alarms = score.false_alarms
@@ -244,8 +238,8 @@ def fault_diagnosis_section(run: RunData) -> dict | None:
         if mask.any():
             peak = np.max(np.abs(r[mask]), axis=0) / mu
             worst = np.max(stat[mask], axis=0) / mu
-            out['residual_max_over_mu'] = {n: _f(v) for n, v in zip(names, peak)}
-            out['worst_residual_over_mu'] = _f(worst.max())
+            out['residual_max_over_mu'] = {n: json_number(v) for n, v in zip(names, peak)}
+            out['worst_residual_over_mu'] = json_number(worst.max())
             out['worst_residual_channel'] = names[int(np.argmax(worst))]
     return out
 

@@ -1,4 +1,4 @@
-"""``spacecraft sweep inertia`` (issue 3): robustness of the loop and of the UIO to inertia error.
+"""``spacecraft sweep inertia``: robustness of the loop and of the UIO to inertia error.
 
 The true inertia is ``I_true = (1 + delta) I_nom`` for ``delta`` in
 :data:`~spacecraft_nodes.fault_diagnosis.core.robustness.SWEEP_DELTAS` (-60 % .. +60 %, 13 values); the controller

@@ -1,4 +1,4 @@
-"""The ``secure_estimation`` section of ``spacecraft analyze`` (issue 4), its text and figures.
+"""The ``secure_estimation`` section of ``spacecraft analyze``, its text and figures.
 
 Everything is computed from the bag: the estimator's outputs (``/secure_estimator/*``), the
 ground truth of the attacks the network applied (``/network/attack_truth``), the true state
@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spacecraft_nodes.analysis import json_number
 from spacecraft_nodes.bag import RunData
 from spacecraft_nodes.core.model import STATE_NAMES
 from spacecraft_nodes.secure_estimation.core.metrics import decoded_correct_fraction, state_error_rms
@@ -57,10 +58,6 @@ def _rows_at(series, ticks: np.ndarray, sample_time_s: float) -> np.ndarray:
 
 def _rms(v: np.ndarray) -> float:
     return float(math.sqrt(np.mean(np.square(v)))) if v.size else float('nan')
-
-
-def _finite(v):
-    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
 
 
 def _suite(run: RunData):
@@ -235,10 +232,10 @@ def secure_estimation_metrics(run: RunData) -> dict | None:
         ok_y = np.isfinite(y_i)
         channels.append({
             'sensor': i, 'channel': d.names[i - 1], 'unit': unit,
-            'attack_rms': _finite(att_rms),
-            'estimate_error_rms': _finite(err_rms),
-            'measurement_error_rms': _finite(math.degrees(_rms(y_i[ok_y] - true_i[ok_y]))),
-            'attack_tracking_ratio': _finite(err_rms / att_rms) if att_rms > 0 else None,
+            'attack_rms': json_number(att_rms),
+            'estimate_error_rms': json_number(err_rms),
+            'measurement_error_rms': json_number(math.degrees(_rms(y_i[ok_y] - true_i[ok_y]))),
+            'attack_tracking_ratio': json_number(err_rms / att_rms) if att_rms > 0 else None,
         })
     out['attacked_channel_errors'] = channels
     return out

@@ -1,4 +1,4 @@
-"""Command line of the secure-state-estimation layer (issue 4).
+"""Command line of the secure-state-estimation layer.
 
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft sweep sse-bias [--out DIR] [--json]

@@ -29,8 +29,7 @@ Holding the *error* rather than the received *value* makes ``e = 0`` an exact fi
 sampled slave: once ``x_hat == x`` at a sample, ``e_n = 0`` and the slave integrates the master's
 own right-hand side with the same RK4 map, step and sample instants, so it stays on the master.
 Holding the value instead leaves an error floor of the order of the change of ``xi`` within a link
-period (about 5e-2 at 1 kHz and ``time_scale = 50``; tests/encoding/core/test_chua.py), which would spoil
-the zero-cost property of the encoding.
+period, which would spoil the zero-cost property of the encoding.
 
 Coupling threshold (sufficient condition, Joo et al. Lemma 2 specialised to this coupling).  In
 the continuous limit the receiver drive is ``xi`` itself, so with ``e = x - x_hat``::

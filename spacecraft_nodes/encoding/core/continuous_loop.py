@@ -37,10 +37,10 @@ unit, so ``h * 50 * 13.5 = 0.17``) and the held coupling needs ``T * 50 * lc = 0
 (:func:`~.chua.check_step_resolution`).  The attitude model is a double integrator, so RK4 is
 exact for it with any step.  Observer poles ``A - L C = diag(-5, -5, -5, -4, -4, -4)`` rad/s
 (rates, angles): 40-50 times the PD bandwidth (0.1 rad/s) and 200 times slower than the link,
-placed exactly with ``L = (A - Lambda) C^+`` (``C`` has full column rank for both sensor suites).
-Encoding starts at ``encoding_start_s = 2.0 s``: the slave error is below 1e-2 by 0.3 s and, with
-the held-error coupling, reaches exactly zero (bit-identical circuits) near 1.4 s, so encoded and
-unencoded runs share the whole transient and differ only by rounding afterwards.
+placed exactly by :func:`~spacecraft_nodes.core.control.diagonal_observer_gain`,
+``L = (A - Lambda) C^+`` (``C`` has full column rank for both sensor suites).  Encoding starts at
+``encoding_start_s = 2.0 s``, after the slave has synchronised (with the held-error coupling the
+two circuits become bit-identical), so encoded and unencoded runs share the transient.
 
 Detector threshold ``mu``.  Unless given explicitly, ``mu = max(mu_factor * floor, mu_min)``,
 where ``floor`` is the largest residual the run shows in a trusted calibration window

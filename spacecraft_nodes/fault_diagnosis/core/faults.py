@@ -40,12 +40,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Iterable, Mapping, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from spacecraft_nodes.errors import FaultError
+from spacecraft_nodes.errors import FaultError, finite_number
 from spacecraft_nodes.core.sensors import SensorSuite
 
 __all__ = [
@@ -63,20 +64,7 @@ FAULT_STREAM = 'plant/sensor_faults'
 """Name of the random stream (:func:`spacecraft_nodes.core.rng.stream`) for fault draws."""
 
 
-def _finite(name: str, value: Any, *, allow_none: bool = False) -> float | None:
-    if value is None:
-        if allow_none:
-            return None
-        raise FaultError(f'{name} is required')
-    if isinstance(value, bool):
-        raise FaultError(f'{name} must be a number, got {value!r}')
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise FaultError(f'{name} must be a number, got {value!r}') from None
-    if not math.isfinite(number):
-        raise FaultError(f'{name} must be finite, got {value!r} (NaN and Inf are not allowed)')
-    return number
+_finite = partial(finite_number, error=FaultError)
 
 
 def _canonical_kind(kind: str) -> str:
@@ -126,21 +114,21 @@ class Fault:
         if self.channel < 0:
             raise FaultError(f'channel index must be >= 0, got {self.channel}')
         object.__setattr__(self, 'channel', int(self.channel))
-        start = _finite('start_s', self.start_s)
+        start = _finite(self.start_s, 'start_s')
         if start < 0:
             raise FaultError(f'start_s must be >= 0 s, got {start}')
-        end = _finite('end_s', self.end_s, allow_none=True)
+        end = _finite(self.end_s, 'end_s', allow_none=True)
         if end is not None and end <= start:
             raise FaultError(f'end_s ({end} s) must be later than start_s ({start} s)')
-        magnitude = _finite('magnitude', self.magnitude)
+        magnitude = _finite(self.magnitude, 'magnitude')
         if self.kind == 'noise' and magnitude < 0:
             raise FaultError(f'a noise increase needs a standard deviation >= 0, got {magnitude}')
         object.__setattr__(self, 'start_s', start)
         object.__setattr__(self, 'end_s', end)
         object.__setattr__(self, 'magnitude', magnitude)
         if self.kind == 'intermittent':
-            period = _finite('period_s', self.period_s)
-            duty = _finite('duty_cycle', self.duty_cycle)
+            period = _finite(self.period_s, 'period_s')
+            duty = _finite(self.duty_cycle, 'duty_cycle')
             if period <= 0:
                 raise FaultError(f'an intermittent bias needs period_s > 0, got {period}')
             if not 0 < duty <= 1:
@@ -168,7 +156,7 @@ class Fault:
             For any other invalid field.
         """
         index = suite.index(channel)
-        magnitude = math.radians(_finite('magnitude_deg', magnitude_deg))
+        magnitude = math.radians(_finite(magnitude_deg, 'magnitude_deg'))
         return cls(kind, index, start_s, end_s, magnitude, period_s, duty_cycle,
                    suite.channel_names[index])
 
@@ -264,7 +252,7 @@ class FaultSchedule:
         FaultedMeasurement
             ``(y, active, a)``.
         """
-        t = _finite('tick time', t_s)
+        t = _finite(t_s, 'tick time')
         y_clean = np.asarray(y_clean, dtype=float)
         if y_clean.shape != (self.n_channels,):
             raise FaultError(f'y_clean must have shape ({self.n_channels},), got {y_clean.shape}')

@@ -1,6 +1,7 @@
-"""Closed-loop simulation in pure numpy and the inertia-robustness sweep.
+"""Closed-loop simulation with faults and the UIO, and the inertia-robustness sweep.
 
-The loop is the one of the node graph: plant ``x(k+1) = A_true x + B_true u`` (or the nonlinear
+The loop is the discrete reference loop of the node graph
+(:func:`~spacecraft_nodes.core.loop.simulate_discrete_loop`): plant ``x(k+1) = A_true x + B_true u`` (or the nonlinear
 plant) with the true inertia ``I_true = (1 + delta) I_nom``; sensors ``y = C x + n + D_f a``
 (noise and scheduled faults); the PD law on the *received, possibly faulty* measurement
 ``u = -K (C^+ y - x_ref)`` with ``K`` from the nominal inertia (report, "Output-feedback PD
@@ -12,17 +13,16 @@ For every ``delta`` the loop starts at rest, holds attitude until ``step_time_s`
 converges) and then slews ``step_deg`` on all three axes.  Because ``K`` scales with ``I_nom``
 and ``B_true`` with ``1 / I_true``, the true loop per axis is ``s^2 + 2 zeta w s + w^2`` with
 ``w = w_n / sqrt(1 + delta)`` and ``zeta = zeta_n / sqrt(1 + delta)``: stable for every
-``delta > -1``, about 8 % overshoot at ``+60 %``, overdamped below zero.
+``delta > -1``, less damped for ``delta > 0`` and more damped below zero.
 
 The fault-free condition is exactly that run: the slew, with sensor noise, with no fault.  Two
 runs per ``delta`` are made.  Noise-free, the residual is the model error alone: its
 ``max_k |r_i(k)|`` is the deterministic worst case.  With noise, the worst case is the maximum of
 the statistic the detector thresholds (:func:`~spacecraft_nodes.core.detector.confirmed_residual`,
 the smallest ``|r|`` of ``confirm_samples`` consecutive samples), so "below ``mu``" means "no
-alarm"; the alarms of the run are counted as well.  With the defaults: at most 0.21 ``mu``
-noise-free (at -60 %) and 0.91 ``mu`` with noise, no false alarm, for all 13 ``delta``.  The
-sweep also reports the error the design-inertia reconstruction would carry (``a_hat`` on a
-channel isolated during the slew): about ``|delta|`` times the slew, 6 deg at 60 %.
+alarm"; the alarms of the run are counted as well.  The sweep also reports the error the
+design-inertia reconstruction would carry (``a_hat`` on a channel isolated during the slew),
+about ``|delta|`` times the slew.
 """
 from __future__ import annotations
 

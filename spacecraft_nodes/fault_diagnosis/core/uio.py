@@ -1,85 +1,53 @@
 """Unknown-input observer for sensor faults: the general delayed design and the runtime observer.
 
-Design (Sundaram-style delayed UIO)
------------------------------------
+Design (Sundaram-style delayed UIO, :func:`design_uio`)
+-------------------------------------------------------
 For ``x(k+1) = A x + B_u u + B_f a``, ``y = C x + D_f a`` with known input ``u`` and unknown input
-``a`` (the faults; a unit column of ``D_f`` per faulty sensor, ``B_f = 0`` for sensor faults),
-stack ``L + 1`` outputs::
-
-    Y[k:k+L] = O_L x(k) + J_L A[k:k+L] + M_L U[k:k+L],
-
-``O_L = [C; CA; ...; CA^L]``, ``J_L`` the block Toeplitz of ``(D_f, C B_f, C A B_f, ...)`` and
-``M_L`` that of the known input.  The window ``L`` is the smallest with
-``rank J_L - rank J_{L-1} = q`` (the number of unknown inputs).  The observer::
+``a`` (the faults: a unit column of ``D_f`` per faulty sensor, ``B_f = 0``), stack ``L + 1``
+outputs ``Y[k:k+L] = O_L x(k) + J_L A[k:k+L] + M_L U[k:k+L]`` (:func:`window_matrices`) with the
+smallest window ``L`` for which ``rank J_L - rank J_{L-1} = q`` (:func:`minimal_delay`).  The
+observer::
 
     x_hat(k+1) = E x_hat(k) + F (Y[k:k+L] - M_L U[k:k+L]) + B_u u(k),
     F = S + G N,   S = [B_f 0 ... 0] J_L^+,   N J_L = 0,   E = A - F O_L,
 
-decouples the error ``e(k+1) = E e(k)`` from ``a`` because ``F J_L = [B_f 0 ... 0]``; ``G`` is
-free and places the eigenvalues of ``E``.  The fault follows from (report, Tasks 1-2)::
+decouples the error ``e(k+1) = E e(k)`` from ``a`` because ``F J_L = [B_f 0 ... 0]``; the free
+gain ``G`` places the eigenvalues of ``E`` (:func:`~spacecraft_nodes.core.control.place` on the
+dual pair).  The fault follows from (report, Tasks 1-2)::
 
     a_hat(k) = [B_f; D_f]^+ [x_hat(k+1) - A x_hat(k) - B_u u(k); y(k) - C x_hat(k)].
 
-Why it collapses for this plant
--------------------------------
-Sensor faults need no look-ahead (``D_f`` has full column rank, so ``L = 0``), have no
-actuator path (``B_f = 0``, so ``S = 0``), and with every channel hypothesised faulty
-(``D_f = I_6``) the left null space of ``J_0 = D_f`` is empty, so ``N`` has no rows and
-``F = G N = 0`` whatever ``G``: the design is ``E = A``, a pure simulation driven by the known
-input.  If the loop is fed by the estimate (``u = -K x_hat``) that is
-``x_hat(k+1) = (A - B K) x_hat(k) = A_cl x_hat(k)``, the report's observer.
-:func:`design_uio` computes all of this from the matrices; the tests check the collapse.
+For sensor faults ``L = 0`` and ``S = 0``; with every channel hypothesised faulty
+(``D_f = I``) ``N`` is empty, so ``F = 0`` and ``E = A``: the design collapses to a simulation of
+the model driven by the known input (``UIODesign.is_collapsed``).
 
-The pitfall in this graph, and the runtime observer
----------------------------------------------------
-The controller feeds back the *faulty* measurement, so a fault reaches the dynamics through the
-loop (a pitch-gyro bias ``b`` makes the PD law rotate the craft by ``-(2 zeta / w_n) b``, about
-``-16 b``).  ``x_hat(k+1) = A_cl x_hat(k)`` assumes ``u = -K x_hat`` and would read that rotation as
-a pitch-angle fault.  The runtime observer therefore uses the *known* torque command ``u(k)``
-(what the UIO hears on the link): ``x_hat(k+1) = A x_hat(k) + B u(k)``, exact in the real loop.
+Runtime observer (:class:`UnknownInputObserver`)
+------------------------------------------------
+The controller feeds back the *faulty* measurement, so a fault also reaches the dynamics through
+the loop; the observer therefore propagates with the *known* torque command ``u(k)`` it hears on
+the link, ``x_hat(k+1) = A x_hat(k) + B u(k)``, which is exact in the real loop.  A pure
+simulation is exact only for the design inertia, so the runtime observer is a bank of two
+``L = 0, S = 0`` observers (:class:`KnownInputKalman`) whose free gain ``G_k`` is the Kalman gain
+of its model restricted to the channels not hypothesised faulty (``F_k = G_k N_k``):
 
-A pure simulation is exact only for the nominal inertia and a known initial state.  With the
-true inertia ``(1 + delta) I_nom`` the plant's input matrix is ``B (1 + eta)`` per axis,
-``eta = -delta / (1 + delta)``, and an open-loop simulation is off by ``-delta (x(k) - x(0))``:
-6 deg after a 10 deg slew at ``delta = 0.6``.  So :class:`UnknownInputObserver` is a bank of two
-observers of one kind (:class:`KnownInputKalman`), each the ``L = 0, S = 0`` design with a
-time-varying free gain ``G_k`` (the Kalman gain of its model) decoupled from the hypothesised
-faulty channels (``F_k = G_k N_k``, ``N_k`` drops those channels):
+* the *robust* observer augments the state with the per-axis control-effectiveness error
+  ``eta = -delta / (1 + delta)`` of a true inertia ``(1 + delta) I_nom`` (input matrix
+  ``B (1 + eta)``) and a small white acceleration for unmodelled torques; its innovation is the
+  published ``residual``, the detector's input;
+* the *nominal* observer trusts the design inertia and has no process noise (the weighted
+  least-squares fit of the healthy data propagated by the exact model); on a channel under the
+  fault hypothesis ``a_hat = y - C x_hat_nominal``, elsewhere ``a_hat`` is the residual.
 
-* the *robust* observer augments the state with the per-axis control effectiveness error
-  ``eta`` (prior ``N(0, effectiveness_sigma^2)``, default covering ``delta`` in [-60 %, +60 %])
-  and a small white acceleration for unmodelled torques.  It learns ``eta`` from the healthy
-  channels while the craft manoeuvres, so its innovation stays at the noise level for every
-  inertia of the sweep (worst 0.21 mu without noise at -60 %).  Its innovation is the published
-  ``residual``, the input of the detector.
-* the *nominal* observer trusts the design inertia and has no process noise: its estimate is
-  the weighted least-squares fit of the healthy data propagated by the exact model, i.e. the
-  collapsed simulator with a fitted initial state.  On a channel under the fault hypothesis,
-  ``a_hat = y - C x_hat_nominal`` (``D_f`` = that channel's unit column, ``B_f = 0``); on the
-  other channels ``a_hat`` is the residual (no fault hypothesised there).  This reaches the noise
-  floor even for an angle-sensor fault, where the remaining gyro cannot observe the angle and
-  the robust observer, not knowing the inertia, loses the angle by ``eta``'s uncertainty times
-  the loop-induced rotation (a 0.5 deg angle bias: RMSE median 2.5 sigma, up to 15 sigma, over
-  20 seeds).
+Both leave out, each sample, the channels whose alarm is active in an internal
+:class:`~spacecraft_nodes.core.detector.Detector` (same class and parameters as the detector
+node, fed the same residual, so the two agree) and any single-sample innovation beyond
+``outlier_gate_sigma`` standard deviations (so the first faulty samples, before the alarm is
+confirmed, do not leak into the estimates).
 
-Both exclude, each sample, the channels whose alarm is active in an internal
-:class:`~spacecraft_nodes.core.detector.Detector` (the hypothesis: same class and parameters as
-the detector node, fed the same residual, so the two agree) and any single-sample outlier beyond
-``outlier_gate_sigma`` innovation standard deviations (so the first faulty samples, before the
-alarm is confirmed, do not leak into the estimates).
-
-Limits
-------
-* ``a_hat`` on an isolated channel assumes the design inertia: under an inertia error it carries
-  ``~|delta|`` times the attitude change since the estimate was last fitted (the sweep reports it).
-* After an angle-sensor fault the nominal observer dead-reckons that angle with the rate it had:
-  from the first measurement, ``N`` healthy samples fix the rate to
-  ``sigma_angle sqrt(12 / N^3) / Ts`` (4.3e-5 deg/s after 40 s), so the reconstruction drifts by
-  that rate times the fault's age (0.35 sigma after 80 s, 1-sigma case).  Over 20 seeds of a 120 s
-  run with a 0.5 deg bias at 40 s the angle-channel RMSE is 0.96-1.41 sigma (median 1.02; above
-  1.1 sigma in 2/20 runs on roll, 4/20 on pitch); a known initial state (``x0``, ``x0_sigma``)
-  removes the drift.
-* A fault smaller than the outlier gate and the alarm threshold is partly absorbed.
+Limits: ``a_hat`` on an isolated channel assumes the design inertia, so under an inertia error
+it carries about ``|delta|`` times the attitude change since the channel was isolated; after an
+angle-sensor fault the nominal observer dead-reckons that angle with the rate it had fitted; a
+fault smaller than the outlier gate and the alarm threshold is partly absorbed.
 """
 from __future__ import annotations
 
@@ -107,7 +75,7 @@ __all__ = [
 ]
 
 DEFAULT_GYRO_NOISE_SIGMA_RAD_S = math.radians(0.05)
-"""Rate-gyro noise standard deviation (issue 3: 0.05 deg/s)."""
+"""Rate-gyro noise standard deviation: 0.05 deg/s."""
 DEFAULT_ANGLE_NOISE_SIGMA_RAD = math.radians(0.01)
 """Angle-sensor noise standard deviation: 0.01 deg (36 arcsec), a coarse star-tracker class."""
 INERTIA_UNCERTAINTY = 0.6

@@ -22,11 +22,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from spacecraft_nodes.errors import SensorAttackError
+from spacecraft_nodes.errors import SensorAttackError, finite_number
 
 __all__ = [
     'SensorAttackError', 'SensorAttack', 'BiasAttack', 'RampAttack', 'SinusoidAttack',
@@ -41,14 +42,7 @@ REPLAY_TIME_TOLERANCE_S = 1e-9
 Channel = str | int
 
 
-def _finite(value: Any, name: str, allow_inf: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SensorAttackError(f'{name} must be a number, got {value!r}') from None
-    if math.isnan(v) or (math.isinf(v) and not (allow_inf and v > 0)):
-        raise SensorAttackError(f'{name} must be a finite number, got {value!r}')
-    return v
+_finite = partial(finite_number, error=SensorAttackError)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -1,6 +1,8 @@
 """Deterministic closed loop with the secure state estimator, and the bias sweep.
 
-Closed loop (pure numpy, noise free; report, "A deterministic bias sweep")::
+Closed loop (the discrete reference loop :func:`~spacecraft_nodes.core.loop.simulate_discrete_loop`
+with the attack schedule corrupting ``y`` and the estimator in the loop; noise free; report, "A
+deterministic bias sweep")::
 
     x(k+1) = A_d x(k) + B_d u(k)                       plant, model.AttitudeModel (Ts = 0.1 s)
     y(k)   = C x(k) + a(k)                             suite C, attacks from a SensorAttackSchedule
@@ -13,10 +15,10 @@ plant state ``x``, never against the received measurement.
 
 The sweep (:func:`sweep_sse_bias`) applies a constant bias from ``attack_start_s`` on one channel
 for a list of magnitudes and reports, per run, the share of post-attack samples whose trusted
-subset ``sigma(k)`` excludes the attacked sensor and the RMS estimation error (deg, deg/s).
-The default cases reproduce the report: rate-gyro biases 0.05-10 deg/s on the six-sensor suite
-(decoded correctly), and a roll-angle bias 0.5-90 deg decoded wrongly with six sensors and
-correctly with nine sensors and with the compact suite (plus a summation-sensor bias on nine).
+subset ``sigma(k)`` excludes the attacked sensor and the RMS estimation error (deg, deg/s),
+beside what the observability analysis predicts for that sensor.  The default cases
+(:func:`default_sweep_cases`) are the report's: rate-gyro biases on the six-sensor suite, a
+roll-angle bias on the six, nine and compact suites, and a summation-sensor bias on nine.
 """
 from __future__ import annotations
 
