@@ -32,7 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['SensorSuite', 'sensor_suite', 'SENSOR_SUITES', 'COMPACT_TIME_OFFSET_S']
+from spacecraft_nodes.errors import ModelError
+
+__all__ = ['SensorSuite', 'sensor_suite', 'SENSOR_SUITES', 'COMPACT_TIME_OFFSET_S', 'degree_unit']
 
 _SIX_NAMES = ('gyro_p', 'gyro_q', 'gyro_r', 'angle_phi', 'angle_theta', 'angle_psi')
 _SIX_UNITS = ('rad/s', 'rad/s', 'rad/s', 'rad', 'rad', 'rad')
@@ -108,3 +110,16 @@ def sensor_suite(name: str) -> SensorSuite:
         raise KeyError(f'unknown sensor suite {name!r}; known: {", ".join(SENSOR_SUITES)}') from None
     suite.C.setflags(write=False)
     return suite
+
+
+def degree_unit(si_unit: str) -> str:
+    """The unit a user reads a channel in: ``'rad/s' -> 'deg/s'``, ``'rad' -> 'deg'``.
+
+    Raises
+    ------
+    ModelError
+        For a unit that is not radian-based.
+    """
+    if si_unit.startswith('rad'):
+        return 'deg' + si_unit[3:]
+    raise ModelError(f'no degree-based unit for {si_unit!r}')

@@ -40,6 +40,8 @@ def sweep_document(result) -> dict:
     """JSON-ready result: per-delta rows, the thresholds and the verdicts."""
     import math
 
+    from spacecraft_nodes.core.sensors import degree_unit
+
     rows = result.rows()
     for row in rows:
         if not math.isfinite(row['settling_time_s']):
@@ -51,7 +53,7 @@ def sweep_document(result) -> dict:
         'step_time_s': result.config.step_time_s,
         'duration_s': result.config.duration_s,
         'thresholds': {n: math.degrees(m) for n, m in zip(result.channel_names, result.thresholds)},
-        'threshold_units': {n: ('deg/s' if u == 'rad/s' else 'deg')
+        'threshold_units': {n: degree_unit(u)
                             for n, u in zip(result.channel_names, result.units)},
         'rows': rows,
         'all_stable': result.all_stable,

@@ -32,6 +32,7 @@ import numpy as np
 from spacecraft_nodes.analysis import json_number
 from spacecraft_nodes.bag import RunData
 from spacecraft_nodes.core.model import STATE_NAMES
+from spacecraft_nodes.core.sensors import degree_unit
 from spacecraft_nodes.secure_estimation.core.metrics import decoded_correct_fraction, state_error_rms
 
 __all__ = ['secure_estimation_metrics', 'secure_estimation_text', 'secure_estimation_figures',
@@ -40,7 +41,6 @@ __all__ = ['secure_estimation_metrics', 'secure_estimation_text', 'secure_estima
 DECODED_CORRECTLY_THRESHOLD = 0.99
 """``decoded_correctly`` is ``decoded_correct_fraction >= 0.99`` (the core sweep's verdict)."""
 FIGURE_NAME = 'secure_estimation.png'
-_UNIT = {'rad': 'deg', 'rad/s': 'deg/s'}
 
 
 def _ticks(series, sample_time_s: float) -> np.ndarray:
@@ -223,7 +223,7 @@ def secure_estimation_metrics(run: RunData) -> dict | None:
     channels = []
     for i in d.attacked:
         row = suite.C[i - 1]
-        unit = _UNIT.get(suite.units[i - 1], suite.units[i - 1])
+        unit = degree_unit(suite.units[i - 1])
         m = active[:, i - 1] & d.keep
         true_i, hat_i = d.x_true[m] @ row, d.x_hat[m] @ row
         a_i, y_i = d.a[m, i - 1], d.y[m, i - 1]
@@ -298,7 +298,7 @@ def secure_estimation_figures(run: RunData, doc: dict, out_dir: Path) -> list[Pa
     n_excl = int(len(d.names) - d.trusted[0].sum())
     excluded = np.array([np.flatnonzero(~tr)[:n_excl] + 1 for tr in d.trusted[m]])
     labels = ['excl. ' + ','.join(map(str, _excluded_from_name(n))) for n in d.score_names]
-    unit = _UNIT.get(d.suite.units[sensor - 1], d.suite.units[sensor - 1])
+    unit = degree_unit(d.suite.units[sensor - 1])
     verdict = ('attack rejected' if s['decoded_correctly'] else 'decoder fooled') + \
         f" ({100 * s['decoded_correct_fraction']:.0f} % decoded correctly)"
     title = (f"{doc.get('scenario')} (suite '{d.suite.name}'): attack on sensor {sensor} "

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from spacecraft_nodes.errors import FaultMetricsError
-from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.core.sensors import degree_unit, sensor_suite
 
 __all__ = [
     'LOCK_TOLERANCE_SIGMA', 'LOCK_TOLERANCE_FRACTION', 'LOCK_HOLD_SAMPLES', 'GRACE_S',
@@ -48,13 +48,6 @@ LOCK_TOLERANCE_FRACTION = 0.1
 LOCK_HOLD_SAMPLES = 3
 GRACE_S = 1.0
 _TIME_TOLERANCE_S = 1e-9
-
-
-def degree_unit(si_unit: str) -> str:
-    """``'rad/s' -> 'deg/s'``, ``'rad' -> 'deg'``."""
-    if si_unit.startswith('rad'):
-        return 'deg' + si_unit[3:]
-    raise FaultMetricsError(f'no degree-based unit for {si_unit!r}')
 
 
 @dataclass(frozen=True)

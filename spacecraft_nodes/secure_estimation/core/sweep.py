@@ -36,7 +36,7 @@ from spacecraft_nodes.core.model import AttitudeModel
 from spacecraft_nodes.core.plant import LinearPlant
 from spacecraft_nodes.secure_estimation.core.secure_estimator import ObserverDesign, SecureStateEstimator
 from spacecraft_nodes.secure_estimation.core.sensor_attacks import BiasAttack, SensorAttack, SensorAttackSchedule
-from spacecraft_nodes.core.sensors import SensorSuite, sensor_suite
+from spacecraft_nodes.core.sensors import SensorSuite, degree_unit, sensor_suite
 from spacecraft_nodes.secure_estimation.core.metrics import decoded_correct_fraction, state_error_rms
 
 __all__ = [
@@ -47,7 +47,6 @@ __all__ = [
 
 RATE_MAGNITUDES_DEG_S = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 ANGLE_MAGNITUDES_DEG = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0, 90.0)
-_UNIT_DISPLAY = {'rad': 'deg', 'rad/s': 'deg/s'}
 
 
 @dataclass(frozen=True)
@@ -418,7 +417,7 @@ def sweep_sse_bias(config: SSEBiasSweepConfig = SSEBiasSweepConfig(),
             estimators[case.suite] = SecureStateEstimator.from_suite(
                 suite, loop.attacks, model, design=loop.design)
         est = estimators[case.suite]
-        unit = _UNIT_DISPLAY.get(suite.units[idx], suite.units[idx])
+        unit = degree_unit(suite.units[idx])
         isolable = (idx + 1) in est.report.isolable_sensors
         for magnitude in case.magnitudes:
             attack = BiasAttack(channels=(idx + 1,), start_s=loop.attack_start_s,

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from spacecraft_nodes.core.detector import DetectorEvent
+from spacecraft_nodes.errors import ModelError
 from spacecraft_nodes.fault_diagnosis.core.metrics import FaultMetricsError, degree_unit, score_faults
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.fault_diagnosis.core.uio import channel_noise_sigma
@@ -125,5 +126,5 @@ def test_inconsistent_inputs():
     with pytest.raises(FaultMetricsError, match='t_s, channel and kind'):
         score_faults(T, a, a_hat, [dict(t_s=1.0)])
     assert degree_unit('rad/s') == 'deg/s' and degree_unit('rad') == 'deg'
-    with pytest.raises(FaultMetricsError):
+    with pytest.raises(ModelError, match="no degree-based unit for 'm'"):
         degree_unit('m')
