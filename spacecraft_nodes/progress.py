@@ -73,9 +73,9 @@ class SweepProgress:
         """Record that ``done`` of ``total`` units are finished, the last being ``what``."""
         if total is not None and total != self.bar.total:
             self.bar.total = total
-        self.bar.update(done - self.bar.n)
         if what != '':
             self.bar.set_postfix_str(str(what), refresh=False)
+        self.bar.n = done
         self.bar.refresh()
 
     def __exit__(self, *exc) -> None:
