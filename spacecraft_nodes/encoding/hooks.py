@@ -29,13 +29,13 @@ from collections import OrderedDict
 
 import numpy as np
 
-from spacecraft_nodes.core.control import pd_gains
+from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
 from spacecraft_nodes.core.link import LinkDirection
 from spacecraft_nodes.core.model import STATE_NAMES, continuous_model
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.encoding.core.chua import ChuaMaster, ChuaParameters, ChuaSlave
-from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, ObserverPD, observer_gain
+from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, ObserverPD
 from spacecraft_nodes.encoding.core.controller import EncodedController
 from spacecraft_nodes.encoding.core.encoding import Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, StealthyAttackParameters
@@ -235,7 +235,7 @@ class ControllerEncoding(Hook):
             return
         A, B, _ = continuous_model(p['controller.model_inertia_kg_m2'])
         C = np.asarray(host.suite.C)
-        L = observer_gain(A, C, p['observer.poles_rad_s'])
+        L = diagonal_observer_gain(A, C, p['observer.poles_rad_s'])
         observer = ObserverPD(A, B, C, host.K, L, np.asarray(p['observer.initial_state'], float),
                               int(p['observer.substeps']))
         slave = encoder = None

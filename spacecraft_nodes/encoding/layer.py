@@ -33,7 +33,7 @@ def _controller_hook(host):
 LAYER = Layer(
     name='encoding',
     sections={
-        'observer': (sc.ObserverSpec, sc.ObserverSpec()),
+        'observer': (sc.ContinuousObserverSpec, sc.ContinuousObserverSpec()),
         'chua': (sc.ChuaSpec, sc.ChuaSpec()),
         'encoding': (sc.EncodingSpec, sc.EncodingSpec()),
         'stealthy_attack': (sc.StealthyAttackSpec, sc.StealthyAttackSpec()),

@@ -59,7 +59,7 @@ from spacecraft_nodes.encoding.core.encoding import EncodingParameters
 from spacecraft_nodes.encoding.core.stealthy_attack import DEFAULT_ATTACK_START_S, DEFAULT_R_A_N_M
 from spacecraft_nodes.scenario_base import DEG, Finite, NonNegative, Positive, Strict, Vec3
 
-__all__ = ['ObserverSpec', 'ChuaSpec', 'EncodingSpec', 'StealthyAttackSpec',
+__all__ = ['ContinuousObserverSpec', 'ChuaSpec', 'EncodingSpec', 'StealthyAttackSpec',
            'EncodingDetectorSpec', 'check_encoding_layer', 'plant_parameters',
            'network_parameters', 'controller_parameters', 'encoding_detector_parameters',
            'loop_config', 'chua_parameters', 'encoding_parameters']
@@ -68,7 +68,7 @@ Negative = Annotated[float, Field(lt=0.0, allow_inf_nan=False)]
 Substeps = Annotated[int, Field(ge=1, le=1000)]
 
 
-class ObserverSpec(Strict):
+class ContinuousObserverSpec(Strict):
     """The continuous-time loop: observer + PD at the controller, RK4 plant (module docstring)."""
 
     enabled: bool = False

@@ -26,6 +26,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError
 
+from spacecraft_nodes.errors import CommandError
 from spacecraft_nodes.layers import CommandKind, command_kinds
 from spacecraft_nodes.scenario_base import Strict, one_line_error
 
@@ -35,8 +36,6 @@ __all__ = ['CommandError', 'Command', 'KINDS', 'parse_command', 'validate_spec',
 MAX_COMMAND_BYTES = 16384
 
 
-class CommandError(ValueError):
-    """A command that cannot be applied; the message is the reason sent back on the status topic."""
 
 
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r'^[A-Za-z0-9_.:\-]+$')]

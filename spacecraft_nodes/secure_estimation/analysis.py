@@ -1,4 +1,4 @@
-"""The ``secure_estimation`` section of ``spacecraft analyze`` (issue 4), its text and figures.
+"""The ``secure_estimation`` section of ``spacecraft analyze``, its text and figures.
 
 Everything is computed from the bag: the estimator's outputs (``/secure_estimator/*``), the
 ground truth of the attacks the network applied (``/network/attack_truth``), the true state
@@ -29,8 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
+from spacecraft_nodes.analysis import json_number
 from spacecraft_nodes.bag import RunData
 from spacecraft_nodes.core.model import STATE_NAMES
+from spacecraft_nodes.core.sensors import degree_unit
 from spacecraft_nodes.secure_estimation.core.metrics import decoded_correct_fraction, state_error_rms
 
 __all__ = ['secure_estimation_metrics', 'secure_estimation_text', 'secure_estimation_figures',
@@ -39,7 +41,6 @@ __all__ = ['secure_estimation_metrics', 'secure_estimation_text', 'secure_estima
 DECODED_CORRECTLY_THRESHOLD = 0.99
 """``decoded_correctly`` is ``decoded_correct_fraction >= 0.99`` (the core sweep's verdict)."""
 FIGURE_NAME = 'secure_estimation.png'
-_UNIT = {'rad': 'deg', 'rad/s': 'deg/s'}
 
 
 def _ticks(series, sample_time_s: float) -> np.ndarray:
@@ -57,10 +58,6 @@ def _rows_at(series, ticks: np.ndarray, sample_time_s: float) -> np.ndarray:
 
 def _rms(v: np.ndarray) -> float:
     return float(math.sqrt(np.mean(np.square(v)))) if v.size else float('nan')
-
-
-def _finite(v):
-    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
 
 
 def _suite(run: RunData):
@@ -226,7 +223,7 @@ def secure_estimation_metrics(run: RunData) -> dict | None:
     channels = []
     for i in d.attacked:
         row = suite.C[i - 1]
-        unit = _UNIT.get(suite.units[i - 1], suite.units[i - 1])
+        unit = degree_unit(suite.units[i - 1])
         m = active[:, i - 1] & d.keep
         true_i, hat_i = d.x_true[m] @ row, d.x_hat[m] @ row
         a_i, y_i = d.a[m, i - 1], d.y[m, i - 1]
@@ -235,10 +232,10 @@ def secure_estimation_metrics(run: RunData) -> dict | None:
         ok_y = np.isfinite(y_i)
         channels.append({
             'sensor': i, 'channel': d.names[i - 1], 'unit': unit,
-            'attack_rms': _finite(att_rms),
-            'estimate_error_rms': _finite(err_rms),
-            'measurement_error_rms': _finite(math.degrees(_rms(y_i[ok_y] - true_i[ok_y]))),
-            'attack_tracking_ratio': _finite(err_rms / att_rms) if att_rms > 0 else None,
+            'attack_rms': json_number(att_rms),
+            'estimate_error_rms': json_number(err_rms),
+            'measurement_error_rms': json_number(math.degrees(_rms(y_i[ok_y] - true_i[ok_y]))),
+            'attack_tracking_ratio': json_number(err_rms / att_rms) if att_rms > 0 else None,
         })
     out['attacked_channel_errors'] = channels
     return out
@@ -301,7 +298,7 @@ def secure_estimation_figures(run: RunData, doc: dict, out_dir: Path) -> list[Pa
     n_excl = int(len(d.names) - d.trusted[0].sum())
     excluded = np.array([np.flatnonzero(~tr)[:n_excl] + 1 for tr in d.trusted[m]])
     labels = ['excl. ' + ','.join(map(str, _excluded_from_name(n))) for n in d.score_names]
-    unit = _UNIT.get(d.suite.units[sensor - 1], d.suite.units[sensor - 1])
+    unit = degree_unit(d.suite.units[sensor - 1])
     verdict = ('attack rejected' if s['decoded_correctly'] else 'decoder fooled') + \
         f" ({100 * s['decoded_correct_fraction']:.0f} % decoded correctly)"
     title = (f"{doc.get('scenario')} (suite '{d.suite.name}'): attack on sensor {sensor} "

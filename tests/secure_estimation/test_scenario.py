@@ -58,7 +58,7 @@ def test_bad_attack_or_estimator_fields_give_one_line_naming_the_field(override,
 
 
 def test_the_spec_validates_a_live_command_without_a_schedule():
-    # the spec of issue 6's command {"kind": "sensor_attack", "spec": {...}}: no start_s needed
+    # the spec of a runtime command {"kind": "sensor_attack", "spec": {...}}: no start_s needed
     spec = SensorAttackSpec.model_validate_json('{"type": "bias", "sensor": 4, "bias_deg": 5.0}')
     assert spec.start_s is None
     attack = spec.to_attack(sensor_suite('six'), start_s=12.3)
@@ -154,7 +154,7 @@ def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_
     assert 'six      sensor 2 (gyro_q): 8/8 correct for 0.05-10 deg/s -> decoded correctly' in out
     assert 'six      sensor 4 (angle_phi): 0/8 correct for 0.5-90 deg -> decoded wrongly' in out
     assert 'nine     sensor 4 (angle_phi): 8/8 correct for 0.5-90 deg -> decoded correctly' in out
-    assert '[sse-bias] 56/56 runs' in err                 # progress on stderr
+    assert '[sse-bias]' in err and '56/56' in err          # the progress bar on stderr
     assert (tmp_path / 'sse_bias_sweep.png').stat().st_size > 10_000
     doc = json.loads((tmp_path / 'sse_bias_sweep.json').read_text())
     rows = doc['rows']

@@ -32,8 +32,7 @@ bit for bit when master and slave states have the same shape (one arithmetic pat
 slaves goes through another matrix-product kernel than the single master, whose last bits may
 differ; the error then stays at the rounding floor (about 1e-15) instead of exactly 0.
 Holding the value instead leaves an error floor of the order of the change of ``xi`` within a link
-period (about 5e-2 at 1 kHz and ``time_scale = 50``; tests/encoding/core/test_chua.py), which would
-spoil the zero-cost property of the encoding.
+period, which would spoil the zero-cost property of the encoding.
 
 Coupling threshold (sufficient condition, Joo et al. Lemma 2 specialised to this coupling).  In
 the continuous limit the receiver drive is ``xi`` itself, so with ``e = x - x_hat``::
@@ -70,6 +69,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import ChuaError
 from spacecraft_nodes.core.integrators import rk4_advance, rk4_step
 
 __all__ = [
@@ -84,10 +84,6 @@ __all__ = [
 DEFAULT_LC = 8.0
 DEFAULT_TIME_SCALE = 50.0
 COUPLINGS = ('pecora_carroll', 'x_only')
-
-
-class ChuaError(ValueError):
-    """Raised for a Chua parameter, coupling or step size a user must correct."""
 
 
 @dataclass(frozen=True)

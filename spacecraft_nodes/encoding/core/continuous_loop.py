@@ -38,10 +38,10 @@ unit, so ``h * 50 * 13.5 = 0.17``) and the held coupling needs ``T * 50 * lc = 0
 (:func:`~.chua.check_step_resolution`).  The attitude model is a double integrator, so RK4 is
 exact for it with any step.  Observer poles ``A - L C = diag(-5, -5, -5, -4, -4, -4)`` rad/s
 (rates, angles): 40-50 times the PD bandwidth (0.1 rad/s) and 200 times slower than the link,
-placed exactly with ``L = (A - Lambda) C^+`` (``C`` has full column rank for both sensor suites).
-Encoding starts at ``encoding_start_s = 2.0 s``: the slave error is below 1e-2 by 0.3 s and, with
-the held-error coupling, reaches exactly zero (bit-identical circuits) near 1.4 s, so encoded and
-unencoded runs share the whole transient and differ only by rounding afterwards.
+placed exactly by :func:`~spacecraft_nodes.core.control.diagonal_observer_gain`,
+``L = (A - Lambda) C^+`` (``C`` has full column rank for both sensor suites).  Encoding starts at
+``encoding_start_s = 2.0 s``, after the slave has synchronised (with the held-error coupling the
+two circuits become bit-identical), so encoded and unencoded runs share the transient.
 
 Detector threshold ``mu``: the calibrated rule of :class:`~spacecraft_nodes.core.detector.CalibratedThreshold`
 (by default calibrated in the first 0.5 s after the encoding starts); the attacker's copy
@@ -55,9 +55,11 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import LoopConfigError
 from spacecraft_nodes.encoding.core.chua import DEFAULT_LC, ChuaMaster, ChuaParameters, ChuaSlave, check_step_resolution
+from spacecraft_nodes.core.control import (DAMPING_RATIO, DEFAULT_OBSERVER_POLES, NATURAL_FREQUENCY_RAD_S,
+                                          diagonal_observer_gain, pd_gains)
 from spacecraft_nodes.core.detector import CalibratedThreshold, Detector
-from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, pd_gains
 from spacecraft_nodes.encoding.core.encoding import TIME_TOLERANCE_S, Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.core.integrators import rk4_advance
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
@@ -66,41 +68,16 @@ from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, Ste
 
 __all__ = [
     'LoopConfigError', 'DEFAULT_LINK_RATE_HZ', 'DEFAULT_SUBSTEPS', 'DEFAULT_OBSERVER_POLES',
-    'DEFAULT_ENCODING_START_S', 'observer_gain', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
-    'ContinuousLoopConfig', 'LoopResult',
+    'DEFAULT_ENCODING_START_S', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
+    'ContinuousLoopConfig', 'ContinuousLoopResult',
     'simulate_continuous_loop', 'simulate_batch', 'BATCH_FIELDS',
 ]
 
 DEFAULT_LINK_RATE_HZ = 1000.0
 DEFAULT_SUBSTEPS = 4
-DEFAULT_OBSERVER_POLES = (-5.0, -5.0, -5.0, -4.0, -4.0, -4.0)
 DEFAULT_ENCODING_START_S = 2.0
 BATCH_FIELDS = ('encoding_enabled', 'encoding', 'attack', 'sync_tamper')
 """Configuration fields that may differ between the members of one :func:`simulate_batch`."""
-
-
-class LoopConfigError(ValueError):
-    """Raised for a loop configuration a user must correct."""
-
-
-def observer_gain(A: ArrayLike, C: ArrayLike, poles: ArrayLike = DEFAULT_OBSERVER_POLES):
-    """Observer gain ``L = (A - Lambda) C^+`` giving ``A - L C = Lambda = diag(poles)`` exactly.
-
-    Raises
-    ------
-    LoopConfigError
-        If ``C`` lacks full column rank (the construction needs ``C^+ C = I``) or a pole is not
-        real and negative.
-    """
-    A = np.asarray(A, dtype=float)
-    C = np.asarray(C, dtype=float)
-    poles = np.asarray(poles, dtype=float)
-    if poles.shape != (A.shape[0],) or not np.all(np.isfinite(poles)) or np.any(poles >= 0):
-        raise LoopConfigError(f'observer poles must be {A.shape[0]} finite negative reals (rad/s), '
-                              f'got {poles.tolist()}')
-    if np.linalg.matrix_rank(C) < A.shape[0]:
-        raise LoopConfigError('observer_gain needs C with full column rank')
-    return (A - np.diag(poles)) @ np.linalg.pinv(C)
 
 
 def observer_rhs(t: float, x_hat: NDArray, A: NDArray, B: NDArray, u: NDArray, L: NDArray,
@@ -292,7 +269,7 @@ class ContinuousLoopConfig:
 
 
 @dataclass(frozen=True)
-class LoopResult:
+class ContinuousLoopResult:
     """Arrays recorded at the link samples (time first; batched runs add a member axis).
 
     ``t (N,)``; ``x, x_hat, x_a (N, [B,] 6)``; ``y (N, [B,] ny)`` as received by the controller;
@@ -336,7 +313,7 @@ class LoopResult:
         """Number of batch members."""
         return len(self.configs)
 
-    def member(self, i: int) -> 'LoopResult':
+    def member(self, i: int) -> 'ContinuousLoopResult':
         """The ``i``-th member of a batched result as an un-batched result."""
         if not self.batched:
             if i != 0:
@@ -358,7 +335,7 @@ class LoopResult:
                 values[f.name] = v[:, i]
             else:
                 values[f.name] = v
-        return LoopResult(**values)
+        return ContinuousLoopResult(**values)
 
 
 def _check_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopConfig:
@@ -376,12 +353,12 @@ def _check_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopConfi
     return ref
 
 
-def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
+def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopResult:
     """Simulate several runs that differ only in :data:`BATCH_FIELDS`, vectorised.
 
     Each member gets its own plant, observer, slave, encoder/decoder, attacker and detector
     state (a leading batch axis); they share the master circuit, which no member can influence.
-    Returns a batched :class:`LoopResult` (member axis after time).
+    Returns a batched :class:`ContinuousLoopResult` (member axis after time).
     """
     ref = _check_batch(configs)
     configs = tuple(configs)
@@ -389,7 +366,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
     A, Bc, _ = continuous_model(ref.inertia_kg_m2)
     C = np.asarray(sensor_suite(ref.sensor_suite).C)
     K = pd_gains(ref.inertia_kg_m2, ref.natural_frequency_rad_s, ref.damping_ratio)
-    L = observer_gain(A, C, ref.observer_poles)
+    L = diagonal_observer_gain(A, C, ref.observer_poles)
     T = ref.link_period_s
     n_sub = ref.n_substeps
     x0 = np.tile(ref.x0(), (B, 1))
@@ -471,7 +448,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         slave.advance(t, T, n_sub)
         attacker.advance(t, T)
 
-    return LoopResult(
+    return ContinuousLoopResult(
         t=keep * T, **rec, mu=detector.thresholds, alarm_time_s=detector.alarm_time_s,
         encoder_guard_count=encoder.guard_count, decoder_guard_count=decoder.guard_count,
         attack_start_s=np.array([np.nan if c.attack is None else c.attack.start_time_s
@@ -480,6 +457,6 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         K=K, L=L, configs=configs, batched=True)
 
 
-def simulate_continuous_loop(config: ContinuousLoopConfig = ContinuousLoopConfig()) -> LoopResult:
+def simulate_continuous_loop(config: ContinuousLoopConfig = ContinuousLoopConfig()) -> ContinuousLoopResult:
     """Simulate one run of the continuous-time encoding layer (see the module docstring)."""
     return simulate_batch([config]).member(0)

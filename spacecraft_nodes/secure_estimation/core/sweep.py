@@ -1,6 +1,8 @@
 """Deterministic closed loop with the secure state estimator, and the bias sweep.
 
-Closed loop (pure numpy, noise free; report, "A deterministic bias sweep")::
+Closed loop (the discrete reference loop :func:`~spacecraft_nodes.core.loop.simulate_discrete_loop`
+with the attack schedule corrupting ``y`` and the estimator in the loop; noise free; report, "A
+deterministic bias sweep")::
 
     x(k+1) = A_d x(k) + B_d u(k)                       plant, model.AttitudeModel (Ts = 0.1 s)
     y(k)   = C x(k) + a(k)                             suite C, attacks from a SensorAttackSchedule
@@ -13,10 +15,10 @@ plant state ``x``, never against the received measurement.
 
 The sweep (:func:`sweep_sse_bias`) applies a constant bias from ``attack_start_s`` on one channel
 for a list of magnitudes and reports, per run, the share of post-attack samples whose trusted
-subset ``sigma(k)`` excludes the attacked sensor and the RMS estimation error (deg, deg/s).
-The default cases reproduce the report: rate-gyro biases 0.05-10 deg/s on the six-sensor suite
-(decoded correctly), and a roll-angle bias 0.5-90 deg decoded wrongly with six sensors and
-correctly with nine sensors and with the compact suite (plus a summation-sensor bias on nine).
+subset ``sigma(k)`` excludes the attacked sensor and the RMS estimation error (deg, deg/s),
+beside what the observability analysis predicts for that sensor.  The default cases
+(:func:`default_sweep_cases`) are the report's: rate-gyro biases on the six-sensor suite, a
+roll-angle bias on the six, nine and compact suites, and a summation-sensor bias on nine.
 """
 from __future__ import annotations
 
@@ -27,11 +29,14 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from spacecraft_nodes.errors import SweepError
 from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, pd_gains
+from spacecraft_nodes.core.loop import simulate_discrete_loop
 from spacecraft_nodes.core.model import AttitudeModel
+from spacecraft_nodes.core.plant import LinearPlant
 from spacecraft_nodes.secure_estimation.core.secure_estimator import ObserverDesign, SecureStateEstimator
 from spacecraft_nodes.secure_estimation.core.sensor_attacks import BiasAttack, SensorAttack, SensorAttackSchedule
-from spacecraft_nodes.core.sensors import SensorSuite, sensor_suite
+from spacecraft_nodes.core.sensors import SensorSuite, degree_unit, sensor_suite
 from spacecraft_nodes.secure_estimation.core.metrics import decoded_correct_fraction, state_error_rms
 
 __all__ = [
@@ -42,11 +47,6 @@ __all__ = [
 
 RATE_MAGNITUDES_DEG_S = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 ANGLE_MAGNITUDES_DEG = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0, 90.0)
-_UNIT_DISPLAY = {'rad': 'deg', 'rad/s': 'deg/s'}
-
-
-class SweepError(ValueError):
-    """Raised for a closed-loop or sweep setting a user must correct."""
 
 
 @dataclass(frozen=True)
@@ -221,31 +221,34 @@ def simulate_secure_loop(suite: SensorSuite | str, attacks: Sequence[SensorAttac
         np.radians(config.initial_estimate_deg)
     estimator.reset(x0_hat)
     K = pd_gains(model.inertia, config.natural_frequency_rad_s, config.damping_ratio)
-    A, B, C = model.A_d, model.B_d, suite.C
-    x = np.radians(np.concatenate([config.initial_rate_deg_s, config.initial_attitude_deg]))
-    x_ref = np.radians(np.concatenate([[0.0, 0.0, 0.0], config.reference_attitude_deg]))
+    x0 = np.radians(np.concatenate([config.initial_rate_deg_s, config.initial_attitude_deg]))
+    plant = LinearPlant(tuple(model.inertia), model.sample_time_s, x0)
     Ts = model.sample_time_s
     n_steps = int(np.ceil(config.duration_s / Ts - 1e-9))
-    N, nS = suite.size, len(estimator.subsets)
-    t_s = np.arange(n_steps) * Ts
-    X, XH = np.empty((n_steps, 6)), np.empty((n_steps, 6))
-    Y, Aat, U = np.empty((n_steps, N)), np.empty((n_steps, N)), np.empty((n_steps, 3))
+    nS = len(estimator.subsets)
+    N = suite.size
+    XH, Aat = np.empty((n_steps, 6)), np.empty((n_steps, N))
     SIG, PI = np.empty(n_steps, dtype=np.intp), np.empty((n_steps, nS))
     AMB = np.empty(n_steps, dtype=bool)
-    u_prev = np.zeros(3)
-    for k in range(n_steps):
-        y, a = schedule.apply(t_s[k], C @ x)
+
+    def attack(k, t, y):
+        y, Aat[k] = schedule.apply(t, y)
+        return y
+
+    def secure_estimate(k, t, y, u_prev):
         est = estimator.step(y, u_prev)
-        u = -K @ (est.x_hat - x_ref)
-        X[k], XH[k], Y[k], Aat[k], U[k] = x, est.x_hat, y, a, u
-        SIG[k], PI[k], AMB[k] = est.sigma_index, est.pi, est.ambiguous
-        x = A @ x + B @ u
-        u_prev = u
+        XH[k], SIG[k], PI[k], AMB[k] = est.x_hat, est.sigma_index, est.pi, est.ambiguous
+        return est.x_hat
+
+    loop = simulate_discrete_loop(plant, suite.C, K, n_steps, Ts,
+                                  reference_by_tick={0: np.radians(config.reference_attitude_deg)},
+                                  corrupt=attack, estimate=secure_estimate)
     start = attack_start_s if attack_start_s is not None else (
         schedule.first_start_s if np.isfinite(schedule.first_start_s) else config.attack_start_s)
     return SecureLoopResult(
         suite=suite.name, channel_names=tuple(suite.channel_names), units=tuple(suite.units),
-        C=np.array(C), t_s=t_s, x_true=X, x_hat=XH, y=Y, a=Aat, u=U, sigma_index=SIG, pi=PI,
+        C=np.array(suite.C), t_s=loop.t_s, x_true=loop.x, x_hat=XH, y=loop.y, a=Aat, u=loop.u,
+        sigma_index=SIG, pi=PI,
         ambiguous=AMB,
         subsets=estimator.subsets, excluded=estimator.excluded,
         attacked_sensors=schedule.attacked_sensors, attack_start_s=float(start))
@@ -414,7 +417,7 @@ def sweep_sse_bias(config: SSEBiasSweepConfig = SSEBiasSweepConfig(),
             estimators[case.suite] = SecureStateEstimator.from_suite(
                 suite, loop.attacks, model, design=loop.design)
         est = estimators[case.suite]
-        unit = _UNIT_DISPLAY.get(suite.units[idx], suite.units[idx])
+        unit = degree_unit(suite.units[idx])
         isolable = (idx + 1) in est.report.isolable_sensors
         for magnitude in case.magnitudes:
             attack = BiasAttack(channels=(idx + 1,), start_s=loop.attack_start_s,

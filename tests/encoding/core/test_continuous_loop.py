@@ -7,15 +7,14 @@ import pytest
 from spacecraft_nodes.encoding.core.chua import ChuaError
 from spacecraft_nodes.core.detector import CalibratedThreshold
 from spacecraft_nodes.encoding.core.continuous_loop import (
-    DEFAULT_OBSERVER_POLES, AttitudePlant, ContinuousLoopConfig,
-    LoopConfigError, ObserverPD, observer_gain, simulate_batch,
+    AttitudePlant, ContinuousLoopConfig,
+    LoopConfigError, ObserverPD, simulate_batch,
     simulate_continuous_loop)
-from spacecraft_nodes.core.control import pd_gains
+from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
 from spacecraft_nodes.encoding.core.metrics import (
     detection_delay_s, relative_trajectory_difference, residual_floor, residual_jump_decades)
 from spacecraft_nodes.core.integrators import IntegratorError, rk4_advance, rk4_step
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
-from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttackParameters
 
 T_ATTACK = 1.8
@@ -122,22 +121,12 @@ def test_tampering_with_the_sync_signal_is_detected(runs):
     assert r.alarm.any() and r.alarm_time_s <= 1.9 + 0.05
 
 
-def test_observer_gain_places_the_poles_exactly():
-    A, B, _ = continuous_model()
-    for suite in ('six', 'nine'):
-        C = np.asarray(sensor_suite(suite).C)
-        L = observer_gain(A, C)
-        assert np.allclose(A - L @ C, np.diag(DEFAULT_OBSERVER_POLES), atol=1e-12)
-    with pytest.raises(LoopConfigError):
-        observer_gain(A, np.eye(6), poles=(1.0,) * 6)
-    with pytest.raises(LoopConfigError):
-        observer_gain(A, np.eye(6)[:3])
 
 
 def test_observer_at_truth_is_an_exact_fixed_point_and_converges_otherwise():
     A, B, C = continuous_model()
     K = pd_gains(NOMINAL_INERTIA_KG_M2)
-    L = observer_gain(A, C)
+    L = diagonal_observer_gain(A, C)
     x0 = np.array([0.01, 0.0, -0.02, 0.1, -0.05, 0.03])
     plant = AttitudePlant(A, B, C, x0, 4)
     exact = ObserverPD(A, B, C, K, L, x0, 4)

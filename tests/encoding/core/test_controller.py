@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from spacecraft_nodes.core.control import pd_gains
+from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
 from spacecraft_nodes.core.model import continuous_model
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.encoding.core.chua import ChuaSlave
-from spacecraft_nodes.encoding.core.continuous_loop import ObserverPD, observer_gain
+from spacecraft_nodes.encoding.core.continuous_loop import ObserverPD
 from spacecraft_nodes.encoding.core.controller import EncodedController
 from spacecraft_nodes.encoding.core.encoding import Encoder, EncodingParameters
 
@@ -18,7 +18,7 @@ def make(circuits: bool, eps: float = 0.15):
     A, B, _ = continuous_model()
     C = np.asarray(sensor_suite('six').C)
     K = pd_gains([10.0, 12.0, 2.0], 0.1, 0.8)
-    observer = ObserverPD(A, B, C, K, observer_gain(A, C), np.zeros(6))
+    observer = ObserverPD(A, B, C, K, diagonal_observer_gain(A, C), np.zeros(6))
     if not circuits:
         return EncodedController(observer, T), K
     slave = ChuaSlave(lc=8.0, state0=np.array([0.1, 0.0, 0.0]))

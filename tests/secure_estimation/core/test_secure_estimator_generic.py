@@ -8,9 +8,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from spacecraft_nodes.core.control import current_estimator_gain
 from spacecraft_nodes.secure_estimation.core.secure_estimator import (
-    ObserverDesign, SecureEstimatorError, SecureStateEstimator, WindowSecureEstimator,
-    observer_gain)
+    ObserverDesign, SecureEstimatorError, SecureStateEstimator, WindowSecureEstimator)
 
 SIZES = [(2, 3, 1), (4, 5, 1), (4, 6, 2), (6, 7, 2), (8, 9, 3)]     # (n, N, M)
 STEPS = 300
@@ -59,7 +59,9 @@ def simulate(rng, A, B, C, attacked, steps=STEPS, noise=0.0, attack_start=ATTACK
 def oracle(A, B, C, clean, Y, U):
     """The current-estimator observer on the clean rows only, same gain design."""
     rows = [i - 1 for i in clean]
-    L = observer_gain(A, C[rows], ObserverDesign())
+    d = ObserverDesign()
+    L = current_estimator_gain(A, C[rows], d.decay_radius, d.process_weight, d.measurement_weight,
+                               d.riccati_solver)
     x = np.zeros(A.shape[0])
     out = []
     for k, (y, u) in enumerate(zip(Y, U)):
