@@ -3,16 +3,25 @@
 Each contract topic becomes a :class:`Series`: the sample stamps (``header.stamp``, s), the
 bag's log times (s) and a 2-D array of values (one row per message) with column names, e.g.
 ``/plant/state_truth`` -> columns ``p q r phi theta psi``.  Analyses work on these arrays only.
+
+A bag whose recording process was killed (SIGKILL, power cut) has an MCAP file without its
+summary and no ``metadata.yaml``.  :func:`recover_bag` rebuilds a valid rosbag2 directory from the
+chunks that reached the disk (read with the ``mcap`` library's stream reader, which stops cleanly at
+the first incomplete record, and written again with the ``rosbags`` writer); :func:`read_bag` does
+it by itself when it opens such a bag.  The damaged file is kept beside the rebuilt one.
 """
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-__all__ = ['Series', 'RunData', 'read_bag', 'BagError']
+__all__ = ['Series', 'RunData', 'read_bag', 'BagError', 'Recovery', 'needs_recovery', 'recover_bag']
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
 
 
 class BagError(ValueError):
@@ -72,14 +81,140 @@ def _row(msgtype: str, msg):
     return None
 
 
-def read_bag(path: str | Path, topics: list[str] | None = None) -> RunData:
-    """Load the tabular topics of the bag at ``path`` (all, or only ``topics``)."""
+@dataclass(frozen=True)
+class Recovery:
+    """What :func:`recover_bag` rebuilt: messages kept, their last log time, the damaged file."""
+
+    path: Path
+    messages: int
+    last_log_s: float
+    damaged: Path
+
+    def __str__(self) -> str:
+        return (f'{self.path}: recovered {self.messages} messages up to t = {self.last_log_s:.3f} s '
+                f'(the damaged file is kept as {self.damaged.name})')
+
+
+def _mcap_file(path: Path) -> Path | None:
+    files = sorted(path.glob('*.mcap'))
+    return files[0] if len(files) == 1 else None
+
+
+def needs_recovery(path: str | Path) -> bool:
+    """A bag directory whose recording never closed: no ``metadata.yaml``, or an MCAP file that
+    does not end with the MCAP magic (truncated)."""
+    path = Path(path)
+    mcap = _mcap_file(path) if path.is_dir() else None
+    if mcap is None:
+        return False
+    if not (path / 'metadata.yaml').is_file():
+        return True
+    size = mcap.stat().st_size
+    if size < len(MCAP_MAGIC):
+        return True
+    with open(mcap, 'rb') as fh:
+        fh.seek(size - len(MCAP_MAGIC))
+        return fh.read() != MCAP_MAGIC
+
+
+def _salvaged_records(mcap: Path):
+    """(schemas, channels, messages) of every complete record of ``mcap``, in file order."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas, channels, messages = {}, {}, []
+    with open(mcap, 'rb') as fh:
+        try:
+            for record in StreamReader(fh, record_size_limit=mcap.stat().st_size).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    messages.append(record)
+        except (McapError, ValueError, EOFError, MemoryError):
+            pass  # the first incomplete or damaged record: everything before it is kept
+    return schemas, channels, messages
+
+
+def recover_bag(path: str | Path) -> Recovery:
+    """Rebuild the bag directory ``path`` from what its recording wrote before it was killed.
+
+    Every complete MCAP chunk is kept (the recorder ends one at least every
+    :data:`~spacecraft_nodes.run.recorder.SYNC_PERIOD_S`); the custom data comes from the file the
+    recorder wrote at open.  The rebuilt bag has the same name and layout as a closed one; the
+    damaged MCAP file is kept in it as ``<name>.mcap.damaged`` and the node logs are kept too.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore
+
+    from spacecraft_nodes.graph.contract import load_contract
+    from spacecraft_nodes.run.recorder import PENDING_CUSTOM_DATA, TYPESTORE
+
+    path = Path(path)
+    mcap = _mcap_file(path) if path.is_dir() else None
+    if mcap is None:
+        raise BagError(f'{path}: no MCAP file to recover')
+    try:
+        schemas, channels, messages = _salvaged_records(mcap)
+        custom = {}
+        pending = path / PENDING_CUSTOM_DATA
+        if pending.is_file():
+            custom = yaml.safe_load(pending.read_text()) or {}
+        elif (path / 'metadata.yaml').is_file():
+            meta = yaml.safe_load((path / 'metadata.yaml').read_text()) or {}
+            custom = dict(meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {})
+        aside = path.with_name(path.name + '.recovering')
+        if aside.exists():
+            raise BagError(f'{path}: {aside} exists (an earlier recovery stopped); remove it first')
+        path.rename(aside)
+        typestore = get_typestore(TYPESTORE)
+        contract = load_contract()
+        writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        for key, value in custom.items():
+            writer.set_custom_data(str(key), str(value))
+        writer.open()
+        conns = {}
+        for cid, channel in sorted(channels.items()):
+            msgtype = schemas[channel.schema_id].name if channel.schema_id in schemas else None
+            if msgtype is None:
+                continue
+            spec = contract.topics.get(channel.topic)
+            qos = [spec.qos.rosbags_qos()] if spec is not None else []
+            conns[cid] = writer.add_connection(channel.topic, msgtype, typestore=typestore,
+                                               offered_qos_profiles=qos)
+        kept, last_ns = 0, 0
+        for msg in messages:
+            if msg.channel_id in conns:
+                writer.write(conns[msg.channel_id], msg.log_time, msg.data)
+                kept += 1
+                last_ns = max(last_ns, msg.log_time)
+        writer.close()
+        damaged = path / f'{mcap.name}.damaged'
+        (aside / mcap.name).rename(damaged)
+        for item in aside.iterdir():
+            if item.name not in ('metadata.yaml', PENDING_CUSTOM_DATA):
+                item.rename(path / item.name)
+        shutil.rmtree(aside)
+    except OSError as exc:
+        raise BagError(f'{path}: cannot recover the bag ({exc})') from None
+    return Recovery(path, kept, last_ns * 1e-9, damaged)
+
+
+def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = True) -> RunData:
+    """Load the tabular topics of the bag at ``path`` (all, or only ``topics``).
+
+    A bag whose recording was killed is first rebuilt with :func:`recover_bag` (``recover=True``).
+    """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore
 
     from spacecraft_nodes.run.recorder import TYPESTORE
 
     path = Path(path)
+    if recover and needs_recovery(path):
+        recover_bag(path)
     if not (path / 'metadata.yaml').is_file():
         raise BagError(f'{path}: not a rosbag2 directory (no metadata.yaml)')
     data = RunData(path)
@@ -91,7 +226,8 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> RunData:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             for conn in conns:
                 data.counts[conn.topic] = data.counts.get(conn.topic, 0) + conn.msgcount
-            for conn, log_ns, raw in reader.messages(connections=conns):
+            # messages(connections=[]) would iterate every topic
+            for conn, log_ns, raw in (reader.messages(connections=conns) if conns else ()):
                 msg = reader.deserialize(raw, conn.msgtype)
                 row = _row(conn.msgtype, msg)
                 if row is not None:

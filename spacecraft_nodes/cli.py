@@ -2,6 +2,7 @@
 
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X]
     spacecraft analyze BAG [--json] [--plots DIR]
+    spacecraft bag recover BAG
     spacecraft scenarios
     spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
     spacecraft inject KIND ACTION NAME [--set field=value ...]   (a running graph)
@@ -14,13 +15,15 @@ sweeps through :data:`SWEEPS` (``name -> "module:function"``, ``function(args) -
 function prints a table, shows progress on stderr and writes its figure into ``args.out``).
 
 Exit codes: 0 success, 1 a run failed (node died, stall), 2 bad input (one line on stderr naming
-the field or file), 130 interrupted by Ctrl-C (the bag is closed and readable).
+the field or file), 130 interrupted by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (in all three the
+bag is closed and readable).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -54,24 +57,31 @@ def _err(msg: str) -> int:
 
 
 def _default_bag(name: str) -> Path:
-    return Path('bags') / f'{name}-{time.strftime("%Y%m%d-%H%M%S")}'
+    safe = re.sub(r'[^A-Za-z0-9_.+-]', '_', name)[:80].lstrip('.') or 'run'
+    return Path('bags') / f'{safe}-{time.strftime("%Y%m%d-%H%M%S")}'
 
 
 def cmd_run(args) -> int:
     from spacecraft_nodes.analysis import analyze, format_text
-    from spacecraft_nodes.run.orchestrator import run_scenario
+    from spacecraft_nodes.run.orchestrator import BagDirError, prepare_bag_dir, run_scenario
+    from spacecraft_nodes.run.pacing import check_realtime
     from spacecraft_nodes.scenario import ScenarioError, load_scenario
 
     try:
         scenario = load_scenario(args.scenario, args.set, args.seed)
-    except ScenarioError as exc:
+        check_realtime(args.realtime)
+        if not 0.1 <= args.stall_timeout <= 3600:
+            raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
+        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(scenario.name))
+    except (ScenarioError, BagDirError) as exc:
         return _err(str(exc))
-    if args.realtime is not None and not args.realtime > 0:
-        return _err(f'--realtime must be > 0, got {args.realtime}')
-    bag = Path(args.bag) if args.bag else _default_bag(scenario.name)
-    if bag.exists():
-        return _err(f'error: bag directory {bag} exists already; choose another --bag')
-    result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime)
+    except ValueError as exc:
+        return _err(f'error: {exc}')
+    try:
+        result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
+                              stall_timeout_s=args.stall_timeout)
+    except BagDirError as exc:
+        return _err(f'error: {exc}')
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
           f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
     print(f'[spacecraft] bag: {bag}')
@@ -85,25 +95,53 @@ def cmd_run(args) -> int:
     return result.exit_code
 
 
+def _open_bag(path):
+    """Read the bag at ``path``, rebuilding it first if its recording was killed."""
+    from spacecraft_nodes.bag import needs_recovery, read_bag, recover_bag
+
+    if needs_recovery(path):
+        print(f'[spacecraft] {recover_bag(path)}', file=sys.stderr)
+    return read_bag(path)
+
+
 def cmd_analyze(args) -> int:
     from spacecraft_nodes.analysis import analyze_run, format_text
-    from spacecraft_nodes.bag import BagError, read_bag
+    from spacecraft_nodes.bag import BagError
 
     try:
-        run = read_bag(args.bag)
+        run = _open_bag(args.bag)
     except BagError as exc:
         return _err(f'error: {exc}')
     doc = analyze_run(run)
     if args.plots:
         from spacecraft_nodes.plots import write_plots
 
-        doc['figures'] = [str(p) for p in write_plots(run, doc, args.plots)]
+        try:
+            Path(args.plots).mkdir(parents=True, exist_ok=True)
+            doc['figures'] = [str(p) for p in write_plots(run, doc, args.plots)]
+        except OSError as exc:
+            return _err(f'error: --plots {args.plots}: cannot write the figures there ({exc.strerror or exc})')
     if args.json:
         print(json.dumps(doc, indent=2, sort_keys=False, allow_nan=False, default=str))
     else:
         print(format_text(doc))
         for fig in doc.get('figures', []):
             print(f'figure: {fig}')
+    return 0
+
+
+def cmd_bag_recover(args) -> int:
+    from spacecraft_nodes.bag import BagError, needs_recovery, recover_bag
+
+    if not Path(args.bag).is_dir():
+        return _err(f'error: {args.bag}: no such bag directory')
+    try:
+        if not needs_recovery(args.bag) and not args.force:
+            print(f'{args.bag}: the bag is complete; nothing to recover (--force rebuilds it anyway)')
+            return 0
+        print(recover_bag(args.bag))
+    except BagError as exc:
+        return _err(f'error: {exc}')
     return 0
 
 
@@ -134,7 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--seed', type=int, help='override the scenario seed')
     run.add_argument('--in-process', action='store_true', help='run every node in this process (one executor)')
     run.add_argument('--realtime', type=float, metavar='X',
-                     help='pace simulation time at X times wall time (1.0 = real time)')
+                     help='pace simulation time at X times wall time (1.0 = real time; 0.001..10000)')
+    run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
+                     help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
     run.set_defaults(func=cmd_run)
 
     an = sub.add_parser('analyze', help='print the metrics of a recorded bag')
@@ -142,6 +182,14 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument('--json', action='store_true', help='print the analysis as JSON (schema in docs/analysis.md)')
     an.add_argument('--plots', metavar='DIR', help='write the figures into DIR')
     an.set_defaults(func=cmd_analyze)
+
+    bag = sub.add_parser('bag', help='bag maintenance: rebuild a bag whose recording was killed')
+    bag_sub = bag.add_subparsers(dest='bag_command', required=True)
+    rec = bag_sub.add_parser('recover', help='rebuild the MCAP index and metadata.yaml of a bag from what '
+                                             'reached the disk (the damaged file is kept beside it)')
+    rec.add_argument('bag', help='rosbag2 directory written by `spacecraft run`')
+    rec.add_argument('--force', action='store_true', help='rebuild even a bag that looks complete')
+    rec.set_defaults(func=cmd_bag_recover)
 
     sc = sub.add_parser('scenarios', help='list the shipped scenarios')
     sc.set_defaults(func=cmd_scenarios)

@@ -29,10 +29,11 @@ from spacecraft_nodes.scenario_base import (DEG, Finite, NonNegative, Positive, 
                             ScenarioError, Strict, Vec3, one_line_error)
 from spacecraft_nodes.secure_estimation.scenario import (ScheduledSensorAttack, SecureEstimatorSpec, network_attack_parameters,
                            secure_estimator_parameters)
-from spacecraft_nodes.encoding import scenario as _enc  # issue 5: nonlinear-encoding layer sections
-from spacecraft_nodes.fault_diagnosis import scenario as _flt  # issue 3: sensor faults, UIO, detector sections
+from spacecraft_nodes.encoding import scenario as _enc  # nonlinear-encoding layer sections
+from spacecraft_nodes.fault_diagnosis import scenario as _flt  # sensor faults, UIO, detector sections
 
-__all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'apply_overrides', 'node_parameters',
+__all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'MAX_TICKS', 'MAX_DURATION_S',
+           'MIN_SAMPLE_TIME_S', 'MAX_SAMPLE_TIME_S', 'apply_overrides', 'node_parameters',
            'shipped_scenarios', 'resolve_scenario_path', 'ROLE_PARAMETERS']
 
 
@@ -128,11 +129,19 @@ SCENARIO_CHECKS: list[str] = [
 ]
 
 
+# bounds of a run: stamps are integer nanoseconds (k * round(Ts * 1e9)), and a run is at most
+# MAX_TICKS ticks (about three hours at full speed)
+MAX_DURATION_S = 1e7
+MIN_SAMPLE_TIME_S = 1e-6
+MAX_SAMPLE_TIME_S = 3600.0
+MAX_TICKS = 10_000_000
+
+
 class Scenario(Strict):
-    name: str
+    name: Annotated[str, Field(min_length=1, max_length=200)]
     description: str = ''
-    duration_s: Positive
-    sample_time_s: Positive = 0.1
+    duration_s: Annotated[float, Field(gt=0.0, le=MAX_DURATION_S, allow_inf_nan=False)]
+    sample_time_s: Annotated[float, Field(ge=MIN_SAMPLE_TIME_S, le=MAX_SAMPLE_TIME_S, allow_inf_nan=False)] = 0.1
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
     plant: PlantSpec = PlantSpec()
     controller: ControllerSpec = ControllerSpec()
@@ -141,16 +150,23 @@ class Scenario(Strict):
     events: list[Event] = []
     secure_estimator: SecureEstimatorSpec = SecureEstimatorSpec()
     sensor_attacks: list[ScheduledSensorAttack] = []
-    # issue 5, nonlinear encoding (scenario_encoding.py): all off by default
+    # nonlinear encoding (encoding/scenario.py): all off by default
     observer: _enc.ObserverSpec = _enc.ObserverSpec()
     chua: _enc.ChuaSpec = _enc.ChuaSpec()
     encoding: _enc.EncodingSpec = _enc.EncodingSpec()
     stealthy_attack: _enc.StealthyAttackSpec = _enc.StealthyAttackSpec()
     encoding_detector: _enc.EncodingDetectorSpec = _enc.EncodingDetectorSpec()
-    # issue 3, fault diagnosis (scenario_faults.py): no faults, UIO and detector off by default
+    # fault diagnosis (fault_diagnosis/scenario.py): no faults, UIO and detector off by default
     faults: list[_flt.ScheduledFault] = []
     uio: _flt.UioSpec = _flt.UioSpec()
     detector: _flt.DetectorSpec = _flt.DetectorSpec()
+
+    @model_validator(mode='after')
+    def _tick_count(self):
+        if self.n_ticks > MAX_TICKS:
+            raise ValueError(f'duration_s / sample_time_s gives {self.n_ticks} ticks, more than the '
+                             f'{MAX_TICKS} a run may have (shorten duration_s or lengthen sample_time_s)')
+        return self
 
     @model_validator(mode='after')
     def _cross_field_checks(self):
@@ -197,6 +213,8 @@ def _set_path(data: dict, dotted: str, value, source: str) -> None:
         if isinstance(node, list):
             try:
                 idx = int(part)
+                if idx < 0:
+                    raise IndexError(idx)
                 node[idx]
             except (ValueError, IndexError):
                 raise ScenarioError(f'scenario error: {source}: --set {dotted}: '
@@ -221,6 +239,8 @@ def parse_value(raw: str):
         value = yaml.safe_load(raw) if raw.strip() else ''
     except yaml.YAMLError:
         return raw
+    except RecursionError:
+        raise ScenarioError(f'scenario error: --set value {raw[:40]!r}...: nested too deeply') from None
     if isinstance(value, str):
         try:
             return float(value) if value.strip().lower() not in ('nan', 'inf', '-inf', 'infinity') else value
@@ -253,15 +273,23 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
         where = f' line {mark.line + 1}' if mark else ''
         raise ScenarioError(f'scenario error: {source}:{where}: not valid YAML '
                             f'({getattr(exc, "problem", exc)})') from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f'scenario error: {source}: not UTF-8 text (byte {exc.start})') from None
+    except RecursionError:
+        raise ScenarioError(f'scenario error: {source}: nested too deeply') from None
+    except OSError as exc:
+        raise ScenarioError(f'scenario error: {source}: cannot read it ({exc.strerror or exc})') from None
     if not isinstance(raw, dict):
         raise ScenarioError(f'scenario error: {source}: expected a mapping of fields at the top level')
-    raw = apply_overrides(raw, overrides or [], source)
-    if seed is not None:
-        raw['seed'] = seed
     try:
+        raw = apply_overrides(raw, overrides or [], source)
+        if seed is not None:
+            raw['seed'] = seed
         return Scenario.model_validate(raw)
     except ValidationError as exc:
         raise ScenarioError(one_line_error(exc, f'scenario error: {source}: ', _EVENT_TAGS, more=True)) from None
+    except RecursionError:
+        raise ScenarioError(f'scenario error: {source}: nested too deeply') from None
 
 
 def _plant_parameters(s: Scenario) -> dict:

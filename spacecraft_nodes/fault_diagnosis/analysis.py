@@ -76,6 +76,8 @@ def read_string_topic(path, topic: str) -> list[tuple[int, str]]:
     out = []
     with AnyReader([path], default_typestore=get_typestore(TYPESTORE)) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:  # messages(connections=[]) would iterate every topic
+            return []
         for conn, t_ns, raw in reader.messages(connections=conns):
             out.append((int(t_ns), reader.deserialize(raw, conn.msgtype).data))
     return out

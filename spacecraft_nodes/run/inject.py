@@ -18,7 +18,7 @@ import time
 import uuid
 
 from spacecraft_nodes.graph.commands import KINDS, CommandError, parse_command
-from spacecraft_nodes.scenario import parse_value
+from spacecraft_nodes.scenario import ScenarioError, parse_value
 
 __all__ = ['register', 'build_command', 'send_command']
 
@@ -30,6 +30,8 @@ def build_command(kind, action, name, spec_json=None, sets=(), command_id=None) 
             spec = json.loads(spec_json)
         except ValueError as exc:
             raise CommandError(f'--spec is not valid JSON ({exc})') from None
+        except RecursionError:
+            raise CommandError('--spec is nested too deeply') from None
         if not isinstance(spec, dict):
             raise CommandError('--spec must be a JSON object')
     for item in sets or ():
@@ -102,6 +104,10 @@ def cmd_inject(args) -> int:
         parse_command(text)
     except CommandError as exc:
         print(f'command error: {exc}', file=sys.stderr)
+        return 2
+    except (RecursionError, ScenarioError) as exc:
+        print(f'command error: {exc if isinstance(exc, ScenarioError) else "the command is nested too deeply"}',
+              file=sys.stderr)
         return 2
     return send_command(text, args.timeout, not args.no_wait_applied,
                         log=lambda m, file=sys.stdout: print(m, file=file, flush=True))

@@ -10,18 +10,25 @@ modes this process runs the lockstep :class:`~spacecraft_nodes.run.sim_driver.Si
 2. runs the scenario tick by tick to its duration;
 3. watches health: a node process that exits is noticed within ``HEALTH_PERIOD_S``, a graph
    that stops making progress for ``stall_timeout_s`` is reported with its unbalanced topics;
-4. on normal end, failure or Ctrl-C stops every process (SIGINT, then SIGTERM, then SIGKILL),
-   closes the bag (which keeps everything recorded so far) and returns a :class:`RunResult`
-   whose ``exit_code`` is 0 (completed), 1 (node failure, stall or no readiness) or 130 (Ctrl-C).
+4. on normal end, failure, Ctrl-C, SIGTERM or SIGHUP stops every process (SIGINT, then SIGTERM,
+   then SIGKILL), closes the bag (which keeps everything recorded so far) and returns a
+   :class:`RunResult` whose ``exit_code`` is 0 (completed), 1 (node failure, stall or no
+   readiness), 130 (Ctrl-C), 143 (SIGTERM) or 129 (SIGHUP).
+
+If this process itself is killed (SIGKILL), the recorder has pushed its bag to the disk at least
+every :data:`~spacecraft_nodes.run.recorder.SYNC_PERIOD_S`; ``spacecraft bag recover`` (or the next
+``analyze``) rebuilds it.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from importlib import resources
@@ -33,7 +40,7 @@ from spacecraft_nodes import __version__
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.scenario import Scenario, node_parameters
 
-__all__ = ['RunResult', 'run_scenario', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
+__all__ = ['RunResult', 'run_scenario', 'BagDirError', 'prepare_bag_dir', 'EXIT_INTERRUPTED', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
 
 HEALTH_PERIOD_S = 0.1
 DISCOVERY_SETTLE_S = 0.5
@@ -170,6 +177,237 @@ def _role_parameters(scenario: Scenario, roles: list[str]) -> dict:
             for role in roles}
 
 
+class BagDirError(ValueError):
+    """The bag directory cannot be created (exists already, unwritable, under a file)."""
+
+
+class _RunFailure(RuntimeError):
+    pass
+
+
+class _StopSignal(KeyboardInterrupt):
+    """SIGTERM or SIGHUP: end the run like Ctrl-C (bag closed, everything kept)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+# what ends a run early, and the exit code it gets (128 + signal number, as a shell reports it)
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+EXIT_INTERRUPTED = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
+
+
+@contextlib.contextmanager
+def _stop_signals():
+    """SIGTERM and SIGHUP raise :class:`_StopSignal` (once) in the main thread, as SIGINT raises
+    KeyboardInterrupt; installed before ``rclpy.init``, whose own handlers chain to these."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    fired = []
+
+    def handler(signum, _frame):
+        if not fired:
+            fired.append(signum)
+            raise _StopSignal(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
+def _signals_deferred():
+    """While the graph is stopped and the bag closed, a further Ctrl-C/SIGTERM/SIGHUP is ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    sigs = (signal.SIGINT, *STOP_SIGNALS)
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in sigs}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def prepare_bag_dir(bag_dir: str | Path) -> Path:
+    """Check that ``bag_dir`` can be created (its parent is made); raise :class:`BagDirError`."""
+    bag_dir = Path(bag_dir)
+    if bag_dir.exists() or bag_dir.is_symlink():
+        raise BagDirError(f'bag directory {bag_dir} exists already; choose another --bag')
+    try:
+        bag_dir.parent.mkdir(parents=True, exist_ok=True)
+        if not os.access(bag_dir.parent, os.W_OK | os.X_OK):
+            raise PermissionError('not writable')
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise BagDirError(f'bag directory {bag_dir}: cannot create it ({reason})') from None
+    return bag_dir
+
+
+class _GraphRun:
+    """One run of a scenario: :meth:`start` builds the graph, :meth:`wait_ready` and
+    :meth:`run_to_end` drive it, :meth:`stop` takes down whatever :meth:`start` built."""
+
+    def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
+                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom):
+        self.scenario = scenario
+        self.bag_dir = bag_dir
+        self.in_process = in_process
+        self.realtime = realtime
+        self.ready_timeout_s = ready_timeout_s
+        self.stall_timeout_s = stall_timeout_s
+        self.log = log
+        self.kill_after_ticks = dict(kill_after_ticks or {})
+        self.roles = roles if roles is not None else scenario_roles(scenario)
+        self.replay = replay
+        self.mode = ('replay ' if replay is not None else '') + ('in-process' if in_process else 'multi-process')
+        self.custom = {
+            'spacecraft_nodes.version': __version__,
+            'spacecraft_nodes.scenario': scenario.to_yaml(),
+            'spacecraft_nodes.mode': self.mode,
+            **(extra_custom or {}),
+        }
+        self.topics = scenario_topics(scenario)
+        self.result = RunResult(1, bag_dir, 0, scenario.n_ticks, 0.0, mode=self.mode)
+        self.context = self.executor = self.recorder = self.driver = self.procs = self.workdir = None
+        self.nodes = []
+        self.t_start = time.monotonic()
+        self._killed_at = None
+
+    # -- start ----------------------------------------------------------------------------------
+    def start(self) -> None:
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+
+        from spacecraft_nodes.run.recorder import Recorder
+        from spacecraft_nodes.run.sim_driver import SimDriver
+
+        env = graph_environment()
+        for key in ('FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION'):
+            os.environ.setdefault(key, env[key])
+        params = _role_parameters(self.scenario, self.roles)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = EventsExecutor(context=self.context)
+        try:
+            self.recorder = Recorder(self.bag_dir, self.custom, topics=self.topics, roles=self.roles,
+                                     context=self.context)
+        except OSError as exc:
+            raise BagDirError(f'bag directory {self.bag_dir}: cannot write it ({exc.strerror or exc})') from None
+        self.driver = SimDriver(self.scenario, self.recorder, self.realtime, self.roles, topics=self.topics,
+                                replay=self.replay, context=self.context)
+        self.executor.add_node(self.driver)
+        self.executor.add_node(self.recorder)
+        if self.in_process:
+            self.nodes = _in_process_nodes(params, self.roles, self.context)
+            for n in self.nodes:
+                self.executor.add_node(n)
+        else:
+            self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
+            self.procs = _Processes(self.roles, params, Path(self.workdir.name), self.bag_dir / 'logs', env)
+
+    # -- run ------------------------------------------------------------------------------------
+    def _failed(self) -> str:
+        if self.procs is not None:
+            dead = self.procs.dead()
+            if dead:
+                role, code = dead[0]
+                tail = self.procs.tail(role)
+                return (f'node {role!r} exited with code {code} at tick {self.driver.tick}'
+                        + (f'; its last output:\n{tail}' if tail else ''))
+        return ''
+
+    def wait_ready(self) -> None:
+        """Spin until every node reports its endpoints matched (and discovery had time to reveal
+        another graph on this domain)."""
+        driver, t_start = self.driver, self.t_start
+        deadline = time.monotonic() + self.ready_timeout_s
+        while not driver.graph_ready() or time.monotonic() - t_start < DISCOVERY_SETTLE_S:
+            self.executor.spin_once(timeout_sec=0.02)
+            err = self._failed() or _other_graph(driver)
+            if err:
+                raise _RunFailure(err)
+            if time.monotonic() > deadline:
+                raise _RunFailure('graph not ready after {:.0f} s: {}'.format(
+                    self.ready_timeout_s, '; '.join(driver.not_ready())))
+        self.log(f'[spacecraft] graph ready after {time.monotonic() - t_start:.2f} s ({self.mode}); '
+                 f'running {self.scenario.name!r}: {self.scenario.n_ticks} ticks of {self.scenario.sample_time_s} s')
+
+    def run_to_end(self) -> None:
+        """Tick to the scenario's end, checking the graph's health every HEALTH_PERIOD_S."""
+        driver = self.driver
+        t_run = time.monotonic()
+        driver.start()
+        next_health = time.monotonic() + HEALTH_PERIOD_S
+        while not driver.finished:
+            self.executor.spin_once(timeout_sec=HEALTH_PERIOD_S)
+            now = time.monotonic()
+            if now < next_health and not driver.finished:
+                continue
+            next_health = now + HEALTH_PERIOD_S
+            self._check_health(now)
+        self.result.wall_s = time.monotonic() - t_run
+
+    def _check_health(self, now: float) -> None:
+        driver = self.driver
+        if self.kill_after_ticks and self.procs is not None:
+            for role, tick in list(self.kill_after_ticks.items()):
+                if driver.tick >= tick:
+                    self.procs.procs[role].kill()
+                    self._killed_at = time.monotonic()
+                    self.kill_after_ticks.pop(role)
+        err = self._failed() or (_other_graph(driver) if now - self.t_start < OTHER_GRAPH_WINDOW_S else '')
+        if err:
+            if self._killed_at is not None:
+                self.result.failure_detection_s = time.monotonic() - self._killed_at
+            raise _RunFailure(err)
+        if now - driver.last_progress > self.stall_timeout_s and not driver.finished:
+            lagging = driver.barrier.lagging_roles()
+            raise _RunFailure(f'graph stalled at tick {driver.tick} for {self.stall_timeout_s:g} s'
+                              + (f', waiting for {", ".join(lagging)}' if lagging else '') + ': '
+                              + '; '.join(driver.imbalances()))
+
+    # -- stop -----------------------------------------------------------------------------------
+    def stop(self) -> None:
+        """Stop the graph and close the bag.  Each step releases its resource once, so this is safe
+        after a :meth:`start` that failed half-way and may be called again if it was interrupted."""
+        import rclpy
+
+        if not self.result.wall_s:
+            self.result.wall_s = time.monotonic() - self.t_start
+        if self.driver is not None:
+            self.driver.stop()
+            self.result.ticks = self.driver.ticks_done
+        if self.procs is not None:
+            self.procs.stop()
+            self.procs = None
+        if self.recorder is not None:
+            self.recorder.close()
+            self.result.messages = dict(self.recorder.counts)
+        while self.nodes:
+            self.nodes.pop().destroy_node()
+        if self.executor is not None:
+            self.executor, executor = None, self.executor
+            executor.shutdown()
+        for name in ('driver', 'recorder'):
+            node = getattr(self, name)
+            if node is not None:
+                setattr(self, name, None)
+                node.destroy_node()
+        if self.context is not None:
+            self.context, context = None, self.context
+            rclpy.try_shutdown(context=context)
+        if self.workdir is not None:
+            self.workdir, workdir = None, self.workdir
+            workdir.cleanup()
+
+
 def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = False,
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
@@ -179,142 +417,43 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     ``kill_after_ticks`` (``{role: tick}``, multi-process only) kills a node with SIGKILL once the
     run has reached that tick: the fault-injection hook of the failure tests.  ``roles`` and
     ``replay`` (a :class:`~spacecraft_nodes.run.replay.ReplaySource`) are used by :func:`replay_bag`.
+    Ctrl-C, SIGTERM and SIGHUP end the run early with the bag closed (exit code
+    :data:`EXIT_INTERRUPTED`); a bag directory that cannot be created raises :class:`BagDirError`.
     """
-    import rclpy
-    from rclpy.experimental import EventsExecutor
-
-    from spacecraft_nodes.run.recorder import Recorder
-    from spacecraft_nodes.run.sim_driver import SimDriver
-
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-    bag_dir = Path(bag_dir)
-    if bag_dir.exists():
-        raise FileExistsError(f'bag directory {bag_dir} exists already; choose another --bag')
-    bag_dir.parent.mkdir(parents=True, exist_ok=True)
-    env = graph_environment()
-    for key in ('FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION'):
-        os.environ.setdefault(key, env[key])
-    roles = roles if roles is not None else scenario_roles(scenario)
-    params = _role_parameters(scenario, roles)
-    mode = ('replay ' if replay is not None else '') + ('in-process' if in_process else 'multi-process')
-    custom = {
-        'spacecraft_nodes.version': __version__,
-        'spacecraft_nodes.scenario': scenario.to_yaml(),
-        'spacecraft_nodes.mode': mode,
-        **(extra_custom or {}),
-    }
-    topics = scenario_topics(scenario)
-
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = EventsExecutor(context=context)
-    recorder = Recorder(bag_dir, custom, topics=topics, roles=roles, context=context)
-    procs = None
-    nodes = []
-    workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
-    result = RunResult(1, bag_dir, 0, scenario.n_ticks, 0.0, mode=mode)
+    bag_dir = prepare_bag_dir(bag_dir)
+    run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
+                    ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
+                    kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom)
+    result = run.result
     interrupted = False
-    t_start = time.monotonic()
-    try:
-        driver = SimDriver(scenario, recorder, realtime, roles, topics=topics, replay=replay, context=context)
-        executor.add_node(driver)
-        executor.add_node(recorder)
-        if in_process:
-            nodes = _in_process_nodes(params, roles, context)
-            for n in nodes:
-                executor.add_node(n)
-        else:
-            procs = _Processes(roles, params, Path(workdir.name), bag_dir / 'logs', env)
-
-        def failed() -> str:
-            if procs is not None:
-                dead = procs.dead()
-                if dead:
-                    role, code = dead[0]
-                    tail = procs.tail(role)
-                    return (f'node {role!r} exited with code {code} at tick {driver.tick}'
-                            + (f'; its last output:\n{tail}' if tail else ''))
-            return ''
-
-        # 1. readiness
-        deadline = time.monotonic() + ready_timeout_s
-        # also give discovery DISCOVERY_SETTLE_S to reveal another graph on this domain
-        while not driver.graph_ready() or time.monotonic() - t_start < DISCOVERY_SETTLE_S:
-            executor.spin_once(timeout_sec=0.02)
-            err = failed() or _other_graph(driver)
-            if err:
-                raise _RunFailure(err)
-            if time.monotonic() > deadline:
-                raise _RunFailure('graph not ready after {:.0f} s: {}'.format(
-                    ready_timeout_s, '; '.join(driver.not_ready())))
-        log(f'[spacecraft] graph ready after {time.monotonic() - t_start:.2f} s ({mode}); '
-            f'running {scenario.name!r}: {scenario.n_ticks} ticks of {scenario.sample_time_s} s')
-
-        # 2. run
-        killed_at = None
-        t_run = time.monotonic()
-        driver.start()
-        next_health = time.monotonic() + HEALTH_PERIOD_S
-        while not driver.finished:
-            executor.spin_once(timeout_sec=HEALTH_PERIOD_S)
-            now = time.monotonic()
-            if now < next_health and not driver.finished:
-                continue
-            next_health = now + HEALTH_PERIOD_S
-            if kill_after_ticks and procs is not None:
-                for role, tick in list(kill_after_ticks.items()):
-                    if driver.tick >= tick:
-                        procs.procs[role].kill()
-                        killed_at = time.monotonic()
-                        kill_after_ticks.pop(role)
-            err = failed() or (_other_graph(driver) if now - t_start < OTHER_GRAPH_WINDOW_S else '')
-            if err:
-                if killed_at is not None:
-                    result.failure_detection_s = time.monotonic() - killed_at
-                raise _RunFailure(err)
-            if now - driver.last_progress > stall_timeout_s and not driver.finished:
-                raise _RunFailure(f'graph stalled at tick {driver.tick} for {stall_timeout_s:.0f} s: '
-                                  + '; '.join(driver.imbalances()))
-        result.wall_s = time.monotonic() - t_run
-        result.exit_code = 0
-    except _RunFailure as exc:
-        result.error = str(exc)
-        result.exit_code = 1
-        log(f'[spacecraft] run failed: {exc}')
-    except KeyboardInterrupt:
-        interrupted = True
-        result.exit_code = 130
-        result.error = 'interrupted (Ctrl-C)'
-        log('[spacecraft] interrupted: stopping the graph and closing the bag')
-    finally:
-        if not result.wall_s:
-            result.wall_s = time.monotonic() - t_start
+    with _stop_signals():
         try:
-            driver.stop()
-            result.ticks = driver.ticks_done
-        except NameError:
-            pass
-        if procs is not None:
-            procs.stop()
-        recorder.close()
-        result.messages = dict(recorder.counts)
-        for n in nodes:
-            n.destroy_node()
-        executor.shutdown()
-        try:
-            driver.destroy_node()
-        except NameError:
-            pass
-        recorder.destroy_node()
-        rclpy.try_shutdown(context=context)
-        workdir.cleanup()
+            try:
+                run.start()
+                run.wait_ready()
+                run.run_to_end()
+                result.exit_code = 0
+            except _RunFailure as exc:
+                result.error = str(exc)
+                result.exit_code = 1
+                log(f'[spacecraft] run failed: {exc}')
+            except KeyboardInterrupt as exc:
+                interrupted = True
+                signum = exc.signum if isinstance(exc, _StopSignal) else signal.SIGINT
+                result.exit_code = EXIT_INTERRUPTED[signum]
+                name = 'Ctrl-C' if signum == signal.SIGINT else signal.Signals(signum).name
+                result.error = f'interrupted ({name})'
+                log(f'[spacecraft] interrupted ({name}): stopping the graph and closing the bag')
+            finally:
+                with _signals_deferred():
+                    run.stop()
+        except KeyboardInterrupt:  # a signal just before the deferral: finish stopping
+            with _signals_deferred():
+                run.stop()
     if interrupted:
         log(f'[spacecraft] bag closed at tick {result.ticks}: {bag_dir}')
     return result
-
-
-class _RunFailure(RuntimeError):
-    pass
 
 
 def _other_graph(driver) -> str:

@@ -6,13 +6,21 @@ deserialised.  Each is logged at the simulation time of the tick it belongs to (
 fixed order (contract topic order, then arrival order on the topic, which is publish order), so the
 same scenario and seed give the same bag, message for message.
 
-The bag is closed (metadata written) by :meth:`close`, which the orchestrator calls on normal end,
-on a node failure and on Ctrl-C; everything received up to then is kept.
+Durability: the bag is closed (summary and ``metadata.yaml`` written) by :meth:`close`, which the
+orchestrator calls on normal end, failure, Ctrl-C, SIGTERM and SIGHUP.  If the process is killed
+(SIGKILL, power cut) it never closes, so the recorder also ends the current MCAP chunk, flushes
+and ``fsync``\\ s the file at least every :data:`SYNC_PERIOD_S` of wall time, and writes the
+bag's custom data (version, scenario) beside it at open (:data:`PENDING_CUSTOM_DATA`): what
+reached the disk is rebuilt into a valid bag by :func:`spacecraft_nodes.bag.recover_bag`.
 """
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 
+import yaml
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
@@ -20,9 +28,13 @@ from rosbags.typesys import Stores, get_typestore
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.lockstep import LockstepIO
 
-__all__ = ['Recorder', 'TYPESTORE']
+__all__ = ['Recorder', 'TYPESTORE', 'SYNC_PERIOD_S', 'PENDING_CUSTOM_DATA']
 
 TYPESTORE = Stores.ROS2_KILTED
+# wall time between two chunk ends + fsync of an open bag: at most this much is lost to a SIGKILL
+SYNC_PERIOD_S = 0.5
+# the custom data of a bag that is still open (metadata.yaml holds it once the bag is closed)
+PENDING_CUSTOM_DATA = 'custom_data.pending.yaml'
 
 
 class Recorder(Node):
@@ -37,6 +49,7 @@ class Recorder(Node):
             self.writer.set_custom_data(key, value)
         self.writer.open()
         self._closed = False
+        (self.bag_dir / PENDING_CUSTOM_DATA).write_text(yaml.safe_dump(dict(custom_data or {})))
         self.io = LockstepIO(self, 'recorder', acks=False)
         if roles is not None:
             self.io.active_roles = set(roles) | {'sim_driver', 'recorder'}
@@ -53,6 +66,10 @@ class Recorder(Node):
         self.t_ns = 0
         self._buffer: list[tuple[int, int, str, bytes]] = []
         self.counts = {t: 0 for t in self._connections}
+        self._written_since_sync = False
+        self._last_sync = time.monotonic()
+        self._sync_timer = self.create_timer(SYNC_PERIOD_S / 2, self._sync_if_due,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self._closed:
@@ -64,6 +81,7 @@ class Recorder(Node):
         """Start a new tick at ``t_ns``: write the previous tick's messages, in fixed order."""
         self.flush()
         self.t_ns = int(t_ns)
+        self._sync_if_due()
 
     def flush(self) -> None:
         if self._closed or not self._buffer:
@@ -72,6 +90,27 @@ class Recorder(Node):
         for _, _, topic, data in sorted(self._buffer):
             self.writer.write(self._connections[topic], self.t_ns, bytes(data))
         self._buffer.clear()
+        self._written_since_sync = True
+
+    def _sync_if_due(self) -> None:
+        if time.monotonic() - self._last_sync >= SYNC_PERIOD_S:
+            self.sync()
+
+    def sync(self) -> None:
+        """End the MCAP chunk being built and push the file to the disk (``fsync``).
+
+        The rosbags MCAP writer keeps a chunk in memory until it holds 1 MiB; ending it here bounds
+        what a killed process loses to :data:`SYNC_PERIOD_S` of wall time.
+        """
+        self._last_sync = time.monotonic()
+        if self._closed or not self._written_since_sync:
+            return
+        storage = self.writer.storage
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+        storage.bio.flush()
+        os.fsync(storage.bio.fileno())
+        self._written_since_sync = False
 
     def close(self) -> None:
         """Write what is buffered and close the bag (idempotent)."""
@@ -79,7 +118,9 @@ class Recorder(Node):
             return
         self.flush()
         self._closed = True
+        self._sync_timer.cancel()
         self.writer.close()
+        (self.bag_dir / PENDING_CUSTOM_DATA).unlink(missing_ok=True)
 
     @property
     def total_messages(self) -> int:

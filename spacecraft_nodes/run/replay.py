@@ -38,7 +38,7 @@ class ReplaySource:
         self._by_time: dict[int, list] = defaultdict(list)
         with AnyReader([Path(bag)]) as reader:
             conns = [c for c in reader.connections if c.topic in self.topics]
-            for conn, t_ns, raw in reader.messages(connections=conns):
+            for conn, t_ns, raw in (reader.messages(connections=conns) if conns else ()):
                 self._by_time[int(t_ns)].append((conn.topic, bytes(raw)))
         self.count = sum(len(v) for v in self._by_time.values())
 

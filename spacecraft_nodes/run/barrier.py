@@ -1,0 +1,102 @@
+"""The lockstep barrier: is every message of the tick delivered, and is every role ready?
+
+Each graph node acknowledges (``/sim/ack``) how many messages it has published and received per
+lockstep topic; the driver and the recorder count their own.  The graph is *quiescent* when, on
+every lockstep topic, every barrier subscriber has received as many messages as the topic's
+publishers have published — then the tick is over and the next may start
+(:mod:`spacecraft_nodes.graph.lockstep` explains the counting).
+"""
+from __future__ import annotations
+
+import json
+
+__all__ = ['Barrier']
+
+
+class Barrier:
+    """Readiness and message balance of the roles of one graph.
+
+    Parameters
+    ----------
+    contract : the topic contract
+    roles : the graph roles that run
+    driver_io, recorder_io : the driver's and the recorder's LockstepIO (recorder_io may be None)
+    topics : the topics of this run (None: every contract topic)
+    replayed : topics the driver re-publishes in place of absent roles
+    """
+
+    def __init__(self, contract, roles, driver_io, recorder_io=None, topics=None, replayed=()):
+        self.roles = list(roles)
+        self.driver_io = driver_io
+        self.recorder_io = recorder_io
+        self.acks: dict[str, dict] = {}
+        self.ready_roles: set[str] = set()
+        active = set(self.roles) | {'sim_driver'} | ({'recorder'} if recorder_io is not None else set())
+        self.plan = []  # (topic, publisher roles, subscriber roles) of every lockstep topic here
+        for t in contract.lockstep_topics():
+            if topics is not None and t.name not in topics:
+                continue
+            pubs = ('sim_driver',) if t.name in replayed else tuple(r for r in t.publishers if r in active)
+            subs = tuple(r for r in t.barrier_subscribers if r in active)
+            if pubs and subs:
+                self.plan.append((t.name, pubs, subs))
+
+    # -- acknowledgements ---------------------------------------------------------------------
+    def on_ack(self, text: str) -> str | None:
+        """Take one ``/sim/ack`` payload; return an error line if it is malformed."""
+        try:
+            ack = json.loads(text)
+            role = ack['role']
+            ack['pub'], ack['sub']
+        except (ValueError, KeyError, TypeError, RecursionError):
+            return f'ignored malformed ack {text[:80]!r}'
+        self.acks[role] = ack
+        if ack.get('ready'):
+            self.ready_roles.add(role)
+        return None
+
+    # -- readiness ----------------------------------------------------------------------------
+    def ready(self) -> bool:
+        local = self.driver_io.ready() and (self.recorder_io is None or self.recorder_io.ready())
+        return local and all(r in self.ready_roles for r in self.roles)
+
+    def not_ready(self) -> list[str]:
+        out = [f'{r}: no readiness ack yet' for r in self.roles if r not in self.ready_roles]
+        out += [f'sim_driver {u}' for u in self.driver_io.unmatched()]
+        if self.recorder_io is not None:
+            out += [f'recorder {u}' for u in self.recorder_io.unmatched()]
+        return out
+
+    # -- balance ------------------------------------------------------------------------------
+    def _counts(self, role: str):
+        if role == 'sim_driver':
+            return self.driver_io.pub_counts, self.driver_io.sub_counts
+        if role == 'recorder':
+            return {}, (self.recorder_io.sub_counts if self.recorder_io is not None else {})
+        ack = self.acks.get(role)
+        return (ack['pub'], ack['sub']) if ack else ({}, {})
+
+    def _unbalanced(self):
+        """Yield (topic, subscriber, received, published) for every unbalanced pair."""
+        for name, pubs, subs in self.plan:
+            published = sum(self._counts(r)[0].get(name, 0) for r in pubs)
+            for r in subs:
+                got = self._counts(r)[1].get(name, 0)
+                if got < published:  # '>' only if an outsider published on our topic: no stall
+                    yield name, r, got, published
+
+    def quiescent(self) -> bool:
+        """Every message published on a lockstep topic has reached every subscriber."""
+        return next(self._unbalanced(), None) is None
+
+    def imbalances(self) -> list[str]:
+        """Lockstep topics whose published and received counts differ (for diagnostics)."""
+        return [f'{name}: {r} received {got} of {pub}' for name, r, got, pub in self._unbalanced()]
+
+    def lagging_roles(self) -> list[str]:
+        """The roles that have not yet received everything published to them, in plan order."""
+        out = []
+        for _, r, _, _ in self._unbalanced():
+            if r not in out:
+                out.append(r)
+        return out
