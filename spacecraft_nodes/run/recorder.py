@@ -68,7 +68,7 @@ class Recorder(Node):
         self.counts = {t: 0 for t in self._connections}
         self._written_since_sync = False
         self._last_sync = time.monotonic()
-        self._sync_timer = self.create_timer(SYNC_PERIOD_S / 2, self._sync_if_due,
+        self._sync_timer = self.create_timer(max(SYNC_PERIOD_S / 2, 0.01), self._sync_if_due,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_message(self, topic: str, data: bytes) -> None:
