@@ -240,6 +240,9 @@ def prepare_bag_dir(bag_dir: str | Path) -> Path:
     bag_dir = Path(bag_dir)
     if bag_dir.exists() or bag_dir.is_symlink():
         raise BagDirError(f'bag directory {bag_dir} exists already; choose another --bag')
+    blocking = next((p for p in bag_dir.parents if p.exists() and not p.is_dir()), None)
+    if blocking is not None:
+        raise BagDirError(f'bag directory {bag_dir}: cannot create it ({blocking} is a file, not a directory)')
     try:
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
         if not os.access(bag_dir.parent, os.W_OK | os.X_OK):
