@@ -57,7 +57,12 @@ def command_message(cmd: Command, tick: int, t_ns: int) -> String:
 
 
 def schedule_events(scenario) -> list[ScheduledReference | ScheduledCommand]:
-    """The scenario's events on ticks (first tick at or after ``t_s``), in tick order."""
+    """The scenario's events on ticks (first tick at or after ``t_s``), in tick order.
+
+    Of several references that fall on one tick only the last (in file order) is kept: it is the
+    one the controller would track, and the reference topic is latched with depth 1, so a second
+    message in one tick would replace the first before every subscriber had counted it.
+    """
     out = []
     for ev in scenario.events:
         tick = int(math.ceil(ev.t_s / scenario.sample_time_s - 1e-9))
@@ -67,4 +72,6 @@ def schedule_events(scenario) -> list[ScheduledReference | ScheduledCommand]:
         elif ev.type == 'command':
             cmd, _ = parse_command(json.dumps(ev.command))
             out.append(ScheduledCommand(tick, cmd, f'command {cmd.kind} {cmd.action} {cmd.name}'))
-    return sorted(out, key=lambda e: e.tick)
+    out = sorted(out, key=lambda e: e.tick)  # stable: file order within a tick
+    last_reference = {e.tick: i for i, e in enumerate(out) if isinstance(e, ScheduledReference)}
+    return [e for i, e in enumerate(out) if not isinstance(e, ScheduledReference) or last_reference[e.tick] == i]

@@ -30,3 +30,21 @@ def test_analyze_a_run_with_a_fault_started_by_a_command(tmp_path):
     error_deg_s = np.degrees(measured.column('gyro_q') - truth.column('q'))
     np.testing.assert_allclose(error_deg_s[:10], 0.0, atol=1e-9)
     np.testing.assert_allclose(error_deg_s[10:], 0.3, atol=1e-9)
+
+
+def test_two_references_on_one_tick_keep_the_last_and_do_not_stall(tmp_path):
+    from spacecraft_nodes.run.events import ScheduledReference, schedule_events
+
+    path = tmp_path / 'two.yaml'
+    path.write_text(json.dumps({'name': 'two_refs', 'duration_s': 0.3, 'sample_time_s': 0.05,
+                                'events': [{'type': 'reference', 't_s': 0.0, 'attitude_deg': [1.0, 0, 0]},
+                                           {'type': 'reference', 't_s': 0.04, 'attitude_deg': [2.0, 0, 0]},
+                                           {'type': 'reference', 't_s': 0.05, 'attitude_deg': [3.0, 0, 0]}]}))
+    scenario = load_scenario(str(path))
+    events = schedule_events(scenario)
+    assert [(e.tick, round(np.degrees(e.attitude_rad[0]), 9)) for e in events] == [(0, 1.0), (1, 3.0)]  # ticks 0 and 1 (t = 0.04 and 0.05 s)
+    assert all(isinstance(e, ScheduledReference) for e in events)
+    res = run_scenario(scenario, tmp_path / 'bag', in_process=True, log=lambda m: None, stall_timeout_s=5)
+    assert res.ok, res.error
+    ref = read_bag(res.bag_dir).get('/guidance/attitude_reference')
+    np.testing.assert_allclose(np.degrees(ref.values[:, 0]), [1.0, 3.0])
