@@ -186,7 +186,7 @@ class _RunFailure(RuntimeError):
 
 
 class _StopSignal(KeyboardInterrupt):
-    """SIGTERM or SIGHUP: end the run like Ctrl-C (bag closed, everything kept)."""
+    """Ctrl-C, SIGTERM or SIGHUP: end the run early, the bag closed and everything kept."""
 
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
@@ -194,40 +194,24 @@ class _StopSignal(KeyboardInterrupt):
 
 
 # what ends a run early, and the exit code it gets (128 + signal number, as a shell reports it)
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 EXIT_INTERRUPTED = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
 @contextlib.contextmanager
-def _stop_signals():
-    """SIGTERM and SIGHUP raise :class:`_StopSignal` (once) in the main thread, as SIGINT raises
-    KeyboardInterrupt; installed before ``rclpy.init``, whose own handlers chain to these."""
+def _stop_signals(received: list):
+    """While inside, SIGINT, SIGTERM and SIGHUP only append their number to ``received``.
+
+    The run's loops look at it between two ``spin_once`` calls and raise :class:`_StopSignal`:
+    an exception raised by the handler itself could surface inside an executor callback (C++
+    frames) or half-way through closing the bag.  Installed before ``rclpy.init`` (whose own
+    handlers chain to these); only the main thread can install handlers.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    fired = []
-
-    def handler(signum, _frame):
-        if not fired:
-            fired.append(signum)
-            raise _StopSignal(signum)
-
-    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
-
-
-@contextlib.contextmanager
-def _signals_deferred():
-    """While the graph is stopped and the bag closed, a further Ctrl-C/SIGTERM/SIGHUP is ignored."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    sigs = (signal.SIGINT, *STOP_SIGNALS)
-    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in sigs}
+    previous = {sig: signal.signal(sig, lambda signum, _frame: received.append(signum))
+                for sig in STOP_SIGNALS}
     try:
         yield
     finally:
@@ -282,6 +266,7 @@ class _GraphRun:
         self.nodes = []
         self.t_start = time.monotonic()
         self._killed_at = None
+        self.signals: list[int] = []  # stop signals received (see _stop_signals)
 
     # -- start ----------------------------------------------------------------------------------
     def start(self) -> None:
@@ -314,6 +299,7 @@ class _GraphRun:
         else:
             self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
             self.procs = _Processes(self.roles, params, Path(self.workdir.name), self.bag_dir / 'logs', env)
+        self._check_signals()
 
     # -- run ------------------------------------------------------------------------------------
     def _failed(self) -> str:
@@ -333,6 +319,7 @@ class _GraphRun:
         deadline = time.monotonic() + self.ready_timeout_s
         while not driver.graph_ready() or time.monotonic() - t_start < DISCOVERY_SETTLE_S:
             self.executor.spin_once(timeout_sec=0.02)
+            self._check_signals()
             err = self._failed() or _other_graph(driver)
             if err:
                 raise _RunFailure(err)
@@ -350,12 +337,17 @@ class _GraphRun:
         next_health = time.monotonic() + HEALTH_PERIOD_S
         while not driver.finished:
             self.executor.spin_once(timeout_sec=HEALTH_PERIOD_S)
+            self._check_signals()
             now = time.monotonic()
             if now < next_health and not driver.finished:
                 continue
             next_health = now + HEALTH_PERIOD_S
             self._check_health(now)
         self.result.wall_s = time.monotonic() - t_run
+
+    def _check_signals(self) -> None:
+        if self.signals:
+            raise _StopSignal(self.signals[0])
 
     def _check_health(self, now: float) -> None:
         driver = self.driver
@@ -430,30 +422,25 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom)
     result = run.result
     interrupted = False
-    with _stop_signals():
+    with _stop_signals(run.signals):
         try:
-            try:
-                run.start()
-                run.wait_ready()
-                run.run_to_end()
-                result.exit_code = 0
-            except _RunFailure as exc:
-                result.error = str(exc)
-                result.exit_code = 1
-                log(f'[spacecraft] run failed: {exc}')
-            except KeyboardInterrupt as exc:
-                interrupted = True
-                signum = exc.signum if isinstance(exc, _StopSignal) else signal.SIGINT
-                result.exit_code = EXIT_INTERRUPTED[signum]
-                name = 'Ctrl-C' if signum == signal.SIGINT else signal.Signals(signum).name
-                result.error = f'interrupted ({name})'
-                log(f'[spacecraft] interrupted ({name}): stopping the graph and closing the bag')
-            finally:
-                with _signals_deferred():
-                    run.stop()
-        except KeyboardInterrupt:  # a signal just before the deferral: finish stopping
-            with _signals_deferred():
-                run.stop()
+            run.start()
+            run.wait_ready()
+            run.run_to_end()
+            result.exit_code = 0
+        except _RunFailure as exc:
+            result.error = str(exc)
+            result.exit_code = 1
+            log(f'[spacecraft] run failed: {exc}')
+        except KeyboardInterrupt as exc:  # _StopSignal, or SIGINT outside the main thread
+            interrupted = True
+            signum = exc.signum if isinstance(exc, _StopSignal) else signal.SIGINT
+            result.exit_code = EXIT_INTERRUPTED[signum]
+            name = 'Ctrl-C' if signum == signal.SIGINT else signal.Signals(signum).name
+            result.error = f'interrupted ({name})'
+            log(f'[spacecraft] interrupted ({name}): stopping the graph and closing the bag')
+        finally:
+            run.stop()  # further signals are only noted: closing the bag always completes
     if interrupted:
         log(f'[spacecraft] bag closed at tick {result.ticks}: {bag_dir}')
     return result

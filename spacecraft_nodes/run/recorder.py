@@ -8,14 +8,16 @@ same scenario and seed give the same bag, message for message.
 
 Durability: the bag is closed (summary and ``metadata.yaml`` written) by :meth:`close`, which the
 orchestrator calls on normal end, failure, Ctrl-C, SIGTERM and SIGHUP.  If the process is killed
-(SIGKILL, power cut) it never closes, so the recorder also ends the current MCAP chunk, flushes
-and ``fsync``\\ s the file at least every :data:`SYNC_PERIOD_S` of wall time, and writes the
-bag's custom data (version, scenario) beside it at open (:data:`PENDING_CUSTOM_DATA`): what
-reached the disk is rebuilt into a valid bag by :func:`spacecraft_nodes.bag.recover_bag`.
+(SIGKILL, power cut) it never closes, so the recorder also ends the current MCAP chunk and hands
+the file to the OS at least every :data:`SYNC_PERIOD_S` of wall time (with an ``fsync`` in a
+background thread), and writes the bag's custom data (version, scenario) beside it at open
+(:data:`PENDING_CUSTOM_DATA`): what reached the disk is rebuilt into a valid bag by
+:func:`spacecraft_nodes.bag.recover_bag`.
 """
 from __future__ import annotations
 
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -35,6 +37,46 @@ TYPESTORE = Stores.ROS2_KILTED
 SYNC_PERIOD_S = 0.5
 # the custom data of a bag that is still open (metadata.yaml holds it once the bag is closed)
 PENDING_CUSTOM_DATA = 'custom_data.pending.yaml'
+
+
+class _Fsyncer:
+    """``fsync`` of the bag file in a thread of its own, so a slow disk never holds up a tick.
+
+    It works on a duplicate of the file's descriptor, which stays valid after the writer closed
+    the file (fsync of either descriptor pushes the same file to the disk).
+    """
+
+    def __init__(self, fileobj):
+        self._fd = os.dup(fileobj.fileno())
+        self._wake = threading.Event()
+        self._stopping = False
+        self._thread = threading.Thread(target=self._loop, name='bag-fsync', daemon=True)
+        self._thread.start()
+
+    def request(self) -> None:
+        self._wake.set()
+
+    def _loop(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            if self._stopping:
+                return
+            try:
+                os.fsync(self._fd)
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        """Stop the thread, then one last fsync of everything written."""
+        self._stopping = True
+        self._wake.set()
+        self._thread.join()
+        try:
+            os.fsync(self._fd)
+        except OSError:
+            pass
+        os.close(self._fd)
 
 
 class Recorder(Node):
@@ -68,6 +110,7 @@ class Recorder(Node):
         self.counts = {t: 0 for t in self._connections}
         self._written_since_sync = False
         self._last_sync = time.monotonic()
+        self._fsyncer = _Fsyncer(self.writer.storage.bio)
         self._sync_timer = self.create_timer(max(SYNC_PERIOD_S / 2, 0.01), self._sync_if_due,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -97,10 +140,11 @@ class Recorder(Node):
             self.sync()
 
     def sync(self) -> None:
-        """End the MCAP chunk being built and push the file to the disk (``fsync``).
+        """End the MCAP chunk being built, hand the file to the OS and ask for an ``fsync``.
 
         The rosbags MCAP writer keeps a chunk in memory until it holds 1 MiB; ending it here bounds
-        what a killed process loses to :data:`SYNC_PERIOD_S` of wall time.
+        what a killed process loses to :data:`SYNC_PERIOD_S` of wall time (the OS keeps what was
+        written if only the process dies; the fsync covers a power cut).
         """
         self._last_sync = time.monotonic()
         if self._closed or not self._written_since_sync:
@@ -109,7 +153,7 @@ class Recorder(Node):
         if storage.chunk.bio.tell():
             storage.close_chunk()
         storage.bio.flush()
-        os.fsync(storage.bio.fileno())
+        self._fsyncer.request()
         self._written_since_sync = False
 
     def close(self) -> None:
@@ -120,6 +164,7 @@ class Recorder(Node):
         self._closed = True
         self._sync_timer.cancel()
         self.writer.close()
+        self._fsyncer.close()
         (self.bag_dir / PENDING_CUSTOM_DATA).unlink(missing_ok=True)
 
     @property
