@@ -62,9 +62,15 @@ def _scenario_of(bag: Path, overrides) -> Scenario:
 def replay_bag(bag: str | Path, out_bag: str | Path, *, roles: list[str] | None = None,
                overrides: list[str] | None = None, in_process: bool = True, log=None):
     """Replay ``bag`` through ``roles`` (default: every estimator/detector role the scenario ran)."""
+    from spacecraft_nodes.bag import BagError, needs_recovery, recover_bag
     from spacecraft_nodes.run.orchestrator import run_scenario, scenario_roles
 
     bag = Path(bag)
+    if needs_recovery(bag):  # its recording was killed: rebuild it from what reached the disk
+        try:
+            recover_bag(bag)
+        except BagError as exc:
+            raise ReplayError(str(exc)) from None
     if not (bag / 'metadata.yaml').is_file():
         raise ReplayError(f'{bag}: not a rosbag2 directory (no metadata.yaml)')
     scenario = _scenario_of(bag, overrides)
@@ -98,6 +104,7 @@ def cmd_replay(args) -> int:
     import time
 
     from spacecraft_nodes.analysis import analyze, format_text
+    from spacecraft_nodes.run.orchestrator import BagDirError
 
     out = Path(args.bag_out) if args.bag_out else Path('bags') / f'replay-{Path(args.bag).name}-{time.strftime("%H%M%S")}'
     if out.exists():
@@ -106,7 +113,7 @@ def cmd_replay(args) -> int:
     try:
         result = replay_bag(args.bag, out, roles=args.roles.split(',') if args.roles else None,
                             overrides=args.set, in_process=not args.multi_process)
-    except (ReplayError, ScenarioError) as exc:
+    except (ReplayError, ScenarioError, BagDirError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     print(f'[spacecraft] replay ({result.mode}): {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s; bag: {out}')
