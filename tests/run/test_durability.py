@@ -138,6 +138,7 @@ def test_after_sigkill_of_the_orchestrator_the_recovered_bag_holds_every_tick_bu
         deadline = time.monotonic() + 60
         while watcher.sim_time_at(time.monotonic()) < 30.0 and time.monotonic() < deadline:
             time.sleep(0.05)  # until the graph has run 30 s of simulation time (~1.5 s of wall time)
+        nodes = [run.child(m) for m in ('plant_node', 'network_node', 'controller_node')]
         t_kill = time.monotonic()
         run.proc.kill()
         run.finish()
@@ -154,11 +155,19 @@ def test_after_sigkill_of_the_orchestrator_the_recovered_bag_holds_every_tick_bu
     np.testing.assert_array_equal(ticks, np.arange(len(ticks)))  # every tick, none missing
     assert truth.stamp_s[-1] >= must_hold_s - 1e-9, (truth.stamp_s[-1], must_hold_s)
     assert data.scenario['name'] == 'step_response'  # the custom data survived
-    # the node processes died with the orchestrator
+    # the node processes died with the orchestrator (PR_SET_PDEATHSIG)
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and subprocess.run(['pgrep', '-f', str(bag)], capture_output=True).returncode == 0:
+    while time.monotonic() < deadline and any(_alive(pid) for pid in nodes):
         time.sleep(0.1)
-    assert subprocess.run(['pgrep', '-f', str(bag)], capture_output=True).returncode != 0
+    assert not any(_alive(pid) for pid in nodes)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in ('Z', 'X')
 
 
 @pytest.mark.parametrize('realtime', [None, '2'])
