@@ -6,13 +6,23 @@ deserialised.  Each is logged at the simulation time of the tick it belongs to (
 fixed order (contract topic order, then arrival order on the topic, which is publish order), so the
 same scenario and seed give the same bag, message for message.
 
-The bag is closed (metadata written) by :meth:`close`, which the orchestrator calls on normal end,
-on a node failure and on Ctrl-C; everything received up to then is kept.
+Durability: the bag is closed (summary and ``metadata.yaml`` written) by :meth:`close`, which the
+orchestrator calls on normal end, failure, Ctrl-C, SIGTERM and SIGHUP.  If the process is killed
+(SIGKILL, power cut) it never closes, so the recorder also ends the current MCAP chunk and hands
+the file to the OS at least every :data:`SYNC_PERIOD_S` of wall time (with an ``fsync`` in a
+background thread), and writes the bag's custom data (version, scenario) beside it at open
+(:data:`PENDING_CUSTOM_DATA`): what reached the disk is rebuilt into a valid bag by
+:func:`spacecraft_nodes.bag.recover_bag`.
 """
 from __future__ import annotations
 
+import os
+import threading
+import time
 from pathlib import Path
 
+import yaml
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
@@ -20,9 +30,53 @@ from rosbags.typesys import Stores, get_typestore
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.lockstep import LockstepIO
 
-__all__ = ['Recorder', 'TYPESTORE']
+__all__ = ['Recorder', 'TYPESTORE', 'SYNC_PERIOD_S', 'PENDING_CUSTOM_DATA']
 
 TYPESTORE = Stores.ROS2_KILTED
+# wall time between two chunk ends + fsync of an open bag: at most this much is lost to a SIGKILL
+SYNC_PERIOD_S = 0.5
+# the custom data of a bag that is still open (metadata.yaml holds it once the bag is closed)
+PENDING_CUSTOM_DATA = 'custom_data.pending.yaml'
+
+
+class _Fsyncer:
+    """``fsync`` of the bag file in a thread of its own, so a slow disk never holds up a tick.
+
+    It works on a duplicate of the file's descriptor, which stays valid after the writer closed
+    the file (fsync of either descriptor pushes the same file to the disk).
+    """
+
+    def __init__(self, fileobj):
+        self._fd = os.dup(fileobj.fileno())
+        self._wake = threading.Event()
+        self._stopping = False
+        self._thread = threading.Thread(target=self._loop, name='bag-fsync', daemon=True)
+        self._thread.start()
+
+    def request(self) -> None:
+        self._wake.set()
+
+    def _loop(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            if self._stopping:
+                return
+            try:
+                os.fsync(self._fd)
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        """Stop the thread, then one last fsync of everything written."""
+        self._stopping = True
+        self._wake.set()
+        self._thread.join()
+        try:
+            os.fsync(self._fd)
+        except OSError:
+            pass
+        os.close(self._fd)
 
 
 class Recorder(Node):
@@ -37,6 +91,7 @@ class Recorder(Node):
             self.writer.set_custom_data(key, value)
         self.writer.open()
         self._closed = False
+        (self.bag_dir / PENDING_CUSTOM_DATA).write_text(yaml.safe_dump(dict(custom_data or {})))
         self.io = LockstepIO(self, 'recorder', acks=False)
         if roles is not None:
             self.io.active_roles = set(roles) | {'sim_driver', 'recorder'}
@@ -53,6 +108,11 @@ class Recorder(Node):
         self.t_ns = 0
         self._buffer: list[tuple[int, int, str, bytes]] = []
         self.counts = {t: 0 for t in self._connections}
+        self._written_since_sync = False
+        self._last_sync = time.monotonic()
+        self._fsyncer = _Fsyncer(self.writer.storage.bio)
+        self._sync_timer = self.create_timer(max(SYNC_PERIOD_S / 2, 0.01), self._sync_if_due,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self._closed:
@@ -64,6 +124,7 @@ class Recorder(Node):
         """Start a new tick at ``t_ns``: write the previous tick's messages, in fixed order."""
         self.flush()
         self.t_ns = int(t_ns)
+        self._sync_if_due()
 
     def flush(self) -> None:
         if self._closed or not self._buffer:
@@ -72,6 +133,28 @@ class Recorder(Node):
         for _, _, topic, data in sorted(self._buffer):
             self.writer.write(self._connections[topic], self.t_ns, bytes(data))
         self._buffer.clear()
+        self._written_since_sync = True
+
+    def _sync_if_due(self) -> None:
+        if time.monotonic() - self._last_sync >= SYNC_PERIOD_S:
+            self.sync()
+
+    def sync(self) -> None:
+        """End the MCAP chunk being built, hand the file to the OS and ask for an ``fsync``.
+
+        The rosbags MCAP writer keeps a chunk in memory until it holds 1 MiB; ending it here bounds
+        what a killed process loses to :data:`SYNC_PERIOD_S` of wall time (the OS keeps what was
+        written if only the process dies; the fsync covers a power cut).
+        """
+        self._last_sync = time.monotonic()
+        if self._closed or not self._written_since_sync:
+            return
+        storage = self.writer.storage
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+        storage.bio.flush()
+        self._fsyncer.request()
+        self._written_since_sync = False
 
     def close(self) -> None:
         """Write what is buffered and close the bag (idempotent)."""
@@ -79,7 +162,10 @@ class Recorder(Node):
             return
         self.flush()
         self._closed = True
+        self._sync_timer.cancel()
         self.writer.close()
+        self._fsyncer.close()
+        (self.bag_dir / PENDING_CUSTOM_DATA).unlink(missing_ok=True)
 
     @property
     def total_messages(self) -> int:
