@@ -29,7 +29,7 @@ def test_overrides_and_seed():
     ('events.7.t_s=1', 'events'),
 ])
 def test_bad_fields_give_one_line_naming_the_field(override, field):
-    with pytest.raises(ScenarioError) as err:
+    with pytest.raises(ScenarioError, match='^scenario error: ') as err:
         load_scenario('step_response', [override])
     msg = str(err.value)
     assert '\n' not in msg and field in msg and msg.startswith('scenario error:')

@@ -126,9 +126,9 @@ def test_nan_means_no_sample_and_bad_input_is_rejected():
         det.update(1.0, [0, 0, 0])
     with pytest.raises(DetectorError, match='backwards'):
         det.update(0.0, [0, 0])
-    with pytest.raises(DetectorError):
+    with pytest.raises(DetectorError, match='confirm_samples must be an integer >= 1'):
         DetectorParameters(confirm_samples=0)
-    with pytest.raises(DetectorError):
+    with pytest.raises(DetectorError, match='k_sigma must be finite and > 0'):
         DetectorParameters(k_sigma=float('nan'))
     with pytest.raises(DetectorError, match='names'):
         Detector([1.0, 1.0], channel_names=['a'])

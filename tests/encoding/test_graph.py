@@ -173,7 +173,7 @@ def test_cli_analyze_and_compare_json(bags, capsys):
     ('stealthy_attack_encoded', 'stealthy_attack.target_axis=up', 'stealthy_attack.target_axis'),
 ])
 def test_bad_encoding_scenarios_give_one_line_naming_the_field(name, override, field):
-    with pytest.raises(ScenarioError) as err:
+    with pytest.raises(ScenarioError, match='^scenario error: ') as err:
         load_scenario(name, [override])
     msg = str(err.value)
     assert '\n' not in msg and msg.startswith('scenario error:')

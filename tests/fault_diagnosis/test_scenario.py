@@ -41,9 +41,9 @@ def test_a_run_without_the_layer_is_unchanged():
     ('faults.0.sensor=gyro_x', 'faults.0.sensor', 'unknown sensor channel'),
     ('faults.0.sensor=0', 'faults.0.sensor', '1-based'),
     ('faults.0.bias_deg_s=.nan', 'faults.0.bias_deg_s', 'finite'),
-    ('faults.0.bias_deg_s=nan', 'faults.0.bias_deg_s', ''),
-    ('faults.0.type=wobble', 'faults.0.type', ''),
-    ('faults.0.start_s=-1', 'faults.0.start_s', ''),
+    ('faults.0.bias_deg_s=nan', 'faults.0.bias_deg_s', "valid number (got 'nan')"),
+    ('faults.0.type=wobble', 'faults.0.type', "'intermittent' (got 'wobble')"),
+    ('faults.0.start_s=-1', 'faults.0.start_s', 'greater than or equal to 0 (got -1)'),
     ('faults.0.end_s=10', 'faults.0.end_s', 'later than start_s'),
     ('faults.0.period_s=5', 'faults.0.period_s', 'not a field of a bias fault'),
     ('faults.0.sensor=4', 'faults.0.bias_deg_s', 'give bias_deg instead'),
@@ -52,10 +52,10 @@ def test_a_run_without_the_layer_is_unchanged():
     ('faults.0.type=stuck', 'faults.0.bias_deg_s', 'not a field of a stuck fault'),
     ('noise.gyro_sigma_deg_s=0', 'noise.gyro_sigma_deg_s', 'must be > 0'),
     ('uio.k_sigma=4', 'uio.k_sigma', 'unknown field'),
-    ('detector.confirm_samples=0', 'detector.confirm_samples', ''),
+    ('detector.confirm_samples=0', 'detector.confirm_samples', 'greater than or equal to 1 (got 0)'),
 ])
 def test_bad_fault_fields_give_one_line_naming_the_field(override, field, needle):
-    with pytest.raises(ScenarioError) as err:
+    with pytest.raises(ScenarioError, match='^scenario error: uio_pitch_gyro_bias.yaml: ') as err:
         load_scenario('uio_pitch_gyro_bias', [override])
     msg = str(err.value)
     assert '\n' not in msg and f': {field}:' in msg and needle in msg, msg

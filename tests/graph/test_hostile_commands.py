@@ -144,7 +144,7 @@ SENT = {'driver': 0, 'direct': 0}
 @given(text=hostile(), direct=st.integers(0, 19))
 def test_every_hostile_command_is_rejected_with_a_reason(graph, text, direct):
     proc, attacker, _bag, lines = graph
-    with pytest.raises(CommandError):
+    with pytest.raises(CommandError, match=r'\S'):
         parse_command(text)  # invalid by construction (checks the strategy itself)
     assert proc.poll() is None, 'the graph died: ' + ''.join(lines[-20:])
     before = len(attacker.answers)

@@ -42,7 +42,7 @@ def test_shipped_sse_scenarios_validate_and_enable_the_estimator(name):
     ('secure_estimator.decay_radius=1.5', 'secure_estimator.decay_radius: Input should be less than or equal to 1'),
 ])
 def test_bad_attack_or_estimator_fields_give_one_line_naming_the_field(override, message):
-    with pytest.raises(ScenarioError) as exc:
+    with pytest.raises(ScenarioError, match='^scenario error: sse_rate_gyro_attack.yaml: ') as exc:
         load_scenario('sse_rate_gyro_attack', [override])
     text = str(exc.value)
     assert '\n' not in text
@@ -57,10 +57,10 @@ def test_the_spec_validates_a_live_command_without_a_schedule():
     attack = spec.to_attack(sensor_suite('six'), start_s=12.3)
     assert attack.start_s == 12.3 and math.isinf(attack.end_s)
     assert attack.magnitude == pytest.approx((math.radians(5.0),))
-    with pytest.raises(ValidationError) as exc:
+    with pytest.raises(ValidationError, match='frequency_hz') as exc:
         SensorAttackSpec.model_validate({'type': 'sinusoid', 'sensor': 'gyro_q', 'amplitude_deg_s': 1.0})
     assert exc.value.errors()[0]['loc'] == ('frequency_hz',)
-    with pytest.raises(ValidationError) as exc:
+    with pytest.raises(ValidationError, match='bias_deg') as exc:
         SensorAttackSpec.model_validate({'type': 'bias', 'sensor': 2})
     assert exc.value.errors()[0]['loc'] == ('bias_deg',)
 

@@ -174,13 +174,13 @@ def test_step_resolution_check():
 
 
 def test_bad_parameters_raise():
-    with pytest.raises(ChuaError):
+    with pytest.raises(ChuaError, match='alpha must be finite and > 0'):
         ChuaParameters(alpha=-1.0)
-    with pytest.raises(ChuaError):
+    with pytest.raises(ChuaError, match='time_scale must be finite and > 0'):
         ChuaParameters(time_scale=0.0)
     with pytest.raises(ChuaError, match='coupling'):
         ChuaSlave(P, coupling='bogus')
-    with pytest.raises(ChuaError):
+    with pytest.raises(ChuaError, match='dimension of 3'):
         ChuaMaster(P, state0=(1.0, 2.0))
 
 

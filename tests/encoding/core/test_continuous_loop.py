@@ -144,9 +144,9 @@ def test_observer_gain_places_the_poles_exactly():
         C = np.asarray(sensor_suite(suite).C)
         L = observer_gain(A, C)
         assert np.allclose(A - L @ C, np.diag(DEFAULT_OBSERVER_POLES), atol=1e-12)
-    with pytest.raises(LoopConfigError):
+    with pytest.raises(LoopConfigError, match='6 finite negative reals'):
         observer_gain(A, np.eye(6), poles=(1.0,) * 6)
-    with pytest.raises(LoopConfigError):
+    with pytest.raises(LoopConfigError, match='full column rank'):
         observer_gain(A, np.eye(6)[:3])
 
 
@@ -183,9 +183,9 @@ def test_config_validation():
     with pytest.raises(LoopConfigError, match='before the detector'):
         short_config(attack=pitch)
     short_config(attack=pitch, detector=DetectorParameters(mu=1e-8))    # fixed mu: allowed
-    with pytest.raises(ChuaError):
+    with pytest.raises(ChuaError, match='does not resolve the Chua circuit'):
         short_config(n_substeps=1)
-    with pytest.raises(LoopConfigError):
+    with pytest.raises(LoopConfigError, match='link rate must be finite and > 0'):
         short_config(link_rate_hz=0.0)
     with pytest.raises(LoopConfigError, match='differs'):
         simulate_batch([short_config(), short_config(lc=10.0)])
@@ -202,5 +202,5 @@ def test_rk4_is_fourth_order_and_exact_for_the_double_integrator():
     assert np.allclose(x1[3:], 0.5 * (B[:3] @ u) * 9.0, rtol=1e-14)
     batch = rk4_step(lambda t, x: -x, 0.0, np.ones((4, 2)), 0.1)
     assert batch.shape == (4, 2)
-    with pytest.raises(IntegratorError):
+    with pytest.raises(IntegratorError, match='n_substeps must be a positive integer'):
         rk4_advance(f, 0.0, 1.0, 1.0, 0)

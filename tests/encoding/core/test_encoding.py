@@ -98,13 +98,15 @@ def test_eps_that_can_never_satisfy_the_guard_raises():
         EncodingParameters(eps=2.0, allow_clipping_on_attractor=True)
 
 
-@pytest.mark.parametrize('kwargs', [dict(eps=-0.1), dict(eps=np.nan), dict(guard=1.0),
-                                    dict(guard=0.0), dict(xi_bound=0.0)])
-def test_bad_encoding_parameters_raise(kwargs):
-    with pytest.raises(EncodingError):
+@pytest.mark.parametrize('kwargs, message', [
+    (dict(eps=-0.1), 'eps must be finite and >= 0'), (dict(eps=np.nan), 'eps must be finite and >= 0'),
+    (dict(guard=1.0), r'guard must lie in \(0, 1\)'), (dict(guard=0.0), r'guard must lie in \(0, 1\)'),
+    (dict(xi_bound=0.0), 'xi_bound must be finite and > 0')])
+def test_bad_encoding_parameters_raise(kwargs, message):
+    with pytest.raises(EncodingError, match=message):
         EncodingParameters(**kwargs)
 
 
 def test_bad_start_time_raises():
-    with pytest.raises(EncodingError):
+    with pytest.raises(EncodingError, match='start time must be finite and >= 0'):
         Encoder(EncodingParameters(), start_time_s=-1.0)

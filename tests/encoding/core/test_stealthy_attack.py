@@ -20,10 +20,12 @@ def test_parameters_and_target_axis():
     assert attack_setpoint_rad(StealthyAttackParameters(r_a_n_m=6.0), K) == pytest.approx(50.0)
 
 
-@pytest.mark.parametrize('kwargs', [dict(r_a_n_m=np.inf), dict(start_time_s=-1.0),
-                                    dict(target_axis='sideways'), dict(target_axis=3)])
-def test_bad_parameters_raise(kwargs):
-    with pytest.raises(AttackError):
+@pytest.mark.parametrize('kwargs, message', [
+    (dict(r_a_n_m=np.inf), 'r_a must be finite'), (dict(start_time_s=-1.0), 'start time must be finite and >= 0'),
+    (dict(target_axis='sideways'), "unknown target axis 'sideways'"),
+    (dict(target_axis=3), 'target axis index must be 0, 1 or 2')])
+def test_bad_parameters_raise(kwargs, message):
+    with pytest.raises(AttackError, match=message):
         StealthyAttackParameters(**kwargs)
 
 
@@ -79,5 +81,5 @@ def test_batched_attackers():
 
 
 def test_bad_gain_shape_raises():
-    with pytest.raises(AttackError):
+    with pytest.raises(AttackError, match=r'K must have shape \(3, 6\), got \(6, 3\)'):
         StealthyAttacker(StealthyAttackParameters(), A, B, C, K.T)

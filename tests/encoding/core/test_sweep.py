@@ -93,7 +93,7 @@ def test_sync_error_windows():
     assert sync_error_at_0_3s(t, xi, xi_hat) == pytest.approx(np.exp(-20 * 0.3), rel=1e-9)
     assert sync_error_at(t, xi, xi_hat, 0.6) == pytest.approx(np.exp(-20 * 0.6), rel=1e-9)
     assert sync_error_at_0_3s(t + 10.0, xi, xi_hat) == pytest.approx(np.exp(-20 * 0.3), rel=1e-9)
-    with pytest.raises(MetricsError):
+    with pytest.raises(MetricsError, match='no samples in the sync window'):
         sync_error_at(t, xi, xi_hat, 5.0)
 
 
@@ -119,7 +119,7 @@ def test_alarm_metrics():
     assert false_alarm_times(t, alarm, 0.5) == pytest.approx([0.1])
     assert detection_delay_s(t, np.zeros(10, bool), 0.5) is None
     assert first_crossing_time(t, np.linspace(0, 1, 10), 0.5, 0.0) == pytest.approx(0.5)
-    with pytest.raises(MetricsError):
+    with pytest.raises(MetricsError, match=r'alarm has shape \(5,\), time has \(10,\)'):
         alarm_latch_times(t, alarm[:5])
 
 
@@ -127,7 +127,7 @@ def test_trajectory_metrics():
     x = np.ones((5, 6))
     assert relative_trajectory_difference(x * (1 + 1e-12), x) == pytest.approx(1e-12)
     assert peak_deviation(x + np.arange(6), x, index=4) == 4.0
-    with pytest.raises(MetricsError):
+    with pytest.raises(MetricsError, match='identically zero'):
         relative_trajectory_difference(x, 0 * x)
 
 

@@ -125,5 +125,5 @@ def test_inconsistent_inputs():
     with pytest.raises(FaultMetricsError, match='t_s, channel and kind'):
         score_faults(T, a, a_hat, [dict(t_s=1.0)])
     assert degree_unit('rad/s') == 'deg/s' and degree_unit('rad') == 'deg'
-    with pytest.raises(FaultMetricsError):
+    with pytest.raises(FaultMetricsError, match="no degree-based unit for 'm'"):
         degree_unit('m')

@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# Mutation testing of the central core modules with mutmut (pinned in requirements.txt).
+#
+# Not part of the default suite: it takes tens of minutes.  Each module is mutated on its own,
+# in a scratch copy of the tree, and every mutant is run only against that module's fast unit
+# tests (mutmut runs just the tests that reach the mutated function), so a run is bounded.
+#
+#   scripts/mutation_test.sh                  # every module below
+#   scripts/mutation_test.sh detector link    # only these (names as in the table)
+#
+# Environment: MUTATION_OUT (default out/mutation) keeps one folder per module with mutmut's
+# state, survivors.txt (the surviving mutants, as diffs) and stats.json; MUTATION_CHILDREN
+# (default 2) is the number of mutants run in parallel.  The last lines printed are the score
+# per module: killed / (killed + survived), timeouts counted as killed.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+py="$here/.venv/bin/python"
+out="${MUTATION_OUT:-$here/out/mutation}"
+children="${MUTATION_CHILDREN:-2}"
+
+# name | module to mutate | its fast unit tests
+modules=(
+  "model|spacecraft_nodes/core/model.py|tests/core/test_model.py tests/core/test_plant_loop.py"
+  "control|spacecraft_nodes/core/control.py|tests/core/test_model.py tests/core/test_plant_loop.py"
+  "detector|spacecraft_nodes/core/detector.py|tests/core/test_detector.py"
+  "link|spacecraft_nodes/core/link.py|tests/core/test_link.py tests/core/test_plant_loop.py"
+  "uio|spacecraft_nodes/fault_diagnosis/core/uio.py|tests/fault_diagnosis/core/test_uio.py tests/fault_diagnosis/core/test_stream.py"
+  "secure_estimator|spacecraft_nodes/secure_estimation/core/secure_estimator.py|tests/secure_estimation/core/test_secure_estimator.py tests/secure_estimation/core/test_stream.py"
+  "chua|spacecraft_nodes/encoding/core/chua.py|tests/encoding/core/test_chua.py"
+  "encoding|spacecraft_nodes/encoding/core/encoding.py|tests/encoding/core/test_encoding.py"
+)
+
+"$py" -c 'import mutmut' 2>/dev/null || { echo "mutmut is not installed: run scripts/setup.sh" >&2; exit 2; }
+wanted=("$@")
+mkdir -p "$out"
+summary=()
+for entry in "${modules[@]}"; do
+  IFS='|' read -r name path tests <<<"$entry"
+  if [ ${#wanted[@]} -gt 0 ] && [[ ! " ${wanted[*]} " == *" $name "* ]]; then
+    continue
+  fi
+  work="$out/$name"
+  rm -rf "$work"
+  mkdir -p "$work"
+  # a scratch copy: mutmut writes mutants/ and its config beside the code
+  (cd "$here" && tar cf - --exclude=.venv --exclude=.git --exclude=out --exclude='__pycache__' \
+      --exclude=mutants --exclude=bags --exclude=sweeps . ) | (cd "$work" && tar xf -)
+  {
+    echo
+    echo "[mutmut]"
+    echo "source_paths = spacecraft_nodes"
+    echo "only_mutate = $path"
+    echo "also_copy ="
+    echo "    msg_schemas"
+    echo "pytest_add_cli_args = -p no:randomly -p no:cacheprovider -q"
+    echo "pytest_add_cli_args_test_selection ="
+    for t in $tests; do echo "    $t"; done
+  } >>"$work/setup.cfg"
+  echo "== $name: mutating $path against $tests" >&2
+  (cd "$work" && "$py" -m mutmut run --max-children "$children" >"$work/run.log" 2>&1) || true
+  (cd "$work" && "$py" -m mutmut export-cicd-stats >/dev/null 2>&1 && cp mutants/mutmut-cicd-stats.json stats.json) || true
+  (cd "$work" && "$py" -m mutmut results >"$work/survivors_names.txt" 2>&1) || true
+  : >"$work/survivors.txt"
+  while read -r mutant _status; do
+    mutant="${mutant%:}"
+    [ -n "$mutant" ] || continue
+    (cd "$work" && "$py" -m mutmut show "$mutant" >>"$work/survivors.txt" 2>&1) || true
+  done < <(grep -E ': survived$' "$work/survivors_names.txt" | sed 's/^ *//')
+  line=$("$py" - "$work/stats.json" "$name" <<'EOF'
+import json, sys
+try:
+    s = json.load(open(sys.argv[1]))
+except OSError:
+    print(f'{sys.argv[2]:18s} no result (see run.log)')
+    sys.exit()
+killed = s.get('killed', 0) + s.get('timeout', 0)
+survived = s.get('survived', 0)
+total = killed + survived
+score = 100.0 * killed / total if total else float('nan')
+print(f'{sys.argv[2]:18s} {killed:4d} killed {survived:4d} survived '
+      f'{s.get("no_tests", 0):4d} untested  score {score:5.1f} %')
+EOF
+)
+  echo "$line" >&2
+  summary+=("$line")
+done
+echo "== mutation score per module (killed / (killed + survived))"
+printf '%s\n' "${summary[@]}"
