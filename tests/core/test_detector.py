@@ -100,13 +100,45 @@ def test_confirmation_costs_one_sample_on_a_six_sigma_bias():
 
 
 def test_confirmed_residual_is_the_statistic_the_detector_thresholds():
+    """Channels alarm exactly where ``max_k min(|r(k)|, |r(k-1)|) > mu``, whatever the sign.
+
+    At 1.5 sigma per unit the confirmed residual stays below mu = 4 on channels 0-2 (max 3.08);
+    channel 3 carries two consecutive samples of +5 then -5 (|r| confirms across the sign change),
+    channel 4 the mirror image -r of a 3-sigma channel that crosses 4 only on negative samples.
+    """
     rng = np.random.default_rng(9)
-    r = rng.standard_normal((500, 3)) * 1.5
+    r = rng.standard_normal((500, 5)) * 1.5
+    r[:, 3] = np.clip(r[:, 3], -3.0, 3.0)
+    r[200:202, 3] = [5.0, -5.0]
+    r[:, 4] = -np.abs(rng.standard_normal(500)) * 3.0
     c = confirmed_residual(r, 2)
     np.testing.assert_allclose(c[1:], np.minimum(np.abs(r[1:]), np.abs(r[:-1])))
-    det = Detector.from_noise([1.0] * 3)
+    np.testing.assert_allclose(c[0], np.abs(r[0]))
+    expected = set(np.flatnonzero(c.max(axis=0) > 4.0).tolist())
+    assert 3 in expected and 4 in expected and not expected & {0, 1, 2}
+    det = Detector.from_noise([1.0] * 5)
     alarmed = {e.channel for e in feed(det, r) if e.kind == 'alarm'}
-    assert alarmed == set(np.flatnonzero(c.max(axis=0) > 4.0))
+    assert alarmed == expected
+
+
+def test_negative_residuals_alarm_and_a_residual_at_mu_is_not_an_exceedance():
+    """The test is ``|r| > mu``: -5 exceeds mu = 4 as +5 does; exactly 4 does not."""
+    det = Detector.from_noise([1.0, 1.0, 1.0])
+    events = feed(det, [[-5, 4, 5], [-5, -4, -5]])
+    assert [(e.kind, e.channel, e.residual) for e in events] == [('alarm', 0, -5.0), ('alarm', 2, -5.0)]
+    # at mu the residual is quiet: the alarm on channel 0 clears after the 2-s hold (21 samples)
+    events = feed(det, [[4, 4, 5]] * 21, t0=1.0)
+    assert [(e.kind, e.channel, e.onset_s) for e in events] == [('cleared', 0, 1.0)]
+    assert det.isolated == (2,)
+
+
+def test_the_floor_raises_a_threshold_that_k_sigma_would_set_lower():
+    """sigma = 0.01, k = 4: k sigma = 0.04 < floor 0.5, so mu = 0.5 and a 0.3 residual is quiet."""
+    det = Detector.from_noise([0.01, 0.01], DetectorParameters(floor=[0.5, 0.0]))
+    np.testing.assert_allclose(det.thresholds, [0.5, 0.04])
+    events = feed(det, [[0.3, 0.3]] * 3)
+    assert [(e.kind, e.channel) for e in events] == [('alarm', 1)]
+    np.testing.assert_allclose(thresholds_from_noise([0.2, 0.01], 4.0, floor=0.5), [0.8, 0.5])
 
 
 def test_robust_sigma_ignores_outliers():

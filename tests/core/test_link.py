@@ -59,3 +59,57 @@ def test_same_stream_same_link_behaviour():
         link = LinkDirection(params=p, rng=stream(9, 'x'))
         runs.append([tuple(link.release(k)) for k in range(500) if link.offer(k, k) or True])
     assert runs[0] == runs[1]
+
+
+def _drive_with_state(link, n):
+    """Drive ``n`` messages; return (lost, bad) with the chain's state at each offer."""
+    lost, bad = np.empty(n, bool), np.empty(n, bool)
+    for k in range(n):
+        lost[k] = not link.offer(k, k)
+        bad[k] = link.bad_state
+        link.release(k)
+    return lost, bad
+
+
+def _run_lengths(flags):
+    """Lengths of the runs of True in a boolean sequence."""
+    edges = np.diff(np.concatenate([[0], flags.astype(int), [0]]))
+    return np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+
+
+def test_gilbert_elliott_loses_in_the_good_state_too():
+    """``loss_good = drop_probability`` applies while the chain is on.
+
+    With p_gb = 0.02, p_bg = 0.25 the chain is Bad a fraction p_gb / (p_gb + p_bg) = 0.0741 of
+    the time; loss 0.1 in Good and 0.5 in Bad give a stationary loss rate
+    (0.25 * 0.1 + 0.02 * 0.5) / 0.27 = 0.1296 (0.0370 if Good never lost).
+    """
+    p = LinkParameters(drop_probability=0.1, p_good_to_bad=0.02, p_bad_to_good=0.25, loss_bad=0.5)
+    assert p.mean_loss_rate() == pytest.approx(0.035 / 0.27, rel=1e-12)
+    lost, bad = _drive_with_state(LinkDirection(params=p, rng=stream(4, 'ge')), 200000)
+    assert bad.mean() == pytest.approx(0.02 / 0.27, rel=0.05)
+    assert lost[~bad].mean() == pytest.approx(0.1, rel=0.03)
+    assert lost[bad].mean() == pytest.approx(0.5, rel=0.05)
+    assert lost.mean() == pytest.approx(0.035 / 0.27, rel=0.03)
+
+
+def test_gilbert_elliott_sojourn_times_are_geometric_with_the_given_rates():
+    """The chain leaves Good with probability p_gb per message and Bad with p_bg.
+
+    Mean sojourn in Good 1 / p_gb = 50 messages, in Bad 1 / p_bg = 4; with loss_bad = 0 and
+    drop_probability = 0 nothing is lost although the chain visits Bad.
+    """
+    p = LinkParameters(p_good_to_bad=0.02, p_bad_to_good=0.25, loss_bad=0.0)
+    lost, bad = _drive_with_state(LinkDirection(params=p, rng=stream(5, 'ge')), 200000)
+    assert not lost.any()
+    assert _run_lengths(bad).mean() == pytest.approx(4.0, rel=0.05)
+    assert _run_lengths(~bad[np.argmax(bad):]).mean() == pytest.approx(50.0, rel=0.05)
+
+
+def test_the_chain_off_never_enters_bad_and_needs_a_way_out_of_bad():
+    link = LinkDirection(params=LinkParameters(p_good_to_bad=0.0, p_bad_to_good=0.0, loss_bad=1.0),
+                         rng=stream(6, 'ge'))
+    lost, bad = _drive_with_state(link, 2000)
+    assert not bad.any() and not lost.any()
+    with pytest.raises(ValueError, match='p_bad_to_good must be > 0'):
+        LinkParameters(p_good_to_bad=0.1, p_bad_to_good=0.0)
