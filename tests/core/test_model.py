@@ -22,6 +22,10 @@ def test_closed_form_zoh_equals_expm_of_augmented_matrix(Ts):
     np.testing.assert_allclose(A_d, A_e, atol=1e-14)
     np.testing.assert_allclose(B_d, B_e, atol=1e-14)
     np.testing.assert_allclose(A_d, np.eye(6) + A_c * Ts)
+    # per axis a double integrator under a held torque: rate += Ts u / I, angle += Ts^2 u / (2 I)
+    J = np.array([10.0, 12.0, 2.0])
+    np.testing.assert_allclose(B_d[:3], np.diag(Ts / J), rtol=1e-14)
+    np.testing.assert_allclose(B_d[3:], np.diag(Ts**2 / (2 * J)), rtol=1e-14)
 
 
 def test_closed_form_refuses_non_nilpotent_matrix():
@@ -31,15 +35,42 @@ def test_closed_form_refuses_non_nilpotent_matrix():
 
 def test_pd_gains_are_inertia_scaled():
     K = pd_gains((10.0, 12.0, 2.0), 0.1, 0.8)
-    assert np.allclose(np.diag(K[:, :3]), 2 * 0.8 * 0.1 * np.array([10, 12, 2]))
-    assert np.allclose(np.diag(K[:, 3:]), 0.01 * np.array([10, 12, 2]))
+    J = np.array([10.0, 12.0, 2.0])
+    np.testing.assert_allclose(K, np.hstack([np.diag(2 * 0.8 * 0.1 * J), np.diag(0.01 * J)]),
+                               rtol=1e-14)
+    np.testing.assert_allclose(pd_gains(J, 0.2, 0.5), np.hstack([np.diag(0.2 * J), np.diag(0.04 * J)]),
+                               rtol=1e-14)
+
+
+@pytest.mark.parametrize('w_n, zeta', [(0.0, 0.8), (0.1, 0.0), (-0.1, 0.8), (0.1, -0.8), (np.nan, 0.8)])
+def test_pd_gains_refuse_a_non_positive_frequency_or_damping(w_n, zeta):
+    with pytest.raises(ModelError, match='natural frequency and damping ratio must be > 0'):
+        pd_gains((10.0, 12.0, 2.0), w_n, zeta)
 
 
 def test_closed_loop_spectral_radius_is_0_992_and_identical_per_axis():
+    """Per axis, in (rate, angle), with a = K_d / I = 2 zeta w_n and b = K_p / I = w_n^2::
+
+        A_cl = [[1 - Ts a,          -Ts b        ],
+                [Ts - Ts^2 a / 2,  1 - Ts^2 b / 2]]
+
+    The eigenvalues are a complex pair (tr^2 < 4 det), so rho = sqrt(det A_cl) = 0.991993 for
+    w_n = 0.1 rad/s, zeta = 0.8, Ts = 0.1 s.
+    """
     m = AttitudeModel()
     A_cl = closed_loop_matrix(m.A_d, m.B_d, pd_gains(m.inertia))
+    Ts, a, b = 0.1, 2 * 0.8 * 0.1, 0.1**2
+    axis = np.array([[1 - Ts * a, -Ts * b], [Ts - Ts**2 * a / 2, 1 - Ts**2 * b / 2]])
+    for i in range(3):
+        np.testing.assert_allclose(A_cl[np.ix_([i, 3 + i], [i, 3 + i])], axis, rtol=1e-13, atol=1e-16)
+    off_axis = A_cl.copy()
+    for i in range(3):
+        off_axis[np.ix_([i, 3 + i], [i, 3 + i])] = 0.0
+    assert not off_axis.any()
+    assert np.trace(axis)**2 < 4 * np.linalg.det(axis)
     rho = spectral_radius(A_cl)
-    assert rho == pytest.approx(0.992, abs=5e-4) and rho < 1
+    assert rho == pytest.approx(np.sqrt(np.linalg.det(axis)), rel=1e-12)
+    assert rho == pytest.approx(0.991993, abs=1e-6) and rho < 1
     eig = np.sort_complex(np.linalg.eigvals(A_cl))
     # three identical axes: each eigenvalue appears three times
     assert np.allclose(eig[0::3], eig[1::3]) and np.allclose(eig[1::3], eig[2::3])
@@ -50,6 +81,12 @@ def test_pd_torque_sign():
     x = np.zeros(6)
     ref = np.array([0, 0, 0, 0.1, 0, 0])
     assert pd_torque(K, x, ref)[0] > 0  # pushes roll towards a positive reference
+    # u = -K_p (phi - phi_ref) - K_d p per axis: K_p = w_n^2 I, K_d = 2 zeta w_n I
+    x = np.array([0.01, -0.02, 0.03, 0.2, -0.1, 0.05])
+    ref = np.array([0, 0, 0, 0.1, 0.3, -0.2])
+    J = np.array([10.0, 12.0, 2.0])
+    expected = -(0.01 * J * (x[3:] - ref[3:]) + 2 * 0.8 * 0.1 * J * x[:3])
+    np.testing.assert_allclose(pd_torque(K, x, ref), expected, rtol=1e-14)
 
 
 @pytest.mark.parametrize('bad', [(10, 12), (10, -1, 2), (10, np.nan, 2)])

@@ -3,7 +3,7 @@ import pytest
 
 from spacecraft_nodes.core.link import LinkDirection
 from spacecraft_nodes.core.loop import simulate_loop
-from spacecraft_nodes.core.model import AttitudeModel, ModelError
+from spacecraft_nodes.core.model import ModelError
 from spacecraft_nodes.core.noise import SensorNoise, channel_sigmas
 from spacecraft_nodes.core.plant import LinearPlant, NonlinearPlant, make_plant
 from spacecraft_nodes.core.rng import stream
@@ -12,12 +12,15 @@ from spacecraft_nodes.core.step_metrics import step_metrics
 from spacecraft_nodes.scenario import load_scenario, node_parameters
 
 
-def test_linear_plant_is_the_discrete_model():
-    m = AttitudeModel()
-    p = LinearPlant((10.0, 12.0, 2.0), 0.1, [0.01, 0, 0, 0, 0, 0])
-    x0 = p.x.copy()
+def test_linear_plant_is_the_exact_double_integrator():
+    """Under a held torque: rate(Ts) = rate + Ts u / I, angle(Ts) = angle + Ts rate + Ts^2 u / (2 I)."""
+    J = np.array([10.0, 12.0, 2.0])
+    x0 = np.array([0.01, -0.02, 0.03, 0.1, 0.2, -0.3])
+    p = LinearPlant(tuple(J), 0.1, x0)
     u = np.array([0.1, -0.2, 0.05])
-    np.testing.assert_allclose(p.step(u), m.A_d @ x0 + m.B_d @ u)
+    expected = np.concatenate([x0[:3] + 0.1 * u / J, x0[3:] + 0.1 * x0[:3] + 0.01 * u / (2 * J)])
+    np.testing.assert_allclose(p.step(u), expected, rtol=1e-14, atol=1e-17)
+    np.testing.assert_allclose(p.x, expected, rtol=1e-14, atol=1e-17)
 
 
 def test_nonlinear_plant_matches_linear_near_rest_and_shows_gyroscopic_coupling():
@@ -108,3 +111,14 @@ def test_core_loop_reproduces_the_reported_step_response():
         m = step_metrics(res.t_s, np.rad2deg(res.x[:, 3 + axis]), 10.0, 0.0)
         assert m.overshoot_pct == pytest.approx(1.5, abs=0.2)
         assert 37.0 <= m.settling_s <= 39.0
+    # the same response from the per-axis recursion, written out by hand: with e = angle - ref,
+    # u / I = -(2 zeta w_n) rate - w_n^2 e, rate += Ts u / I, e += Ts rate + Ts^2 u / (2 I)
+    Ts, a, b = 0.1, 2 * 0.8 * 0.1, 0.1**2
+    rate, e = 0.0, -np.deg2rad(10.0)
+    angle = np.empty(s.n_ticks)
+    for k in range(s.n_ticks):
+        angle[k] = e + np.deg2rad(10.0)
+        acc = -a * rate - b * e
+        rate, e = rate + Ts * acc, e + Ts * rate + Ts**2 * acc / 2
+    for axis in range(3):
+        np.testing.assert_allclose(res.x[:, 3 + axis], angle, rtol=1e-9, atol=1e-12)
