@@ -1,4 +1,4 @@
-"""Nonlinear encoding (issue 5) through the node graph: every claim checked from the bags.
+"""Nonlinear encoding through the node graph: every claim checked from the bags.
 
 The five shipped scenarios run in-process, shortened with --set overrides that keep the claims:
 the encoding starts at 1.5 s (the slave is bit-identical to the master from ~1.6 s at the latest,

@@ -1,7 +1,7 @@
-"""Fault diagnosis through the node graph (issue 3), judged from the bag's analysis.
+"""Fault diagnosis through the node graph, judged from the bag's analysis.
 
 The four shipped scenarios run in-process at full length (3 x 120 s, 1 x 600 s) and every claim
-of the issue is asserted on ``spacecraft analyze``'s ``fault_diagnosis`` section (gyro noise
+of the layer is asserted on ``spacecraft analyze``'s ``fault_diagnosis`` section (gyro noise
 sigma = 0.05 deg/s): a_hat locks within 2 samples, its RMSE is at the noise floor within 10 %,
 the faulty channel(s) are isolated and no other channel alarms, and ten fault-free minutes raise
 no alarm.  Also: the graph equals the pure-numpy loop bit for bit, live ``fault`` commands (a
@@ -229,8 +229,8 @@ def test_replay_of_a_uio_bag_gives_the_same_alarms(runs, tmp_path):
     assert read_string_topic(r['bag'], '/detector/events') == read_string_topic(tmp_path / 'replay', '/detector/events')
     fd = analyze(tmp_path / 'replay')['fault_diagnosis']
     assert fd['alarmed_channels'] == ['gyro_q'] and fd['alarm_events'] == r['fd']['alarm_events']
-    if '/plant/fault_truth' in topics:        # the replay carries the ground truth: same scores
-        assert fd['channels'] == r['fd']['channels'] and fd['false_alarms'] == 0
+    assert '/plant/fault_truth' in topics     # the replay carries the ground truth: same scores
+    assert fd['channels'] == r['fd']['channels'] and fd['false_alarms'] == 0
     # a bag without any ground truth (e.g. an older replay) is not scored - nothing is "false"
     b.series.pop('/plant/fault_truth', None)
     from spacecraft_nodes.fault_diagnosis.analysis import fault_diagnosis_section
@@ -286,27 +286,49 @@ def test_live_fault_commands_start_change_stop_with_status_and_ground_truth(tmp_
 
 
 def test_spacecraft_inject_fault_into_a_running_multi_process_graph(tmp_path):
+    """``spacecraft inject`` against a paced multi-process graph that runs until stopped.
+
+    The test follows the graph's own clock (a probe on ``/clock``): the graph runs until the
+    fault has been applied and 10 s of simulation time have passed after it, however slowly a
+    loaded machine starts the inject process or discovers the graph; then Ctrl-C ends the run.
+    """
+    import signal
+    import threading
+
+    from tests.probe import GraphProbe
+
     bag = tmp_path / 'bag'
     env = dict(os.environ)
     run = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'uio_fault_free',
-                            '--set', 'duration_s=40', '--bag', str(bag), '--realtime', '8'],
+                            '--set', 'duration_s=100000', '--bag', str(bag), '--realtime', '8'],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(run.stderr.readline, '')), daemon=True).start()
+    probe = GraphProbe()
     try:
+        assert probe.wait_sim_time(1.0, alive=lambda: run.poll() is None), ''.join(lines)
         inject = subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'inject', 'fault',
                                  'start', 'pitch-bias', '--set', 'type=bias', '--set', 'sensor=2',
-                                 '--set', 'bias_deg_s=0.3', '--timeout', '30'],
-                                capture_output=True, text=True, timeout=60, env=env)
-        out, err = run.communicate(timeout=120)
+                                 '--set', 'bias_deg_s=0.3', '--timeout', '300'],
+                                capture_output=True, text=True, timeout=600, env=env)
+        assert inject.returncode == 0, inject.stdout + inject.stderr
+        answers = [json.loads(line) for line in inject.stdout.splitlines() if line.startswith('{')]
+        assert [a['status'] for a in answers] == ['accepted', 'applied'] and answers[1]['role'] == 'plant'
+        tick = answers[1]['tick']
+        assert probe.wait_sim_time(tick * 0.1 + 10.0, alive=lambda: run.poll() is None), ''.join(lines)
     finally:
+        probe.close()
         if run.poll() is None:
+            run.send_signal(signal.SIGINT)
+        try:
+            run.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
             run.kill()
-    assert inject.returncode == 0, inject.stdout + inject.stderr
-    answers = [json.loads(line) for line in inject.stdout.splitlines() if line.startswith('{')]
-    assert [a['status'] for a in answers] == ['accepted', 'applied'] and answers[1]['role'] == 'plant'
-    assert run.returncode == 0, err[-2000:]
-    tick = answers[1]['tick']
+            run.communicate()
+    assert run.returncode == 130, ''.join(lines)[-2000:]
     truth = read_bag(bag).get('/plant/fault_truth')
     k = np.rint(truth.stamp_s / 0.1).astype(int)
+    assert k.max() >= tick + 100
     np.testing.assert_allclose(np.degrees(truth.values[k >= tick, 1]), 0.3)
     assert not truth.values[k < tick, :6].any()
     fd = analyze(bag)['fault_diagnosis']

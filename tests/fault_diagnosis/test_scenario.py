@@ -1,4 +1,4 @@
-"""Scenario sections of the fault-diagnosis layer (issue 3): validation, parameters, live spec."""
+"""Scenario sections of the fault-diagnosis layer: validation, parameters, live spec."""
 import json
 import math
 

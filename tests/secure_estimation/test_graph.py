@@ -1,4 +1,4 @@
-"""Secure state estimation through the node graph (issue 4), judged from the bag's analysis.
+"""Secure state estimation through the node graph, judged from the bag's analysis.
 
 The five shipped scenarios run in-process, shortened to 60 s (the attack starts at 40 s, as in the
 report; 20 s after the onset are ample: the decoder decides within a sample and the estimate

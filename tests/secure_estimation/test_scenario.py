@@ -51,7 +51,7 @@ def test_bad_attack_or_estimator_fields_give_one_line_naming_the_field(override,
 
 
 def test_the_spec_validates_a_live_command_without_a_schedule():
-    # the spec of issue 6's command {"kind": "sensor_attack", "spec": {...}}: no start_s needed
+    # the spec of a live command {"kind": "sensor_attack", "spec": {...}}: no start_s needed
     spec = SensorAttackSpec.model_validate_json('{"type": "bias", "sensor": 4, "bias_deg": 5.0}')
     assert spec.start_s is None
     attack = spec.to_attack(sensor_suite('six'), start_s=12.3)

@@ -1,5 +1,5 @@
-"""Unknown-input observer: the general design, its collapse, the closed-loop pitfall and the
-issue-3 figures measured in a pure-numpy closed loop (spacecraft_nodes.fault_diagnosis.core.uio)."""
+"""Unknown-input observer: the general design, its collapse, the closed-loop pitfall and
+the layer's figures measured in a pure-numpy closed loop (spacecraft_nodes.fault_diagnosis.core.uio)."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Observability over sensor subsets (issue 4): six, nine and compact suites."""
+"""Observability over sensor subsets: six, nine and compact suites."""
 import json
 from itertools import combinations
 

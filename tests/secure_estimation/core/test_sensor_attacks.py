@@ -1,4 +1,4 @@
-"""Additive sensor-channel attacks (issue 4): shapes of a(t), units, replay, errors."""
+"""Additive sensor-channel attacks: shapes of a(t), units, replay, errors."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Deterministic bias sweep, SSE metrics and figures (issue 4)."""
+"""Deterministic bias sweep, SSE metrics and figures."""
 import json
 import math
 
