@@ -46,3 +46,26 @@ def pytest_report_header(config):
 @pytest.fixture
 def bag_dir(tmp_path):
     return tmp_path / 'bag'
+
+
+@pytest.fixture
+def saved_figures(monkeypatch):
+    """Every matplotlib Figure written during the test, by the path it was written to.
+
+    Wraps ``Figure.savefig`` (the file is still written), so a test can check what a plotting
+    function drew — the data behind each line, the labels and titles — and not just that a
+    file appeared.  A closed figure keeps its artists, so this works after ``plt.close``.
+    """
+    from pathlib import Path
+
+    from matplotlib.figure import Figure
+
+    saved = {}
+    original = Figure.savefig
+
+    def savefig(self, fname, *args, **kwargs):
+        saved[Path(fname).resolve()] = self
+        return original(self, fname, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, 'savefig', savefig)
+    return saved

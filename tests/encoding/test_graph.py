@@ -202,9 +202,11 @@ def test_detector_node_publishes_only_what_the_contract_lists():
         node = EncodingDetectorNode(context=ctx)
         ex = EventsExecutor(context=ctx)
         ex.add_node(node)
-        deadline = time.monotonic() + 5
+        # the node's own publishers show in the graph once its cache has seen them; the
+        # deadline only stops a hang and is far beyond any load
+        deadline = time.monotonic() + 300
         published = {}
-        while time.monotonic() < deadline and '/encoding_detector/alarm' not in published:
+        while '/encoding_detector/alarm' not in published and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
             published = dict(node.get_publisher_names_and_types_by_node(node.get_name(), '/'))
         allowed = {t.name: t.type for t in contract.published_by('encoding_detector',

@@ -14,21 +14,18 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 import pytest
-import rclpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from rclpy.experimental import EventsExecutor
 from std_msgs.msg import String
 
 from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.graph.commands import KINDS, MAX_COMMAND_BYTES, CommandError, parse_command
-from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.scenario import load_scenario
+from tests.probe import GraphProbe
 
 OVERRIDES = ['noise.enabled=true', 'duration_s=100000', 'seed=4']
 SAMPLE_TOPICS = ('/plant/state_truth', '/plant/measurement', '/controller/torque_cmd', '/plant/torque_cmd')
@@ -87,31 +84,7 @@ def hostile(draw):
     return _dump(cmd)
 
 
-class Attacker:
-    def __init__(self):
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node('commander', context=self.ctx, enable_rosout=False)
-        c = load_contract()
-        qos = c.topic('/sim/command').qos.profile()
-        self.pubs = {t: self.node.create_publisher(String, t, qos)
-                     for t in ('/sim/command', '/plant/command', '/network/command')}
-        self.answers = []
-        self.status_sub = self.node.create_subscription(
-            String, '/sim/command_status', lambda m: self.answers.append(json.loads(m.data)),
-            c.topic('/sim/command_status').qos.profile())
-        self.ex = EventsExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-
-    def wait(self, predicate, timeout_s=10.0) -> bool:
-        deadline = time.monotonic() + timeout_s
-        while not predicate() and time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.01)
-        return predicate()
-
-    def close(self):
-        self.ex.shutdown()
-        rclpy.try_shutdown(context=self.ctx)
+ANSWER_WITHIN_SIM_S = 30.0   # a command is answered within a tick or two; 300 ticks is a hang
 
 
 @pytest.fixture(scope='module')
@@ -121,13 +94,14 @@ def graph(tmp_path_factory):
                              '--bag', str(bag), '--realtime', '20'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True).start()
-    attacker = Attacker()
+    attacker = GraphProbe('commander', ('/sim/command', '/plant/command', '/network/command'))
     # every peer matched, both ways (volatile topics lose what is sent before the match):
     # /sim/command -> driver + recorder, /plant|network/command -> the node + recorder,
-    # and the answers <- driver, plant, network
+    # and the answers <- driver, plant, network; and the graph's clock is running
     ok = attacker.wait(lambda: any('running' in ln for ln in lines)
                        and all(p.get_subscription_count() >= 2 for p in attacker.pubs.values())
-                       and attacker.status_sub.get_publisher_count() >= 3, 60)
+                       and attacker.status_sub.get_publisher_count() >= 3
+                       and attacker.sim_time_s is not None, alive=lambda: proc.poll() is None)
     assert ok, ''.join(lines)
     yield proc, attacker, bag, lines
     attacker.close()
@@ -136,36 +110,60 @@ def graph(tmp_path_factory):
     proc.communicate(timeout=60)
 
 
-SENT = {'driver': 0, 'direct': 0}
+@pytest.fixture(scope='module')
+def campaign(graph):
+    """Send the hostile commands (each test below uses the record, in whichever order they run).
 
-
-@settings(max_examples=1100, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(text=hostile(), direct=st.integers(0, 19))
-def test_every_hostile_command_is_rejected_with_a_reason(graph, text, direct):
+    Returns one record per command: the text, whether ``parse_command`` refused it, where it was
+    sent, the answer statuses the graph may give, and the answer (None if none came within
+    ``ANSWER_WITHIN_SIM_S`` of simulation time).
+    """
     proc, attacker, _bag, lines = graph
-    with pytest.raises(CommandError, match=r'\S'):
-        parse_command(text)  # invalid by construction (checks the strategy itself)
-    assert proc.poll() is None, 'the graph died: ' + ''.join(lines[-20:])
-    before = len(attacker.answers)
-    if direct == 0:  # now and then, garbage straight onto a node's own command topic
-        topic = '/plant/command' if SENT['direct'] % 2 else '/network/command'
+    records = []
+
+    @settings(max_examples=1100, deadline=None, derandomize=True, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @given(text=hostile(), direct=st.integers(0, 19))
+    def attack(text, direct):
+        try:
+            parse_command(text)
+            refused = False
+        except CommandError:
+            refused = True
+        assert proc.poll() is None, 'the graph died: ' + ''.join(lines[-20:])
+        before = len(attacker.answers)
+        if direct == 0:  # now and then, garbage straight onto a node's own command topic
+            n_direct = sum(r['topic'] != '/sim/command' for r in records)
+            topic = '/plant/command' if n_direct % 2 else '/network/command'
+            want = ('failed',)
+        else:
+            topic = '/sim/command'
+            want = ('rejected',)
+        sent_at = attacker.sim_time_s
         attacker.pubs[topic].publish(String(data=text))
-        SENT['direct'] += 1
-        want = ('failed',)
-    else:
-        attacker.pubs['/sim/command'].publish(String(data=text))
-        SENT['driver'] += 1
-        want = ('rejected',)
-    assert attacker.wait(lambda: len(attacker.answers) > before), f'no answer to {text[:80]!r}'
-    answer = attacker.answers[-1]
-    assert answer['status'] in want, answer
-    assert answer['reason'], answer
+        attacker.wait(lambda: len(attacker.answers) > before
+                      or attacker.sim_time_s - sent_at > ANSWER_WITHIN_SIM_S,
+                      alive=lambda: proc.poll() is None)
+        records.append(dict(text=text, refused=refused, topic=topic, want=want,
+                            answer=attacker.answers[-1] if len(attacker.answers) > before else None))
+
+    attack()
+    return records
 
 
-def test_the_graph_survived_and_its_samples_are_unaffected(graph, tmp_path):
+def test_every_hostile_command_is_rejected_with_a_reason(campaign):
+    assert len(campaign) >= 1000
+    assert sum(r['topic'] != '/sim/command' for r in campaign) >= 20      # both paths exercised
+    for r in campaign:
+        assert r['refused'], f'the strategy made a valid command: {r["text"][:80]!r}'
+        assert r['answer'] is not None, f'no answer to {r["text"][:80]!r}'
+        assert r['answer']['status'] in r['want'], r
+        assert r['answer']['reason'], r
+
+
+def test_the_graph_survived_and_its_samples_are_unaffected(graph, campaign, tmp_path):
     proc, attacker, bag, lines = graph
-    assert SENT['driver'] + SENT['direct'] >= 1000
+    assert len(campaign) >= 1000
     assert proc.poll() is None, ''.join(lines[-20:])
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=60)

@@ -131,8 +131,10 @@ def test_nodes_publish_only_what_the_contract_lists(tmp_path):
         for n in nodes.values():
             ex.add_node(n)
         probe = nodes['sim_driver']
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and not probe.graph_ready():
+        # readiness is the graph's own state (every node's ack, every endpoint matched); the
+        # deadline only stops a hung discovery and is far beyond any load
+        deadline = time.monotonic() + 300
+        while not probe.graph_ready() and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
         assert probe.graph_ready(), probe.not_ready()
         for role, node in nodes.items():
@@ -162,11 +164,16 @@ def test_realistic_link_jitter_burst_loss_duplication_with_published_statistics(
     assert last['uplink_offered'] == s.n_ticks
     assert last['uplink_delivered'] == res.messages['/controller/measurement']
     assert last['uplink_dropped'] > 0 and last['uplink_duplicated'] > 0 and last['uplink_reordered'] > 0
-    assert 0 <= last['uplink_mean_latency_ticks'] <= 2
+    # delay 0 and jitter uniform on {0, 1, 2} ticks: every value occurs, the mean is ~1 tick, and
+    # the published mean is the mean of what the controller received (log time - sample stamp)
+    meas = run.get('/controller/measurement')
+    lat = np.rint((meas.log_s - meas.stamp_s) / 0.1).astype(int)
+    assert set(lat.tolist()) == {0, 1, 2}
+    assert last['uplink_mean_latency_ticks'] == pytest.approx(lat.mean(), rel=1e-9)
+    assert last['uplink_mean_latency_ticks'] == pytest.approx(1.0, abs=0.15)   # ~4 standard errors
     # latency_s = 0.25 s rounds up to 3 ticks on the downlink
     cmd = run.get('/plant/torque_cmd')
     np.testing.assert_allclose(cmd.log_s - cmd.stamp_s >= 0.3 - 1e-9, True)
     # the controller ignores duplicates and stale samples: one command per distinct fresh sample
-    meas = run.get('/controller/measurement')
     assert res.messages['/controller/torque_cmd'] < len(meas)
     assert np.all(np.diff(run.get('/controller/torque_cmd').stamp_s) > 0)

@@ -148,17 +148,62 @@ def test_encoding_summary_block():
 
 # --------------------------------------------------------------------------- figures
 
-def test_figures_render(tmp_path, eps_sweep, r_a_sweep):
+def test_figures_show_the_data_they_are_given(tmp_path, eps_sweep, r_a_sweep):
+    """Each figure's lines carry the arrays passed in (angles converted to degrees), the
+    log panels the absolute error, and the titles and axis labels name what is shown."""
     from spacecraft_nodes.encoding.core.chua import simulate_sync
     from spacecraft_nodes.encoding.plots import (
         plot_attack_magnitude_sweep, plot_encoding_comparison, plot_epsilon_sweep, plot_sync)
+    from tests.figures import lines, texts
+
     s = simulate_sync(0.4)
-    plot_sync(s.t, s.xi, s.xi_hat, tmp_path / 'sync.png')
+    fig = plot_sync(s.t, s.xi, s.xi_hat, tmp_path / 'sync.png')
+    assert (tmp_path / 'sync.png').stat().st_size > 0
+    top, bottom = fig.axes
+    (x, y), (_, y_hat) = lines(top)[r'master $\xi$'], lines(top)[r'slave $\hat\xi$']
+    np.testing.assert_array_equal(x, s.t)
+    np.testing.assert_array_equal(y, s.xi)
+    np.testing.assert_array_equal(y_hat, s.xi_hat)
+    err = np.abs(s.xi - s.xi_hat)
+    _, y_err = lines(bottom)[r'$|\xi - \hat\xi|$']
+    np.testing.assert_array_equal(y_err[err > 0], err[err > 0])
+    assert bottom.get_yscale() == 'log' and 'synchronisation' in top.get_title()
+
     t = np.linspace(0, 1, 100)
     r_off, r_on = np.zeros(100), np.where(t > 0.5, 1e-3, 0.0)
-    plot_encoding_comparison(t, r_off, r_on, 1e-10, 0.1 * t, 0.1 * t, 0 * t, 0.01 * t,
-                             t_attack_s=0.5, path=tmp_path / 'cmp.png')
-    plot_epsilon_sweep(eps_sweep, tmp_path / 'eps.png')
-    plot_attack_magnitude_sweep(r_a_sweep, tmp_path / 'ra.png')
+    fig = plot_encoding_comparison(t, r_off, r_on, 1e-10, 0.1 * t, 0.2 * t, 0 * t, 0.01 * t,
+                                   t_attack_s=0.5, path=tmp_path / 'cmp.png')
+    ax_r, ax_x, ax_e = fig.axes
+    _, on = lines(ax_r)['encoding on']
+    np.testing.assert_array_equal(on[r_on > 0], 1e-3)
+    np.testing.assert_allclose(lines(ax_x)['encoding off'][1], np.rad2deg(0.1 * t))
+    np.testing.assert_allclose(lines(ax_x)['encoding on'][1], np.rad2deg(0.2 * t))
+    np.testing.assert_allclose(lines(ax_e)['encoding on'][1], np.rad2deg(0.01 * t))
+    mu_line = lines(ax_r)[r'$\mu$ = 1.0e-10']
+    np.testing.assert_array_equal(mu_line[1], [1e-10, 1e-10])
+    assert texts(fig)['ylabels'] == [r'$\|y - C\hat x\|$', r'true $\theta$ (deg)',
+                                     r'estimate $\hat\theta$ (deg)']
+
+    fig = plot_epsilon_sweep(eps_sweep, tmp_path / 'eps.png')
+    ax_p, ax_d = fig.axes
+    keep = eps_sweep.eps > 0
+    x, y = lines(ax_p)['peak residual']
+    np.testing.assert_array_equal(x, eps_sweep.eps[keep])
+    np.testing.assert_array_equal(y, eps_sweep.peak_residual[keep])
+    detected = keep & np.isfinite(eps_sweep.detection_delay_s)
+    x, y = lines(ax_d)['detection delay']
+    np.testing.assert_array_equal(x, eps_sweep.eps[detected])
+    np.testing.assert_array_equal(y, eps_sweep.detection_delay_s[detected])
+    assert ax_p.get_xscale() == ax_p.get_yscale() == 'log'
+    assert texts(fig)['xlabels'][-1] == r'$\varepsilon$'
+
+    fig = plot_attack_magnitude_sweep(r_a_sweep, tmp_path / 'ra.png')
+    (ax,) = fig.axes
+    x, y = lines(ax)['peak deviation']
+    np.testing.assert_array_equal(x, r_a_sweep.r_a_n_m)
+    np.testing.assert_allclose(y, np.rad2deg(r_a_sweep.peak_attitude_deviation_rad))
+    gx, gy = lines(ax)[f'fit, $R^2$ = {r_a_sweep.r_squared:.6f}']
+    np.testing.assert_allclose(gy, np.rad2deg(r_a_sweep.slope_rad_per_n_m * gx + r_a_sweep.intercept_rad))
+    assert ax.get_xlabel() == r'$r_a$ (N m)' and ax.get_ylabel() == 'peak pitch deviation (deg)'
     for name in ('sync', 'cmp', 'eps', 'ra'):
-        assert (tmp_path / f'{name}.png').stat().st_size > 10_000
+        assert (tmp_path / f'{name}.png').stat().st_size > 0

@@ -94,15 +94,49 @@ def test_unmodelled_gyroscopic_torque_does_not_raise_a_false_alarm():
         assert score.false_alarms == len(alarms) - 2
 
 
-def test_figures_are_written(sweep, tmp_path):
-    assert plot_inertia_sweep(sweep, tmp_path / 'sweep.png').stat().st_size > 10_000
+def test_figures_show_the_sweep_and_the_reconstruction(sweep, tmp_path, saved_figures):
+    """The sweep figure: one pitch step response per delta (in deg) and, per delta, the worst
+    fault-free residual over mu; the reconstruction figure: y, x_hat, a_hat and a in deg/s."""
+    from tests.figures import lines
+
+    path = plot_inertia_sweep(sweep, tmp_path / 'sweep.png')
+    assert path.stat().st_size > 0
+    left, right = saved_figures[path.resolve()].axes
+    curves = lines(left)
+    for case in sweep.cases:
+        t, y = curves[f'{100 * case.delta:+.0f} %']
+        np.testing.assert_array_equal(t, case.time_s)
+        np.testing.assert_allclose(y, np.degrees(case.angles[:, 1]))
+    deltas = np.array([c.delta for c in sweep.cases])
+    x, y = lines(right)['with noise (detector statistic)']
+    np.testing.assert_allclose(x, 100 * deltas)
+    np.testing.assert_allclose(y, [np.max(c.worst_residual / sweep.thresholds) for c in sweep.cases])
+    x, y = lines(right)['noise-free (model error)']
+    np.testing.assert_allclose(y, [np.max(c.worst_residual_noise_free / sweep.thresholds)
+                                   for c in sweep.cases])
+    np.testing.assert_array_equal(lines(right)['threshold μ'][1], [1.0, 1.0])
+    assert left.get_ylabel() == 'pitch angle (deg)' and right.get_xlabel() == 'inertia error δ (%)'
+
     schedule = FaultSchedule.from_specs(
         [dict(kind='bias', channel='gyro_q', start_s=4.0, magnitude_deg=0.3)], SIX)
     run = simulate_closed_loop(8.0, schedule=schedule)
     path = plot_fault_reconstruction(run.time_s, run.y[:, 1], run.x_hat[:, 1], run.a_hat[:, 1],
                                      run.a_true[:, 1], tmp_path / 'fig' / 'scenario1.png',
                                      truth=run.x[:, 1])
-    assert path.stat().st_size > 10_000
+    assert path.stat().st_size > 0
+    top, bottom = saved_figures[path.resolve()].axes
+    for ax, label, values in ((top, 'measured', run.y[:, 1]), (top, 'true', run.x[:, 1]),
+                              (top, 'UIO estimate', run.x_hat[:, 1]),
+                              (bottom, 'â (reconstructed)', run.a_hat[:, 1]),
+                              (bottom, 'injected fault', run.a_true[:, 1])):
+        t, y = lines(ax)[label]
+        np.testing.assert_array_equal(t, run.time_s)
+        np.testing.assert_allclose(y, np.degrees(values), err_msg=label)
+    # the injected fault as drawn: 0 before 4 s, 0.3 deg/s from 4 s on
+    t, a = lines(bottom)['injected fault']
+    np.testing.assert_allclose(a[t >= 4.0 - 1e-9], 0.3)
+    assert not a[t < 4.0 - 1e-9].any()
+    assert top.get_ylabel() == 'pitch rate (deg/s)' and bottom.get_ylabel() == 'fault (deg/s)'
 
 
 def test_bad_arguments():
