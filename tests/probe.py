@@ -63,6 +63,10 @@ class GraphProbe:
         return self.wait(lambda: self.sim_time_s is not None and self.sim_time_s >= t_s - 1e-9, **kw)
 
     def close(self) -> None:
+        """Leave the graph (idempotent)."""
+        if self.ex is None:
+            return
         self.ex.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.ctx)
+        self.ex = None

@@ -171,3 +171,68 @@ def test_event_as_dict():
     (event,) = det.update(0.5, [-7.0])
     assert event.as_dict() == dict(t_s=0.5, channel=0, channel_name='g', kind='alarm',
                                    residual=-7.0, threshold=4.0, onset_s=0.5)
+
+
+@pytest.mark.parametrize('kwargs, message', [
+    (dict(k_sigma=-1.0), 'k_sigma must be finite and > 0'),
+    (dict(k_sigma=0.0), 'k_sigma must be finite and > 0'),
+    (dict(confirm_samples=1.5), 'confirm_samples must be an integer >= 1, got 1.5'),
+    (dict(confirm_samples=True), 'confirm_samples must be an integer >= 1, got True'),
+    (dict(clear_hold_s=-1.0), r'clear_hold_s must be finite and >= 0 s, got -1.0'),
+    (dict(clear_hold_s=float('inf')), r'clear_hold_s must be finite and >= 0 s'),
+])
+def test_bad_detector_parameters_are_refused(kwargs, message):
+    with pytest.raises(DetectorError, match=message):
+        DetectorParameters(**kwargs)
+
+
+def test_edge_values_of_the_detector_parameters_are_accepted():
+    p = DetectorParameters(k_sigma=0.5, confirm_samples=3, clear_hold_s=0.0)
+    det = Detector.from_noise([1.0], p)
+    assert det.thresholds.tolist() == [0.5]
+    DetectorParameters(clear_hold_s=0.5)
+    # clear_hold_s = 0: the alarm clears on the first quiet sample
+    assert [e.kind for e in feed(det, [[1.0]] * 3 + [[0.0]])] == ['alarm', 'cleared']
+
+
+def test_bad_sigma_floor_and_thresholds_are_refused_naming_the_channel():
+    with pytest.raises(DetectorError, match=r'sigma must be a vector of finite values >= 0, got \[1.0, -0.5\]'):
+        thresholds_from_noise([1.0, -0.5])
+    with pytest.raises(DetectorError, match='sigma must be a vector'):
+        thresholds_from_noise([[1.0, 2.0], [3.0, 4.0]])
+    with pytest.raises(DetectorError, match=r'^a threshold is zero: .* channel\(s\) \[1\]$'):
+        thresholds_from_noise([0.2, 0.0])
+    with pytest.raises(DetectorError, match=r'floor must be finite and >= 0'):
+        thresholds_from_noise([1.0], floor=float('nan'))
+    for bad in ([1.0, 0.0], [1.0, -1.0], [1.0, float('nan')], [[1.0, 2.0]]):
+        with pytest.raises(DetectorError, match='thresholds must be a vector of finite values > 0'):
+            Detector(bad)
+    det = Detector([1.0, 2.0])
+    assert not det.thresholds.flags.writeable           # a detector's thresholds are fixed
+
+
+def test_robust_sigma_and_confirmed_residual_validate_their_shape_and_centre_each_channel():
+    """The MAD is taken about each channel's own median: offsets of 0 and 10 change nothing."""
+    rng = np.random.default_rng(3)
+    r = rng.standard_normal((4000, 2)) * [0.5, 2.0] + [0.0, 10.0]
+    np.testing.assert_allclose(robust_sigma(r), [0.5, 2.0], rtol=0.05)
+    np.testing.assert_allclose(robust_sigma(np.zeros((2, 3))), [0.0, 0.0, 0.0])
+    with pytest.raises(DetectorError, match=r'n_samples >= 2, N\), got \(1, 3\)'):
+        robust_sigma(np.zeros((1, 3)))
+    with pytest.raises(DetectorError, match=r'residuals must have shape \(n_samples, N\), got \(4,\)'):
+        confirmed_residual(np.zeros(4))
+
+
+def test_false_alarm_rate_defaults_are_ten_minutes_on_six_channels():
+    p = math.erfc(4 / math.sqrt(2))
+    assert false_alarm_rate() == pytest.approx(6000 * 6 * p**2, rel=1e-12)
+
+
+def test_update_names_a_bad_time_or_the_infinite_channel():
+    det = Detector.from_noise([1.0, 1.0])
+    with pytest.raises(DetectorError, match='sample time must be finite, got nan'):
+        det.update(float('nan'), [0, 0])
+    with pytest.raises(DetectorError, match=r'infinite entry on channel\(s\) \[1\]'):
+        det.update(0.0, [0, float('-inf')])
+    det.update(1.0, [0, 0])
+    assert det.update(1.0, [0, 0]) == []                  # the same time again is allowed

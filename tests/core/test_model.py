@@ -44,7 +44,7 @@ def test_pd_gains_are_inertia_scaled():
 
 @pytest.mark.parametrize('w_n, zeta', [(0.0, 0.8), (0.1, 0.0), (-0.1, 0.8), (0.1, -0.8), (np.nan, 0.8)])
 def test_pd_gains_refuse_a_non_positive_frequency_or_damping(w_n, zeta):
-    with pytest.raises(ModelError, match='natural frequency and damping ratio must be > 0'):
+    with pytest.raises(ModelError, match='^natural frequency and damping ratio must be > 0, got '):
         pd_gains((10.0, 12.0, 2.0), w_n, zeta)
 
 

@@ -69,6 +69,43 @@ def test_slave_synchronises_below_1e_2_by_0_3_s_and_keeps_decaying(bags, tmp_pat
     assert tmp_path / 'encoding_sync.png' in figures
 
 
+def _rows_at(series, t):
+    """Rows of ``series`` stamped at the times ``t`` (first occurrence of each stamp)."""
+    rows = [int(np.flatnonzero(np.isclose(series.stamp_s, ti, rtol=0, atol=1e-9))[0]) for ti in t]
+    return series.values[rows]
+
+
+def test_run_figures_show_the_recorded_data(bags, tmp_path, saved_figures):
+    """encoding_sync.png draws the bag's xi and xi_hat over the first 2 s; the comparison figure
+    draws each run's true and estimated pitch angle (deg) and the encoded run's residual."""
+    from tests.figures import lines
+
+    _, run, doc = bags['sync']
+    (path,) = [p for p in write_plots(run, doc, tmp_path) if p.name == 'encoding_sync.png']
+    top, _bottom = saved_figures[path.resolve()].axes
+    t, xi = lines(top)[r'master $\xi$']
+    _, xi_hat = lines(top)[r'slave $\hat\xi$']
+    assert t[0] + 2.0 - 0.01 <= t[-1] <= t[0] + 2.0 + 1e-9
+    sync, est = run.get('/plant/chua_sync'), run.get('/controller/estimate')
+    np.testing.assert_array_equal(xi, _rows_at(sync, t)[:, sync.columns.index('xi')])
+    np.testing.assert_array_equal(xi_hat, _rows_at(est, t)[:, est.columns.index('xi_hat')])
+
+    off, on = bags['attack_off'][1], bags['attack_on'][1]
+    (path,) = compare_figures(off, on, compare_runs(off, on), tmp_path)
+    ax_r, ax_x, ax_e = saved_figures[path.resolve()].axes
+    t, r_on = lines(ax_r)['encoding on']
+    res = on.get('/controller/residual')
+    r = _rows_at(res, t)[:, res.columns.index('residual')]
+    np.testing.assert_array_equal(r_on[r > 0], r[r > 0])
+    for label, bag in (('encoding off', off), ('encoding on', on)):
+        truth, estimate = bag.get('/plant/state_truth'), bag.get('/controller/estimate')
+        np.testing.assert_allclose(lines(ax_x)[label][1],
+                                   np.rad2deg(_rows_at(truth, t)[:, truth.columns.index('theta')]))
+        np.testing.assert_allclose(lines(ax_e)[label][1],
+                                   np.rad2deg(_rows_at(estimate, t)[:, estimate.columns.index('theta')]))
+    assert ax_x.get_ylabel() == r'true $\theta$ (deg)'
+
+
 def test_graph_equals_the_pure_core_loop_bit_for_bit(bags):
     s, run, _ = bags['attack_on']
     ref = simulate_continuous_loop(loop_config(s))
@@ -220,7 +257,10 @@ def test_detector_node_publishes_only_what_the_contract_lists():
         rclpy.try_shutdown(context=ctx)
 
 
-def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, capsys):
+def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, capsys, saved_figures):
+    """Each sweep's figure draws the numbers of its JSON file."""
+    from tests.figures import lines
+
     base = ContinuousLoopConfig(encoding_start_s=1.5,
                                 detector=DetectorParameters(calibration_window_s=0.2))
     monkeypatch.setattr(sweeps_encoding, 'BASE', base)
@@ -234,12 +274,23 @@ def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, c
     data = json.loads((tmp_path / 'epsilon_sweep.json').read_text())
     assert data['detection_delay_s'][0] is None and data['detection_delay_s'][1] <= 0.05
     assert (tmp_path / 'epsilon_sweep.png').is_file()
+    ax_p, ax_d = saved_figures[(tmp_path / 'epsilon_sweep.png').resolve()].axes
+    x, y = lines(ax_p)['peak residual']
+    np.testing.assert_array_equal(x, data['eps'])
+    np.testing.assert_allclose(y, data['peak_residual'])
+    x, y = lines(ax_d)['detection delay']
+    assert x.tolist() == [0.15] and y.tolist() == [pytest.approx(data['detection_delay_s'][1])]
+    np.testing.assert_allclose(lines(ax_d)['not detected'][0], [1e-9])
     assert cli_main(['sweep', 'attack-magnitude', '--out', str(tmp_path)]) == 0
     out = capsys.readouterr()
     assert 'R^2 = ' in out.out and '[sweep] attack-magnitude' in out.err
     data = json.loads((tmp_path / 'attack_magnitude_sweep.json').read_text())
     assert data['r_squared'] > 0.999999
     assert (tmp_path / 'attack_magnitude_sweep.png').is_file()
+    (ax,) = saved_figures[(tmp_path / 'attack_magnitude_sweep.png').resolve()].axes
+    x, y = lines(ax)['peak deviation']
+    np.testing.assert_array_equal(x, [0.5, 1.0, 2.0])
+    np.testing.assert_allclose(y, np.rad2deg(data['peak_attitude_deviation_rad']))
 
 
 def test_multiprocess_encoded_attack_matches_in_process(tmp_path):

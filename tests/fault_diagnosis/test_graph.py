@@ -118,8 +118,11 @@ def test_ten_fault_free_minutes_raise_no_alarm(runs):
     assert all(abs(m['final_error_deg']) < 0.05 for m in r['doc']['control'].values())
 
 
-def test_summary_text_and_the_scenario_1_figure(runs, tmp_path):
+def test_summary_text_and_the_scenario_1_figure(runs, tmp_path, saved_figures):
+    """The figure of the pitch-gyro bias shows the bag's data: a_hat is /uio/fault_estimate and
+    the injected fault /plant/fault_truth on gyro_q (0.3 deg/s from 40 s), in deg/s."""
     from spacecraft_nodes.plots import write_plots
+    from tests.figures import lines
 
     text = format_text(runs['uio_pitch_gyro_bias']['doc'])
     assert 'fault on sensor 2 (gyro_q) from 40.0 s' in text and 'isolated' in text
@@ -127,7 +130,20 @@ def test_summary_text_and_the_scenario_1_figure(runs, tmp_path):
     run = read_bag(runs['uio_pitch_gyro_bias']['bag'])
     paths = write_plots(run, runs['uio_pitch_gyro_bias']['doc'], tmp_path)
     assert [p.name for p in paths] == ['fault_reconstruction_gyro_q.png']
-    assert paths[0].stat().st_size > 20_000
+    assert paths[0].stat().st_size > 0
+    top, bottom = saved_figures[paths[0].resolve()].axes
+    est = run.get('/uio/fault_estimate')
+    t, a_hat = lines(bottom)['â (reconstructed)']
+    np.testing.assert_array_equal(t, est.stamp_s)
+    np.testing.assert_allclose(a_hat, np.degrees(est.values[:, est.columns.index('gyro_q')]))
+    _, a = lines(bottom)['injected fault']
+    np.testing.assert_allclose(a[t >= 40.0 - 1e-9], 0.3)
+    assert not a[t < 40.0 - 1e-9].any()
+    meas = run.get('/plant/measurement')
+    k = np.rint(meas.stamp_s / 0.1).astype(int)
+    rows = np.searchsorted(k, np.rint(t / 0.1).astype(int))
+    np.testing.assert_allclose(lines(top)['measured'][1], np.degrees(meas.values[rows, 1]))
+    assert top.get_ylabel() == 'pitch rate (deg/s)' and bottom.get_ylabel() == 'fault (deg/s)'
 
 
 def test_the_graph_equals_the_pure_numpy_loop_and_the_detector_node_equals_the_uio_hypothesis(runs):

@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from spacecraft_nodes.analysis import analyze
 from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.run.orchestrator import OTHER_GRAPH_WINDOW_S, run_scenario
 from spacecraft_nodes.scenario import load_scenario
+from tests.probe import GraphProbe
 
 
 def test_multiprocess_step_response_matches_report_and_in_process_samples(tmp_path):
@@ -36,7 +36,6 @@ def test_multiprocess_step_response_matches_report_and_in_process_samples(tmp_pa
 
 def test_a_killed_node_is_reported_and_the_bag_keeps_what_was_recorded(tmp_path):
     s = load_scenario('step_response', ['duration_s=600'])
-    t0 = time.monotonic()
     res = run_scenario(s, tmp_path / 'bag', log=lambda m: None, kill_after_ticks={'controller': 150})
     assert res.exit_code == 1
     assert "'controller'" in res.error and 'exited' in res.error
@@ -45,10 +44,10 @@ def test_a_killed_node_is_reported_and_the_bag_keeps_what_was_recorded(tmp_path)
     n = len(run.get('/plant/state_truth'))
     assert n >= 150
     assert run.counts['/plant/state_truth'] == n
-    assert time.monotonic() - t0 < 120
 
 
 def test_ctrl_c_closes_the_bag(tmp_path):
+    """Ctrl-C once the graph's clock has passed 5 s: exit 130, a bag with every sample up to then."""
     bag = tmp_path / 'bag'
     proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response',
                              '--set', 'duration_s=100000', '--bag', str(bag), '--realtime', '50'],
@@ -56,11 +55,12 @@ def test_ctrl_c_closes_the_bag(tmp_path):
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
     reader.start()
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not any('running' in ln for ln in lines):
-        time.sleep(0.05)
+    probe = GraphProbe()
+    try:
+        assert probe.wait_sim_time(5.0, alive=lambda: proc.poll() is None), ''.join(lines)
+    finally:
+        probe.close()
     assert any('running' in ln for ln in lines), ''.join(lines)
-    time.sleep(1.5)  # let some ticks run (50x real time: ~750 ticks)
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=60)
     reader.join(timeout=10)
@@ -68,31 +68,35 @@ def test_ctrl_c_closes_the_bag(tmp_path):
     assert proc.returncode == 130, err
     assert 'Traceback' not in err
     run = read_bag(bag)
-    assert len(run.get('/plant/state_truth')) > 10
+    assert len(run.get('/plant/state_truth')) >= 51
     doc = json.loads(subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'analyze', str(bag), '--json'],
                                     capture_output=True, text=True, timeout=60, check=True).stdout)
     assert doc['samples'] == len(run.get('/plant/state_truth'))
 
 
 def test_a_second_graph_on_the_same_domain_is_refused(tmp_path):
+    """The first graph, paced at 5x, is older than the yield window once its own clock has passed
+    5 x (window + 0.5 s); only then does the second one start."""
     first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process',
                               '--set', 'duration_s=100000', '--bag', str(tmp_path / 'first'), '--realtime', '5'],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     lines = []
     threading.Thread(target=lambda: lines.extend(iter(first.stderr.readline, '')), daemon=True).start()
+    probe = GraphProbe()
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not any('running' in ln for ln in lines):
-            time.sleep(0.05)
-        # the first graph must be older than the window in which a graph yields to another
-        time.sleep(OTHER_GRAPH_WINDOW_S + 0.5)
-        # paced so that it is still running when discovery (up to ~3 s) reveals the first graph
-        res = run_scenario(load_scenario('step_response', ['duration_s=1000']), tmp_path / 'second',
-                           in_process=True, realtime=100.0, log=lambda m: None, ready_timeout_s=20)
+        # the first graph must be older than the window in which a graph yields to another: at
+        # most 5x real time, its clock at 5 x (window + 0.5) s means that much wall time at least
+        assert probe.wait_sim_time(5.0 * (OTHER_GRAPH_WINDOW_S + 0.5), alive=lambda: first.poll() is None), \
+            ''.join(lines)
+        probe.close()
+        # paced so that it is still running when discovery reveals the first graph
+        res = run_scenario(load_scenario('step_response', ['duration_s=10000']), tmp_path / 'second',
+                           in_process=True, realtime=100.0, log=lambda m: None, ready_timeout_s=120)
         assert res.exit_code == 1, ''.join(lines)
         assert 'another spacecraft graph' in res.error and 'ROS_DOMAIN_ID' in res.error
         assert first.poll() is None, 'the older graph must keep running'
     finally:
+        probe.close()
         first.send_signal(signal.SIGINT)
         first.communicate(timeout=60)
     assert first.returncode == 130

@@ -42,19 +42,27 @@ def docs(tmp_path_factory):
     return out
 
 
-def _attacked(sec, sensor):
+def _attacked(doc, sensor):
+    """The section names the attacked sensor, and its attack RMS is the RMS of the recorded
+    ground truth (/network/attack_truth) on that sensor over the attack, in deg or deg/s."""
+    sec = doc['secure_estimation']
     assert sec['attack_truth_recorded'] is True
     assert sec['attacked_sensors'] == [sensor]
     assert sec['attack_start_s'] == pytest.approx(40.0)
     assert sec['attack_end_s'] == pytest.approx(60.0)
     assert sec['attack_samples'] == 201
     (ch,) = sec['attacked_channel_errors']
-    assert ch['sensor'] == sensor and ch['attack_rms'] == pytest.approx(ch['attack_rms'])
+    truth = read_bag(doc['_bag']).get('/network/attack_truth')
+    a = np.degrees(truth.values[:, sensor - 1])
+    during = (truth.stamp_s >= 40.0 - 1e-9) & (truth.stamp_s <= 60.0 + 1e-9)
+    assert ch['sensor'] == sensor and np.count_nonzero(a) == 201
+    assert ch['attack_rms'] == pytest.approx(np.sqrt(np.mean(a[during]**2)), rel=1e-9)
     return ch
 
 
-def _rejected(sec, sensor):
-    ch = _attacked(sec, sensor)
+def _rejected(doc, sensor):
+    sec = doc['secure_estimation']
+    ch = _attacked(doc, sensor)
     assert sec['decoded_correct_fraction'] >= 0.99 and sec['decoded_correctly'] is True
     assert sec['isolation_delay_s'] is not None and sec['isolation_delay_s'] <= 0.5
     assert sec['suspected_fraction_post_attack'] == {str(sensor): pytest.approx(1.0, abs=0.01)}
@@ -69,7 +77,7 @@ def _rejected(sec, sensor):
 def test_six_sensors_rate_gyro_attack_is_isolated_and_x_hat_stays_on_the_truth(docs):
     sec = docs['sse_rate_gyro_attack']['secure_estimation']
     assert sec['suite'] == 'six' and sec['attacks_budget'] == 1
-    ch = _rejected(sec, 2)
+    ch = _rejected(docs['sse_rate_gyro_attack'], 2)
     assert ch['channel'] == 'gyro_q' and ch['unit'] == 'deg/s'
     assert ch['attack_rms'] == pytest.approx(1.0)
     # the controller's least-squares state carries the full bias; the secure estimate does not
@@ -79,7 +87,7 @@ def test_six_sensors_rate_gyro_attack_is_isolated_and_x_hat_stays_on_the_truth(d
 
 def test_six_sensors_angle_attack_fools_the_decoder_and_x_hat_follows_the_attack(docs):
     sec = docs['sse_roll_angle_attack']['secure_estimation']
-    ch = _attacked(sec, 4)
+    ch = _attacked(docs['sse_roll_angle_attack'], 4)
     assert sec['decoded_correct_fraction'] == 0.0 and sec['decoded_correctly'] is False
     assert sec['isolation_delay_s'] is None
     assert '4' not in sec['excluded_fraction_post_attack']       # never left out
@@ -93,24 +101,35 @@ def test_six_sensors_angle_attack_fools_the_decoder_and_x_hat_follows_the_attack
 def test_nine_sensors_reject_the_roll_angle_attack(docs):
     sec = docs['sse9_roll_angle_attack']['secure_estimation']
     assert sec['suite'] == 'nine' and len(sec['candidate_subsets']) == 9
-    ch = _rejected(sec, 4)
+    ch = _rejected(docs['sse9_roll_angle_attack'], 4)
     assert ch['channel'] == 'angle_phi' and ch['attack_rms'] == pytest.approx(5.0)
 
 
 def test_nine_sensors_reject_an_attack_on_a_summation_sensor(docs):
-    ch = _rejected(docs['sse9_summation_attack']['secure_estimation'], 7)
+    ch = _rejected(docs['sse9_summation_attack'], 7)
     assert ch['channel'] == 'sum_phi_theta' and ch['attack_rms'] == pytest.approx(5.0)
 
 
 def test_the_compact_suite_rejects_the_roll_angle_attack(docs):
     sec = docs['sse_compact_roll_angle_attack']['secure_estimation']
     assert sec['suite'] == 'compact' and len(sec['candidate_subsets']) == 6
-    ch = _rejected(sec, 1)
+    ch = _rejected(docs['sse_compact_roll_angle_attack'], 1)
     assert ch['channel'] == 'lead_phi' and ch['attack_rms'] == pytest.approx(5.0)
 
 
-def test_summary_text_and_figures(docs, tmp_path):
+def _at(series, t):
+    """Rows of ``series`` at the sample times ``t`` (matched by tick)."""
+    k = np.rint(series.stamp_s / 0.1).astype(int)
+    rows = np.searchsorted(k, np.rint(t / 0.1).astype(int))
+    assert np.array_equal(k[rows], np.rint(t / 0.1).astype(int))
+    return series.values[rows]
+
+
+def test_summary_text_and_figures(docs, tmp_path, saved_figures):
+    """The decoder figure shows the bag's data on the roll-angle channel (sensor 4, phi) in deg:
+    six sensors are fooled (x_hat follows the 5 deg attack), nine are not (x_hat on the truth)."""
     from spacecraft_nodes.plots import write_plots
+    from tests.figures import lines, texts
 
     text = format_text(docs['sse_roll_angle_attack'])
     assert 'attack on sensor 4 (angle_phi) from 40.0 s' in text and 'decoder FOOLED' in text
@@ -120,7 +139,27 @@ def test_summary_text_and_figures(docs, tmp_path):
         run = read_bag(docs[name]['_bag'])
         paths = write_plots(run, docs[name], tmp_path / name)
         assert [p.name for p in paths] == ['secure_estimation.png']
-        assert paths[0].stat().st_size > 20_000
+        assert paths[0].stat().st_size > 0
+        fig = saved_figures[paths[0].resolve()]
+        ax_pi, ax_sigma, ax_ch = fig.axes
+        ch = lines(ax_ch)
+        t, true_deg = ch['true state']
+        truth = _at(run.get('/plant/state_truth'), t)
+        x_hat = _at(run.get('/secure_estimator/state'), t)
+        np.testing.assert_allclose(true_deg, np.degrees(truth[:, 3]), atol=1e-9)
+        np.testing.assert_allclose(ch[r'secure estimate $\hat x$'][1], np.degrees(x_hat[:, 3]), atol=1e-9)
+        y = _at(run.get('/controller/measurement'), t)
+        np.testing.assert_allclose(ch['measurement (attacked)'][1], np.degrees(y[:, 3]), atol=1e-9)
+        after = t >= 41.0
+        gap = ch[r'secure estimate $\hat x$'][1][after] - true_deg[after]
+        if name == 'sse_roll_angle_attack':
+            assert np.mean(gap) == pytest.approx(5.0, abs=0.1)
+        else:
+            assert np.max(np.abs(gap)) < 0.1
+        assert len(lines(ax_pi)) == (3 if name == 'sse_roll_angle_attack' else 9)
+        np.testing.assert_array_equal(lines(ax_sigma)['attacked sensor'][1], [4, 4])
+        assert texts(fig)['suptitle'].startswith(f"{name} (suite '") and 'attack on sensor 4 (angle_phi)' in texts(fig)['suptitle']
+        assert ax_ch.get_ylabel() == 'sensor 4 angle_phi (deg)'
 
 
 def test_the_graph_estimator_equals_the_core_estimator_on_the_recorded_data(docs):

@@ -154,17 +154,36 @@ def test_cli_bad_input_exits_2_with_one_line(capsys, tmp_path, argv, message):
     assert not (tmp_path / 'bag').exists()
 
 
-def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_path):
+def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_path, saved_figures):
+    """The figure draws one line per (suite, sensor) of the JSON rows: magnitude against
+    100 x the decoded-correct fraction, rate attacks and angle attacks on their own axes."""
+    from tests.figures import lines
+
     code, out, err = _cli(capsys, 'sweep', 'sse-bias', '--out', str(tmp_path))
     assert code == 0
     assert 'six      sensor 2 (gyro_q): 8/8 correct for 0.05-10 deg/s -> decoded correctly' in out
     assert 'six      sensor 4 (angle_phi): 0/8 correct for 0.5-90 deg -> decoded wrongly' in out
     assert 'nine     sensor 4 (angle_phi): 8/8 correct for 0.5-90 deg -> decoded correctly' in out
     assert '[sse-bias] 56/56 runs' in err                 # progress on stderr
-    assert (tmp_path / 'sse_bias_sweep.png').stat().st_size > 10_000
     doc = json.loads((tmp_path / 'sse_bias_sweep.json').read_text())
     rows = doc['rows']
     assert len(rows) == 56
+    fig = saved_figures[(tmp_path / 'sse_bias_sweep.png').resolve()]
+    drawn = {}
+    for ax in fig.axes:
+        for label, xy in lines(ax).items():
+            drawn[label] = (ax.get_xlabel(), *xy)
+    expected = {}
+    for r in rows:
+        e = expected.setdefault(f"{r['suite']}: sensor {r['sensor']} ({r['channel']})",
+                                (f"bias magnitude ({r['unit']})", [], []))
+        e[1].append(r['magnitude'])
+        e[2].append(100 * r['decoded_correct_fraction'])
+    assert set(drawn) == set(expected)
+    for label, (xlabel, x, y) in expected.items():
+        assert drawn[label][0] == xlabel
+        np.testing.assert_allclose(drawn[label][1], x)
+        np.testing.assert_allclose(drawn[label][2], y)
     assert all(r['decoded_correctly'] for r in rows if r['suite'] == 'six' and r['unit'] == 'deg/s')
     assert not any(r['decoded_correctly'] for r in rows if r['suite'] == 'six' and r['unit'] == 'deg')
     assert all(r['decoded_correctly'] for r in rows if r['suite'] == 'nine')

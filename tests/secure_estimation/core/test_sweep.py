@@ -74,7 +74,9 @@ def test_sweep_rejects_unknown_channel():
         SecureLoopConfig(duration_s=10.0, attack_start_s=20.0)
 
 
-def test_loop_result_metrics_and_figures(tmp_path):
+def test_loop_result_metrics_and_figures(tmp_path, saved_figures):
+    from tests.figures import lines, texts
+
     attack = bias_deg('angle_phi', magnitude_deg=5.0, start_s=SHORT_LOOP.attack_start_s)
     six = simulate_secure_loop('six', [attack], SHORT_LOOP)
     nine = simulate_secure_loop('nine', [attack], SHORT_LOOP)
@@ -83,15 +85,55 @@ def test_loop_result_metrics_and_figures(tmp_path):
     truth, estimate, measured = six.channel_traces(4)
     np.testing.assert_allclose(measured - truth, six.a[:, 3])
     assert nine.state_error_rms().angles_deg < 1e-6
-    paths = [plot_secure_loop_result(six, tmp_path / 'six_roll.png'),
-             plot_secure_loop_result(nine, tmp_path / 'nine_roll.png')]
-    for p in paths:
-        assert p.exists() and p.stat().st_size > 10_000
+    for result, name in ((six, 'six_roll.png'), (nine, 'nine_roll.png')):
+        path = plot_secure_loop_result(result, tmp_path / name)
+        assert path.stat().st_size > 0
+        fig = saved_figures[path.resolve()]
+        ax_pi, ax_sigma, ax_ch = fig.axes
+        curves = lines(ax_pi)
+        assert list(curves) == list(result.subset_labels)
+        for j, label in enumerate(result.subset_labels):
+            np.testing.assert_array_equal(curves[label][1], np.maximum(result.pi[:, j], 1e-12))
+        t, left_out = lines(ax_sigma)[r'left out by $\sigma(k)$']
+        np.testing.assert_array_equal(t, result.t_s)
+        decided = ~result.ambiguous
+        np.testing.assert_array_equal(left_out[decided],
+                                      np.asarray(result.excluded_sensors).reshape(len(t), -1)[decided, 0])
+        np.testing.assert_array_equal(lines(ax_sigma)['attacked sensor'][1], [4, 4])
+        truth, estimate, measured = result.channel_traces(4)      # rad: drawn in deg
+        ch = lines(ax_ch)
+        np.testing.assert_allclose(ch['true state'][1], np.degrees(truth))
+        np.testing.assert_allclose(ch[r'secure estimate $\hat x$'][1], np.degrees(estimate))
+        np.testing.assert_allclose(ch['measurement (attacked)'][1], np.degrees(measured))
+        assert texts(fig)['suptitle'] == f"suite '{result.suite}': attack on sensor(s) 4"
+        assert ax_ch.get_ylabel() == 'sensor 4 angle_phi (deg)'
+        after = (t >= SHORT_LOOP.attack_start_s) & decided
+        # six sensors are fooled (sensor 4 is never the one left out), nine leave out sensor 4
+        hits = left_out[after] == 4
+        assert hits.all() if result is nine else not hits.any()
 
 
-def test_sweep_figure(sweep, tmp_path):
+def test_sweep_figure(sweep, tmp_path, saved_figures):
+    from tests.figures import lines, texts
+
     path = plot_sweep_result(sweep, tmp_path / 'figs' / 'sweep.png')
-    assert path.exists() and path.stat().st_size > 10_000
+    assert path.stat().st_size > 0
+    fig = saved_figures[path.resolve()]
+    drawn = {}
+    for ax in fig.axes:
+        unit = ax.get_xlabel().removeprefix('bias magnitude (').removesuffix(')')
+        for label, (x, y) in lines(ax).items():
+            drawn[label] = (unit, x, y)
+    cases = sweep.cases()
+    assert len(drawn) == len(cases)
+    for c in cases:
+        label = c.get('label') or f"{c['suite']}: sensor {c['sensor']} ({c['channel']})"
+        unit, x, y = drawn[label]
+        assert unit == c['unit']
+        np.testing.assert_array_equal(x, c['magnitudes'])
+        np.testing.assert_allclose(y, 100 * np.asarray(c['fractions']))
+    assert fig.axes[0].get_ylabel() == 'post-attack samples decoded correctly (%)'
+    assert texts(fig)['suptitle'] == 'Deterministic bias sweep'
 
 
 # ---------------------------------------------------------------------- metrics on plain arrays
