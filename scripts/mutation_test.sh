@@ -23,11 +23,11 @@ modules=(
   "model|spacecraft_nodes/core/model.py|tests/core/test_model.py tests/core/test_plant_loop.py"
   "control|spacecraft_nodes/core/control.py|tests/core/test_model.py tests/core/test_plant_loop.py"
   "detector|spacecraft_nodes/core/detector.py|tests/core/test_detector.py"
-  "link|spacecraft_nodes/core/link.py|tests/core/test_link.py tests/core/test_plant_loop.py"
   "uio|spacecraft_nodes/fault_diagnosis/core/uio.py|tests/fault_diagnosis/core/test_uio.py tests/fault_diagnosis/core/test_stream.py"
   "secure_estimator|spacecraft_nodes/secure_estimation/core/secure_estimator.py|tests/secure_estimation/core/test_secure_estimator.py tests/secure_estimation/core/test_stream.py"
   "chua|spacecraft_nodes/encoding/core/chua.py|tests/encoding/core/test_chua.py"
   "encoding|spacecraft_nodes/encoding/core/encoding.py|tests/encoding/core/test_encoding.py"
+  "link|spacecraft_nodes/core/link.py|tests/core/test_link.py tests/core/test_plant_loop.py"
 )
 
 "$py" -c 'import mutmut' 2>/dev/null || { echo "mutmut is not installed: run scripts/setup.sh" >&2; exit 2; }

@@ -29,8 +29,19 @@ def test_closed_form_zoh_equals_expm_of_augmented_matrix(Ts):
 
 
 def test_closed_form_refuses_non_nilpotent_matrix():
-    with pytest.raises(ModelError, match='nilpotent'):
+    with pytest.raises(ModelError, match='^A_c is not nilpotent of index 2; the closed-form ZOH'):
         discretize_zoh(np.eye(2), np.ones((2, 1)), 0.1)
+    # A_c^2 = 1e-10 is not zero: the two-term series would drop it (tolerance 1e-12)
+    almost = np.array([[0.0, 1.0], [1e-10, 0.0]])
+    with pytest.raises(ModelError, match='not nilpotent'):
+        discretize_zoh(almost, np.ones((2, 1)), 0.1)
+
+
+@pytest.mark.parametrize('Ts', [0.0, -0.1, float('nan'), float('inf')])
+def test_closed_form_refuses_a_bad_sample_time(Ts):
+    A_c, B_c, _ = continuous_model()
+    with pytest.raises(ModelError, match=r'^sample time must be finite and > 0 s, got '):
+        discretize_zoh(A_c, B_c, Ts)
 
 
 def test_pd_gains_are_inertia_scaled():
@@ -89,7 +100,35 @@ def test_pd_torque_sign():
     np.testing.assert_allclose(pd_torque(K, x, ref), expected, rtol=1e-14)
 
 
-@pytest.mark.parametrize('bad', [(10, 12), (10, -1, 2), (10, np.nan, 2)])
-def test_bad_inertia_is_rejected_with_a_sentence(bad):
-    with pytest.raises(ModelError, match='inertia'):
+@pytest.mark.parametrize('bad, message', [
+    ((10, 12), r'^inertia must hold 3 principal moments \(Ix, Iy, Iz\), got shape \(2,\)'),
+    ((10, -1, 2), r'^principal moments of inertia must be finite and > 0, got \[10.0, -1.0, 2.0\]'),
+    ((10, 0, 2), r'^principal moments of inertia must be finite and > 0'),
+    ((10, np.nan, 2), r'^principal moments of inertia must be finite and > 0')])
+def test_bad_inertia_is_rejected_with_a_sentence(bad, message):
+    with pytest.raises(ModelError, match=message):
         AttitudeModel(bad)
+
+
+def test_a_small_inertia_is_a_valid_inertia():
+    m = AttitudeModel((0.5, 0.25, 2.0))
+    np.testing.assert_allclose(np.diag(m.B_c[:3]), [2.0, 4.0, 0.5])
+
+
+def test_the_model_keeps_its_inertia_as_a_tuple_of_floats():
+    m = AttitudeModel([10, 12, 2])
+    assert m.inertia_kg_m2 == (10.0, 12.0, 2.0) and type(m.inertia_kg_m2) is tuple
+    assert all(type(v) is float for v in m.inertia_kg_m2)
+    np.testing.assert_array_equal(m.inertia, [10.0, 12.0, 2.0])
+
+
+def test_the_model_exposes_its_matrices_read_only_at_its_own_sample_time():
+    m = AttitudeModel((10.0, 12.0, 2.0), sample_time_s=0.5)
+    A_c, B_c, C = continuous_model((10.0, 12.0, 2.0))
+    np.testing.assert_array_equal(m.A_c, A_c)
+    np.testing.assert_array_equal(m.B_c, B_c)
+    np.testing.assert_array_equal(m.C, C)
+    np.testing.assert_allclose(m.A_d, np.eye(6) + 0.5 * A_c)
+    np.testing.assert_allclose(m.B_d[3:], np.diag(0.125 / np.array([10.0, 12.0, 2.0])))
+    for name in ('A_c', 'B_c', 'C', 'A_d', 'B_d'):
+        assert not getattr(m, name).flags.writeable, name
