@@ -236,3 +236,9 @@ def test_update_names_a_bad_time_or_the_infinite_channel():
         det.update(0.0, [0, float('-inf')])
     det.update(1.0, [0, 0])
     assert det.update(1.0, [0, 0]) == []                  # the same time again is allowed
+
+
+def test_integer_input_gives_float_thresholds_and_statistics():
+    assert Detector([4, 5]).thresholds.dtype == np.float64
+    c = confirmed_residual([[1, -2], [3, 4]])
+    assert c.dtype == np.float64 and c.tolist() == [[1.0, 2.0], [1.0, 2.0]]

@@ -85,7 +85,7 @@ def test_run_figures_show_the_recorded_data(bags, tmp_path, saved_figures):
     top, _bottom = saved_figures[path.resolve()].axes
     t, xi = lines(top)[r'master $\xi$']
     _, xi_hat = lines(top)[r'slave $\hat\xi$']
-    assert t[0] + 2.0 - 0.01 <= t[-1] <= t[0] + 2.0 + 1e-9
+    assert t[-1] <= t[0] + 2.0 + 1e-9 and len(t) > 100     # the first 2 s (or the whole run)
     sync, est = run.get('/plant/chua_sync'), run.get('/controller/estimate')
     np.testing.assert_array_equal(xi, _rows_at(sync, t)[:, sync.columns.index('xi')])
     np.testing.assert_array_equal(xi_hat, _rows_at(est, t)[:, est.columns.index('xi_hat')])
