@@ -18,12 +18,12 @@ py="$here/.venv/bin/python"
 out="${MUTATION_OUT:-$here/out/mutation}"
 children="${MUTATION_CHILDREN:-2}"
 
-# name | module to mutate | its fast unit tests
+# name | module to mutate | its fast unit tests | tests left out (pytest -k), the slow closed loops
 modules=(
   "model|spacecraft_nodes/core/model.py|tests/core/test_model.py tests/core/test_plant_loop.py"
   "control|spacecraft_nodes/core/control.py|tests/core/test_model.py tests/core/test_plant_loop.py"
   "detector|spacecraft_nodes/core/detector.py|tests/core/test_detector.py"
-  "uio|spacecraft_nodes/fault_diagnosis/core/uio.py|tests/fault_diagnosis/core/test_uio.py tests/fault_diagnosis/core/test_stream.py"
+  "uio|spacecraft_nodes/fault_diagnosis/core/uio.py|tests/fault_diagnosis/core/test_uio.py tests/fault_diagnosis/core/test_stream.py|not ten_fault_free_minutes and not partial_hypothesis_leaves and not known_initial_state"
   "secure_estimator|spacecraft_nodes/secure_estimation/core/secure_estimator.py|tests/secure_estimation/core/test_secure_estimator.py tests/secure_estimation/core/test_stream.py"
   "chua|spacecraft_nodes/encoding/core/chua.py|tests/encoding/core/test_chua.py"
   "encoding|spacecraft_nodes/encoding/core/encoding.py|tests/encoding/core/test_encoding.py"
@@ -35,7 +35,7 @@ wanted=("$@")
 mkdir -p "$out"
 summary=()
 for entry in "${modules[@]}"; do
-  IFS='|' read -r name path tests <<<"$entry"
+  IFS='|' read -r name path tests deselect <<<"$entry"
   if [ ${#wanted[@]} -gt 0 ] && [[ ! " ${wanted[*]} " == *" $name "* ]]; then
     continue
   fi
@@ -52,11 +52,13 @@ for entry in "${modules[@]}"; do
     echo "only_mutate = $path"
     echo "also_copy ="
     echo "    msg_schemas"
-    echo "pytest_add_cli_args = -p no:randomly -p no:cacheprovider -q"
+    echo "pytest_add_cli_args ="
+    for a in -p no:randomly -p no:cacheprovider -q; do echo "    $a"; done
+    if [ -n "$deselect" ]; then echo "    -k"; echo "    $deselect"; fi
     echo "pytest_add_cli_args_test_selection ="
     for t in $tests; do echo "    $t"; done
   } >>"$work/setup.cfg"
-  echo "== $name: mutating $path against $tests" >&2
+  echo "== $name: mutating $path against $tests${deselect:+ (-k '$deselect')}" >&2
   (cd "$work" && "$py" -m mutmut run --max-children "$children" >"$work/run.log" 2>&1) || true
   (cd "$work" && "$py" -m mutmut export-cicd-stats >/dev/null 2>&1 && cp mutants/mutmut-cicd-stats.json stats.json) || true
   (cd "$work" && "$py" -m mutmut results >"$work/survivors_names.txt" 2>&1) || true
