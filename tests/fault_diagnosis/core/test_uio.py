@@ -298,3 +298,17 @@ def test_offline_evaluation_reproduces_the_online_run(scenario_3):
     np.testing.assert_array_equal(offline.x_hat, run.x_hat)
     assert offline.events == run.events
     np.testing.assert_allclose(offline.thresholds, 4 * SIGMA)
+
+
+def test_effectiveness_prior_puts_the_worst_inertia_error_at_two_sigma():
+    """eta = -delta / (1 + delta) is largest at delta = -d: d / (1 - d); sigma = half of it."""
+    from spacecraft_nodes.fault_diagnosis.core.uio import UIOParameters, effectiveness_sigma_for
+
+    assert effectiveness_sigma_for(0.6) == pytest.approx(0.75, rel=1e-12)
+    assert effectiveness_sigma_for(0.2) == pytest.approx(0.5 * 0.2 / 0.8, rel=1e-12)
+    assert effectiveness_sigma_for(0.0) == 0.0
+    assert effectiveness_sigma_for() == pytest.approx(0.75, rel=1e-12)
+    assert UIOParameters().effectiveness_sigma == pytest.approx(0.75, rel=1e-12)
+    for bad in (1.0, -0.1, 1.5):
+        with pytest.raises(UIOError, match=r'^inertia uncertainty must be in \[0, 1\), got '):
+            effectiveness_sigma_for(bad)
