@@ -113,3 +113,10 @@ def test_the_chain_off_never_enters_bad_and_needs_a_way_out_of_bad():
     assert not bad.any() and not lost.any()
     with pytest.raises(ValueError, match='p_bad_to_good must be > 0'):
         LinkParameters(p_good_to_bad=0.1, p_bad_to_good=0.0)
+
+
+def test_stationary_loss_rate_formula():
+    """(p_bg loss_good + p_gb loss_bad) / (p_gb + p_bg); the chain off leaves loss_good."""
+    p = LinkParameters(drop_probability=0.1, p_good_to_bad=1.0, p_bad_to_good=0.5, loss_bad=0.7)
+    assert p.mean_loss_rate() == pytest.approx((0.5 * 0.1 + 1.0 * 0.7) / 1.5, rel=1e-12)
+    assert LinkParameters(drop_probability=0.2, p_bad_to_good=0.0).mean_loss_rate() == 0.2
