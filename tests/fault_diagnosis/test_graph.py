@@ -1,7 +1,7 @@
-"""Fault diagnosis through the node graph (issue 3), judged from the bag's analysis.
+"""Fault diagnosis through the node graph, judged from the bag's analysis.
 
 The four shipped scenarios run in-process at full length (3 x 120 s, 1 x 600 s) and every claim
-of the issue is asserted on ``spacecraft analyze``'s ``fault_diagnosis`` section (gyro noise
+of the layer is asserted on ``spacecraft analyze``'s ``fault_diagnosis`` section (gyro noise
 sigma = 0.05 deg/s): a_hat locks within 2 samples, its RMSE is at the noise floor within 10 %,
 the faulty channel(s) are isolated and no other channel alarms, and ten fault-free minutes raise
 no alarm.  Also: the graph equals the pure-numpy loop bit for bit, live ``fault`` commands (a
@@ -118,8 +118,11 @@ def test_ten_fault_free_minutes_raise_no_alarm(runs):
     assert all(abs(m['final_error_deg']) < 0.05 for m in r['doc']['control'].values())
 
 
-def test_summary_text_and_the_scenario_1_figure(runs, tmp_path):
+def test_summary_text_and_the_scenario_1_figure(runs, tmp_path, saved_figures):
+    """The figure of the pitch-gyro bias shows the bag's data: a_hat is /uio/fault_estimate and
+    the injected fault /plant/fault_truth on gyro_q (0.3 deg/s from 40 s), in deg/s."""
     from spacecraft_nodes.plots import write_plots
+    from tests.figures import lines
 
     text = format_text(runs['uio_pitch_gyro_bias']['doc'])
     assert 'fault on sensor 2 (gyro_q) from 40.0 s' in text and 'isolated' in text
@@ -127,7 +130,20 @@ def test_summary_text_and_the_scenario_1_figure(runs, tmp_path):
     run = read_bag(runs['uio_pitch_gyro_bias']['bag'])
     paths = write_plots(run, runs['uio_pitch_gyro_bias']['doc'], tmp_path)
     assert [p.name for p in paths] == ['fault_reconstruction_gyro_q.png']
-    assert paths[0].stat().st_size > 20_000
+    assert paths[0].stat().st_size > 0
+    top, bottom = saved_figures[paths[0].resolve()].axes
+    est = run.get('/uio/fault_estimate')
+    t, a_hat = lines(bottom)['â (reconstructed)']
+    np.testing.assert_array_equal(t, est.stamp_s)
+    np.testing.assert_allclose(a_hat, np.degrees(est.values[:, est.columns.index('gyro_q')]))
+    _, a = lines(bottom)['injected fault']
+    np.testing.assert_allclose(a[t >= 40.0 - 1e-9], 0.3)
+    assert not a[t < 40.0 - 1e-9].any()
+    meas = run.get('/plant/measurement')
+    k = np.rint(meas.stamp_s / 0.1).astype(int)
+    rows = np.searchsorted(k, np.rint(t / 0.1).astype(int))
+    np.testing.assert_allclose(lines(top)['measured'][1], np.degrees(meas.values[rows, 1]))
+    assert top.get_ylabel() == 'pitch rate (deg/s)' and bottom.get_ylabel() == 'fault (deg/s)'
 
 
 def test_the_graph_equals_the_pure_numpy_loop_and_the_detector_node_equals_the_uio_hypothesis(runs):
@@ -229,8 +245,8 @@ def test_replay_of_a_uio_bag_gives_the_same_alarms(runs, tmp_path):
     assert read_string_topic(r['bag'], '/detector/events') == read_string_topic(tmp_path / 'replay', '/detector/events')
     fd = analyze(tmp_path / 'replay')['fault_diagnosis']
     assert fd['alarmed_channels'] == ['gyro_q'] and fd['alarm_events'] == r['fd']['alarm_events']
-    if '/plant/fault_truth' in topics:        # the replay carries the ground truth: same scores
-        assert fd['channels'] == r['fd']['channels'] and fd['false_alarms'] == 0
+    assert '/plant/fault_truth' in topics     # the replay carries the ground truth: same scores
+    assert fd['channels'] == r['fd']['channels'] and fd['false_alarms'] == 0
     # a bag without any ground truth (e.g. an older replay) is not scored - nothing is "false"
     b.series.pop('/plant/fault_truth', None)
     from spacecraft_nodes.fault_diagnosis.analysis import fault_diagnosis_section
@@ -286,27 +302,49 @@ def test_live_fault_commands_start_change_stop_with_status_and_ground_truth(tmp_
 
 
 def test_spacecraft_inject_fault_into_a_running_multi_process_graph(tmp_path):
+    """``spacecraft inject`` against a paced multi-process graph that runs until stopped.
+
+    The test follows the graph's own clock (a probe on ``/clock``): the graph runs until the
+    fault has been applied and 10 s of simulation time have passed after it, however slowly a
+    loaded machine starts the inject process or discovers the graph; then Ctrl-C ends the run.
+    """
+    import signal
+    import threading
+
+    from tests.probe import GraphProbe
+
     bag = tmp_path / 'bag'
     env = dict(os.environ)
     run = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'uio_fault_free',
-                            '--set', 'duration_s=40', '--bag', str(bag), '--realtime', '8'],
+                            '--set', 'duration_s=100000', '--bag', str(bag), '--realtime', '8'],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    lines = []
+    threading.Thread(target=lambda: lines.extend(iter(run.stderr.readline, '')), daemon=True).start()
+    probe = GraphProbe()
     try:
+        assert probe.wait_sim_time(1.0, alive=lambda: run.poll() is None), ''.join(lines)
         inject = subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'inject', 'fault',
                                  'start', 'pitch-bias', '--set', 'type=bias', '--set', 'sensor=2',
-                                 '--set', 'bias_deg_s=0.3', '--timeout', '30'],
-                                capture_output=True, text=True, timeout=60, env=env)
-        out, err = run.communicate(timeout=120)
+                                 '--set', 'bias_deg_s=0.3', '--timeout', '300'],
+                                capture_output=True, text=True, timeout=600, env=env)
+        assert inject.returncode == 0, inject.stdout + inject.stderr
+        answers = [json.loads(line) for line in inject.stdout.splitlines() if line.startswith('{')]
+        assert [a['status'] for a in answers] == ['accepted', 'applied'] and answers[1]['role'] == 'plant'
+        tick = answers[1]['tick']
+        assert probe.wait_sim_time(tick * 0.1 + 10.0, alive=lambda: run.poll() is None), ''.join(lines)
     finally:
+        probe.close()
         if run.poll() is None:
+            run.send_signal(signal.SIGINT)
+        try:
+            run.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
             run.kill()
-    assert inject.returncode == 0, inject.stdout + inject.stderr
-    answers = [json.loads(line) for line in inject.stdout.splitlines() if line.startswith('{')]
-    assert [a['status'] for a in answers] == ['accepted', 'applied'] and answers[1]['role'] == 'plant'
-    assert run.returncode == 0, err[-2000:]
-    tick = answers[1]['tick']
+            run.communicate()
+    assert run.returncode == 130, ''.join(lines)[-2000:]
     truth = read_bag(bag).get('/plant/fault_truth')
     k = np.rint(truth.stamp_s / 0.1).astype(int)
+    assert k.max() >= tick + 100
     np.testing.assert_allclose(np.degrees(truth.values[k >= tick, 1]), 0.3)
     assert not truth.values[k < tick, :6].any()
     fd = analyze(bag)['fault_diagnosis']

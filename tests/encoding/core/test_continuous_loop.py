@@ -156,9 +156,9 @@ def test_config_validation():
     with pytest.raises(LoopConfigError, match='before the detector'):
         short_config(attack=pitch)
     short_config(attack=pitch, detector=CalibratedThreshold(mu=1e-8))    # fixed mu: allowed
-    with pytest.raises(ChuaError):
+    with pytest.raises(ChuaError, match='does not resolve the Chua circuit'):
         short_config(n_substeps=1)
-    with pytest.raises(LoopConfigError):
+    with pytest.raises(LoopConfigError, match='link rate must be finite and > 0'):
         short_config(link_rate_hz=0.0)
     with pytest.raises(LoopConfigError, match='differs'):
         simulate_batch([short_config(), short_config(lc=10.0)])
@@ -175,5 +175,5 @@ def test_rk4_is_fourth_order_and_exact_for_the_double_integrator():
     assert np.allclose(x1[3:], 0.5 * (B[:3] @ u) * 9.0, rtol=1e-14)
     batch = rk4_step(lambda t, x: -x, 0.0, np.ones((4, 2)), 0.1)
     assert batch.shape == (4, 2)
-    with pytest.raises(IntegratorError):
+    with pytest.raises(IntegratorError, match='n_substeps must be a positive integer'):
         rk4_advance(f, 0.0, 1.0, 1.0, 0)
