@@ -17,6 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
+from spacecraft_nodes.encoding.core.encoding import DEFAULT_EPS
 from spacecraft_nodes.encoding.core.sweep import AttackMagnitudeSweep, EpsilonSweep
 from spacecraft_nodes.core.model import AXES
 from spacecraft_nodes.plot_style import save_figure
@@ -129,7 +130,7 @@ def plot_epsilon_sweep(sweep: EpsilonSweep, path=None) -> Figure:
     for ax in fig.axes:
         ax.axvline(sweep.eps_guard_free, color='r', ls='--', lw=0.8,
                    label=r'guard limit $0.5/|\xi|_{max}$')
-        ax.axvline(0.15, color='m', ls=':', lw=0.8, label=r'$\varepsilon$ = 0.15')
+        ax.axvline(DEFAULT_EPS, color='m', ls=':', lw=0.8, label=rf'default $\varepsilon$ = {DEFAULT_EPS:g}')
         ax.legend(loc='best', fontsize='small')
     return _save(fig, path)
 

@@ -1,4 +1,4 @@
-# Twin Chua circuits (issue 5): the master on the plant sends xi over the 1 kHz link every sample;
+# Twin Chua circuits: the master on the plant sends xi over the 1 kHz link every sample;
 # the slave on the controller, driven only by the scalar it receives (Pecora-Carroll coupling,
 # lc = 8 > lc* = alpha/7 = 2.23), locks onto it.  Encoding off: this run shows the sync alone.
 # Expected (spacecraft analyze --json): encoding.sync_error_at_0_3s ~ 3e-4 (< 1e-2),

@@ -1,4 +1,4 @@
-# Nonlinear encoding at zero performance cost (issue 5): u_tx = (1 + eps xi_hat)(-K x_hat) at the
+# Nonlinear encoding at zero performance cost: u_tx = (1 + eps xi_hat)(-K x_hat) at the
 # controller, u_rx = u_tx / (1 + eps xi) at the plant, eps = 0.15 from 2 s (after the slave has
 # locked), no attack.  Expected: no alarm, residual at the float64 floor; and against the same run
 # unencoded the plant trajectories agree to far better than 1e-9 relative:

@@ -1,4 +1,4 @@
-# The same perfectly stealthy attack (Lemma 1, issue 5) against the ENCODED loop (eps = 0.15 from
+# The same perfectly stealthy attack (Lemma 1) against the ENCODED loop (eps = 0.15 from
 # 2 s): the injected u_a reaches the plant as u_a / (1 + eps xi), which the attacker's model cannot
 # reproduce, so the residual jumps at the injection and the detector latches.
 # Expected (spacecraft analyze --json): encoding.residual_jump_decades ~ 14,

@@ -1,4 +1,4 @@
-# The perfectly stealthy attack (Lemma 1, issue 5) against the classical loop: from 5 s the
+# The perfectly stealthy attack (Lemma 1) against the classical loop: from 5 s the
 # network injects u_a = -K x_a + r_a (1 N m on pitch) on the torque and y_a = -C x_a on the
 # measurement, so the controller's residual ||y - C x_hat|| does not move.  Encoding off.
 # Expected (spacecraft analyze --json): encoding.detection_delay_s null, alarms.encoding_detector

@@ -1,4 +1,4 @@
-# The roll-angle attack class that fooled the six-sensor secure estimator (issue 4: a corrupted
+# The roll-angle attack class that fooled the six-sensor secure estimator (a corrupted
 # roll-angle channel), made perfectly stealthy (Lemma 1 on roll: y_a = -C x_a falsifies the roll
 # angle and roll rate consistently, u_a = -K x_a + r_a drives roll), against the encoded loop.
 # Expected (spacecraft analyze --json): detected, encoding.detection_delay_s = 0.001,

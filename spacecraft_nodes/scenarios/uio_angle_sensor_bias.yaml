@@ -1,4 +1,4 @@
-# Fault diagnosis (issue 3): a single angle-sensor fault, a +0.5 deg bias on the roll angle sensor
+# Fault diagnosis: a single angle-sensor fault, a +0.5 deg bias on the roll angle sensor
 # (sensor 4, angle_phi) from t = 40 s; gyro noise 0.05 deg/s, angle noise 0.01 deg, attitude hold,
 # ideal link.  The remaining roll gyro cannot observe the angle, so the nominal observer
 # dead-reckons it from the known initial state (uio.known_initial_state, the plant's initial

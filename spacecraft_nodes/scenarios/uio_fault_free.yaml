@@ -1,4 +1,4 @@
-# Fault diagnosis (issue 3): ten fault-free minutes (6001 samples) with the UIO and the detector
+# Fault diagnosis: ten fault-free minutes (6001 samples) with the UIO and the detector
 # running; gyro noise 0.05 deg/s, angle noise 0.01 deg, a 10 deg attitude slew on every axis at
 # t = 20 s, ideal link.  The threshold rule mu_i = 4 sigma_i with 2-sample confirmation predicts
 # ~1.4e-4 false alarms in this run (core/detector.py).  Expected (spacecraft analyze --json,

@@ -1,4 +1,4 @@
-# Fault diagnosis, Scenario 1 (issue 3): a +0.3 deg/s bias on the pitch rate gyro (sensor 2,
+# Fault diagnosis, Scenario 1: a +0.3 deg/s bias on the pitch rate gyro (sensor 2,
 # gyro_q) from t = 40 s, gyro noise sigma = 0.05 deg/s (angle sensors 0.01 deg), attitude hold at
 # zero, ideal link.  The PD controller feeds the biased rate back, so the craft really rotates
 # (about -16 x 0.3 = -4.8 deg in pitch); the UIO, which uses the torque the plant held, follows

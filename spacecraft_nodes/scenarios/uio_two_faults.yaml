@@ -1,4 +1,4 @@
-# Fault diagnosis (issue 3): two simultaneous sensor faults from t = 40 s, a +0.3 deg/s bias on
+# Fault diagnosis: two simultaneous sensor faults from t = 40 s, a +0.3 deg/s bias on
 # the yaw rate gyro (sensor 3, gyro_r) and a +0.5 deg bias on the pitch angle sensor (sensor 5,
 # angle_theta); gyro noise 0.05 deg/s, angle noise 0.01 deg, attitude hold, ideal link.  Each
 # faulty channel is decoupled from the observers once its own alarm is confirmed.  Expected

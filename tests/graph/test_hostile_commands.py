@@ -93,7 +93,8 @@ def graph(tmp_path_factory):
     proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', *sum((['--set', o] for o in OVERRIDES), []),
                              '--bag', str(bag), '--realtime', '20'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
-    threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True).start()
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
+    reader.start()
     attacker = GraphProbe('commander', ('/sim/command', '/plant/command', '/network/command'))
     # every peer matched, both ways (volatile topics lose what is sent before the match):
     # /sim/command -> driver + recorder, /plant|network/command -> the node + recorder,
@@ -107,7 +108,9 @@ def graph(tmp_path_factory):
     attacker.close()
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=60)
+    proc.wait(timeout=60)       # stderr belongs to the reader thread until the run closes it
+    reader.join(timeout=60)
+    proc.stdout.close()
 
 
 @pytest.fixture(scope='module')

@@ -1,4 +1,4 @@
-"""Secure state estimator (issue 4): decoding behaviour, batched == loop, gains, errors."""
+"""Secure state estimator (Chong-Wakaiki-Hespanha): decoding behaviour, batched == loop, gains, errors."""
 import numpy as np
 import pytest
 
