@@ -7,6 +7,13 @@
 # enables the layer (observer / chua / encoding / stealthy_attack sections).
 schema_version: 1
 
+# Points of the base nodes this layer hooks (spacecraft_nodes/graph/hooks.py; factories in
+# spacecraft_nodes/encoding/layer.py): host role -> what the hook does there.
+hooks:
+  plant: "continuous-time RK4 plant model, master Chua circuit, decodes u_rx = u / (1 + eps xi)"
+  network: "carries the sync scalar over the uplink's model; the Lemma-1 stealthy attacker"
+  controller: "observer, slave circuit and encoder: sends u_tx = (1 + eps xi_hat)(-K x_hat)"
+
 roles:
   encoding_detector:
     description: >-

@@ -17,6 +17,11 @@
 # channel, SI), detector.<name>.floor (absolute lower bound of mu, SI; 0 = none).
 schema_version: 1
 
+# Points of the base nodes this layer hooks (spacecraft_nodes/graph/hooks.py; factories in
+# spacecraft_nodes/fault_diagnosis/layer.py): host role -> what the hook does there.
+hooks:
+  plant: "sensor faults on the sample, y = C x + n + D_f a(k); ground truth; command kind fault"
+
 roles:
   uio:
     description: >-

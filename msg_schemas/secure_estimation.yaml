@@ -3,6 +3,11 @@
 # topics use).  Sensor numbers are 1-based in suite order (sensor 4 = angle_phi of 'six').
 schema_version: 1
 
+# Points of the base nodes this layer hooks (spacecraft_nodes/graph/hooks.py; factories in
+# spacecraft_nodes/secure_estimation/layer.py): host role -> what the hook does there.
+hooks:
+  network: "sensor attacks on the uplink, y_i + a_i(k); ground truth; command kind sensor_attack"
+
 roles:
   secure_estimator:
     description: >-

@@ -20,7 +20,8 @@ __all__ = [
     # core
     'ModelError', 'GainDesignError', 'IntegratorError', 'DetectorError',
     # scenario, graph, run, bags, figures
-    'ScenarioError', 'ContractError', 'CommandError', 'BagError', 'ReplayError', 'PlotError',
+    'ScenarioError', 'ContractError', 'CommandError', 'BagError', 'BagDirError', 'ReplayError',
+    'PlotError',
     # encoding layer
     'ChuaError', 'EncodingError', 'EncodingGuardError', 'AttackError', 'LoopConfigError',
     'MetricsError',
@@ -72,6 +73,10 @@ class CommandError(SpacecraftNodesError):
 
 class BagError(SpacecraftNodesError):
     """The path is not a readable rosbag2 directory of this project."""
+
+
+class BagDirError(SpacecraftNodesError):
+    """A bag directory cannot be created (exists already, unwritable, under a file)."""
 
 
 class ReplayError(SpacecraftNodesError):

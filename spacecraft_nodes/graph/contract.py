@@ -111,6 +111,7 @@ class Contract:
     schema_version: int
     roles: dict   # name -> RoleSpec
     topics: dict  # name -> TopicSpec
+    hooks: dict = field(default_factory=dict)  # layer (schema file stem) -> {host role: what the hook does}
 
     def topic(self, name: str) -> TopicSpec:
         try:
@@ -155,6 +156,7 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
     try:
         profiles = {k: QosSpec(**v) for k, v in raw['qos_profiles'].items()}
         roles = {}
+        hooks = {}
         topic_items = list(raw['topics'].items())
         for src, doc in [(source, raw), *extra]:
             for name, spec in (doc.get('roles') or {}).items():
@@ -166,6 +168,7 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                                        spec.get('class'), spec.get('enabled_by'))
             if doc is not raw:
                 topic_items += list((doc.get('topics') or {}).items())
+                hooks[Path(src).stem] = dict(doc.get('hooks') or {})
         topics = {}
         for name, spec in topic_items:
             if name in topics:
@@ -186,7 +189,11 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                 if role not in roles:
                     raise ContractError(f'{source}: topic {name}: unknown role {role!r}')
             topics[name] = topic
-        return Contract(int(raw['schema_version']), roles, topics)
+        for layer, hooked in hooks.items():
+            for role in hooked:
+                if role not in roles:
+                    raise ContractError(f'{layer}: hooks: unknown role {role!r}')
+        return Contract(int(raw['schema_version']), roles, topics, hooks)
     except (KeyError, TypeError) as exc:
         raise ContractError(f'{source}: malformed contract ({exc})') from None
 

@@ -37,6 +37,7 @@ from pathlib import Path
 import yaml
 
 from spacecraft_nodes import __version__
+from spacecraft_nodes.errors import BagDirError
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.scenario import Scenario, node_parameters
 
@@ -175,10 +176,6 @@ def _role_parameters(scenario: Scenario, roles: list[str]) -> dict:
     params = node_parameters(scenario)
     return {role: {**params.get(role, {}), 'use_sim_time': True, 'graph_roles': list(roles)}
             for role in roles}
-
-
-class BagDirError(ValueError):
-    """The bag directory cannot be created (exists already, unwritable, under a file)."""
 
 
 class _RunFailure(RuntimeError):

@@ -76,6 +76,8 @@ def test_every_layer_declares_what_its_schema_file_names():
     for layer in layers():
         for role in layer.hooks:
             assert role in ('plant', 'network', 'controller'), (layer.name, role)
+        # the schema file declares the hooks the layer registers, no more, no less
+        assert set(layer.hooks) == set(contract.hooks[layer.name]), layer.name
         for role in layer.role_parameters:
             assert role in contract.roles, (layer.name, role)
         for kind in layer.command_kinds.values():
