@@ -70,8 +70,9 @@ topics:
       name: "sensor channel ids in suite order"
       position: >-
         1.0 for each sensor left out of sigma(k) when the minimum of pi is unambiguous (second
-        smallest score more than ambiguity_tolerance above the smallest), else 0.0 - all zero
-        while several subsets are equally consistent (dimensionless)
+        smallest score more than the tie tolerance tau(k) above the smallest: tau(k) grows with
+        the stated noise bound and while the observers settle), else 0.0 - all zero while
+        several subsets are equally consistent (dimensionless)
 
   /secure_estimator/scores:
     type: sensor_msgs/msg/JointState
@@ -89,3 +90,23 @@ topics:
       position: >-
         pi_S(k) = max over observable (N-2M)-subsets P of S of ||x_hat_S(k) - x_hat_P(k)||_2, the
         Euclidean norm over the state mixing rad/s and rad as in the paper (so: rad-equivalent)
+
+  /secure_estimator/residual_flags:
+    type: sensor_msgs/msg/JointState
+    publishers: [secure_estimator]
+    subscribers: []
+    qos: lockstep
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "t_k, as /secure_estimator/state"
+      header.frame_id: "sensor suite name"
+      name: "sensor channel ids in suite order"
+      position: >-
+        1.0 for each sensor i whose residual r_i(k) = y_i(k) - C_i x_hat(k) (in the channel's
+        unit: rad/s for gyro_*, rad otherwise) exceeds eta_bar_i + ||C_i||_2 e_bar(k) + tau_0 -
+        the stated noise bound secure_estimator.noise_bound plus what the estimate's error bound
+        can explain - else 0.0 (dimensionless): what the sensor reports is explained by no state
+        within the bounds.  In window mode, 1.0 when that holds at any sample of the window
+        ending at t_k.  The residual itself is y(k) (/controller/measurement) minus C times
+        /secure_estimator/state of the same stamp

@@ -25,5 +25,15 @@ secure_estimator:
       - 0.0
       - 0.0
       - 0.0
+      noise_bound:
+      - 0.0017453292519943296
+      - 0.0017453292519943296
+      - 0.0017453292519943296
+      - 0.00034906585039886593
+      - 0.00034906585039886593
+      - 0.00034906585039886593
+      initial_error_bound_rad: -1.0
+      mode: recursive
+      window_samples: 6
       input_delay_ticks: 0
     use_sim_time: true

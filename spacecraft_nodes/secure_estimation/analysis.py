@@ -19,6 +19,9 @@ the ground-truth topic.
 * ``state_error_rms``: RMS of ``x_hat - x`` over the attack samples (without an attack: over the
   whole run), in deg for angles and deg/s for rates
   (:func:`~spacecraft_nodes.secure_estimation.core.metrics.state_error_rms`).
+* ``residual_check`` (when ``/secure_estimator/residual_flags`` is recorded): the sensors the
+  per-sensor residual checks flagged, against the sensors attacked at the same sample
+  (:func:`residual_check_metrics`).
 
 Field reference: ``docs/analysis.md``, section "secure_estimation".
 """
@@ -36,7 +39,7 @@ from spacecraft_nodes.core.sensors import degree_unit
 from spacecraft_nodes.secure_estimation.core.metrics import decoded_correct_fraction, state_error_rms
 
 __all__ = ['secure_estimation_metrics', 'secure_estimation_text', 'secure_estimation_figures',
-           'DECODED_CORRECTLY_THRESHOLD', 'FIGURE_NAME']
+           'residual_check_metrics', 'DECODED_CORRECTLY_THRESHOLD', 'FIGURE_NAME']
 
 DECODED_CORRECTLY_THRESHOLD = 0.99
 """``decoded_correctly`` is ``decoded_correct_fraction >= 0.99`` (the core sweep's verdict)."""
@@ -82,7 +85,8 @@ class _Data:
         # only samples for which every estimator output was recorded (a run interrupted mid-tick
         # may end with a partial set)
         present = _rows_at(trusted, _ticks(est, self.Ts), self.Ts) >= 0
-        for topic in ('/secure_estimator/scores', '/secure_estimator/suspected_sensors'):
+        for topic in ('/secure_estimator/scores', '/secure_estimator/suspected_sensors',
+                      '/secure_estimator/residual_flags'):
             other = run.get(topic)
             if other is not None:
                 present &= _rows_at(other, _ticks(est, self.Ts), self.Ts) >= 0
@@ -94,6 +98,9 @@ class _Data:
         scores = run.get('/secure_estimator/scores')
         self.pi = scores.values[_rows_at(scores, self.ticks, self.Ts)] if scores is not None else None
         self.score_names = tuple(scores.columns) if scores is not None else ()
+        flags = run.get('/secure_estimator/residual_flags')   # absent in older bags
+        self.residual_flags = None if flags is None else \
+            flags.values[_rows_at(flags, self.ticks, self.Ts)] > 0.5
         susp = run.get('/secure_estimator/suspected_sensors')
         self.suspected = susp.values[_rows_at(susp, self.ticks, self.Ts)] > 0.5 if susp is not None \
             else np.zeros_like(self.trusted)
@@ -149,6 +156,37 @@ def _episodes(d: _Data, active: np.ndarray) -> list[dict]:
                     'samples': int(j - k + 1), 'decoded_correct_fraction': frac,
                     'isolation_delay_s': None if first >= len(t) else float(t[first] - t[0])})
         k = j + 1
+    return out
+
+
+def residual_check_metrics(t: np.ndarray, flags: np.ndarray, active: np.ndarray) -> dict:
+    """The residual flags ``flags`` (K, N) against the attacked sensors ``active`` (K, N).
+
+    ``detected_fraction``: share of the attack samples at which every sensor attacked at ``k``
+    is flagged; ``clean_flag_samples``: samples with a flag on a sensor not attacked at ``k``
+    (``..._before_attack``: those before the first attack sample); ``first_detection_s``: the
+    first flag of an attacked sensor while it is attacked.
+    """
+    attacking = active.any(axis=1)
+    wrong = np.any(flags & ~active, axis=1)
+    first_attack = int(np.argmax(attacking)) if attacking.any() else len(t)
+    hit = np.flatnonzero(np.any(flags & active, axis=1))
+    n = flags.shape[1]
+    out = {
+        'flagged_sensors': [int(i) + 1 for i in np.flatnonzero(flags.any(axis=0))],
+        'flagged_samples': int(flags.any(axis=1).sum()),
+        'clean_flag_samples': int(wrong.sum()),
+        'clean_flag_samples_before_attack': int(wrong[:first_attack].sum()),
+        'first_detection_s': float(t[hit[0]]) if hit.size else None,
+    }
+    if attacking.any():
+        idx = np.flatnonzero(attacking)
+        out['detected_fraction'] = float(np.all(flags[idx] | ~active[idx], axis=1).mean())
+        out['flagged_fraction_post_attack'] = {
+            str(i + 1): float(flags[idx, i].mean()) for i in range(n) if flags[idx, i].any()}
+    else:
+        out['detected_fraction'] = None
+        out['flagged_fraction_post_attack'] = {}
     return out
 
 
@@ -238,6 +276,9 @@ def secure_estimation_metrics(run: RunData) -> dict | None:
             'attack_tracking_ratio': json_number(err_rms / att_rms) if att_rms > 0 else None,
         })
     out['attacked_channel_errors'] = channels
+    out['mode'] = sc.get('mode', 'recursive')
+    if d.residual_flags is not None:
+        out['residual_check'] = residual_check_metrics(d.t, d.residual_flags, active)
     return out
 
 
@@ -270,6 +311,15 @@ def secure_estimation_text(doc: dict) -> list[str]:
                      f"{e['rates_deg_s']:.4f} deg/s (rates)"
                      + (f"; the controller's C+y: {ls['angles_deg']:.4f} deg, "
                         f"{ls['rates_deg_s']:.4f} deg/s" if ls else ''))
+    rc = s.get('residual_check')
+    if rc:
+        flagged = ', '.join(map(str, rc['flagged_sensors'])) or 'none'
+        det = rc['detected_fraction']
+        lines.append(f"  residual checks: flagged sensors {flagged}"
+                     + ('' if det is None else f"; every attacked sensor flagged in "
+                        f"{100 * det:.1f} % of the attack samples")
+                     + f"; {rc['clean_flag_samples']} samples flag a sensor not attacked then "
+                       f"({rc['clean_flag_samples_before_attack']} before the attack)")
     for c in s.get('attacked_channel_errors', []):
         ratio = c['attack_tracking_ratio']
         verdict = '' if ratio is None else (' -> x_hat follows the attack' if ratio > 0.5

@@ -11,6 +11,34 @@ Two top-level sections of a scenario file (:class:`~spacecraft_nodes.scenario.Sc
       ambiguity_tolerance: 1.0e-9 # pi_S closer than this to the minimum count as a tie
       initial_rate_deg_s: [0, 0, 0]     # common observer start x_hat(0)
       initial_attitude_deg: [0, 0, 0]
+      noise_bound_sigmas: 2.0     # eta_bar_i = 2 sigma_i of the noise section (0 with noise off)
+      gyro_noise_bound_deg_s: 0.1 # optional: eta_bar of every rate gyro, instead of the above
+      angle_noise_bound_deg: 0.02 # optional: eta_bar of every channel in rad (angle, sum, compact)
+      initial_error_bound_deg: 10 # optional: bound on ||x(0) - x_hat(0)|| (deg/s and deg mixed)
+      mode: recursive             # recursive (observer bank) | window (finite-window batch)
+      window_samples: 6           # mode window only: T samples per decision (default n = 6)
+
+Noise bound and tolerances
+--------------------------
+The estimator's tie tolerance ``tau(k)`` and its per-sensor residual checks
+(:mod:`~spacecraft_nodes.secure_estimation.core.secure_estimator`, equation (tau) and "Residual
+checks") need a bound ``eta_bar_i`` on the noise of every channel.  By default it is derived
+from the ``noise`` section: ``noise_bound_sigmas`` times ``gyro_sigma_deg_s`` for rate gyros and
+times ``angle_sigma_deg`` for every channel measured in rad, and 0 when ``noise.enabled`` is
+false; ``gyro_noise_bound_deg_s`` / ``angle_noise_bound_deg`` state it explicitly instead.
+Two sigmas, not four: equation (tau) adds the noise of every lag and every row at its bound at
+once (``gamma eta_bar``, an l_inf -> l_2 worst case), which for white noise is already several
+times the estimation error actually seen, and at four sigmas it would exceed the score margin
+of the shipped 1 deg/s rate-gyro attack, so that attack would no longer be named.
+``initial_error_bound_deg`` omitted: the estimates' own scale stands in for it.
+
+Window mode
+-----------
+``mode: window`` runs :class:`~spacecraft_nodes.secure_estimation.core.secure_estimator.WindowSecureEstimator`
+over the last ``window_samples`` samples (:class:`~spacecraft_nodes.secure_estimation.core.stream.SlidingWindow`):
+no output until ``T`` consecutive samples are in, then one decision per sample.  Every bank
+subset must be observable within ``T`` samples (checked here), and ``T`` is at most
+:data:`MAX_WINDOW_SAMPLES` (the batch matrices grow as ``T^2``).
 
     sensor_attacks:               # applied by the network to y on its way to the controller
       - {type: bias, sensor: 4, start_s: 40.0, bias_deg: 5.0}
@@ -56,6 +84,10 @@ Dotted names equal to the scenario paths, SI inside.  The network gets the attac
 parameters, ``sensor_attacks.count`` and ``sensor_attacks.<i>.<field>`` (:func:`attack_entries`:
 the fields of the core attack, channels as 1-based numbers, magnitudes converted to SI), so a
 node builds the core attack without the scenario's schema.
+The secure estimator gets ``secure_estimator.noise_bound`` (``eta_bar`` of every channel in the
+channel's SI unit, already derived), ``secure_estimator.initial_error_bound_rad`` (rad and rad/s
+mixed as in ``pi``; -1 when not stated), ``secure_estimator.mode`` and
+``secure_estimator.window_samples`` (resolved: ``n`` when omitted).
 """
 from __future__ import annotations
 
@@ -71,7 +103,15 @@ from spacecraft_nodes.scenario_signals import ChannelSignalSpec, fail
 __all__ = ['SecureEstimatorSpec', 'SensorAttackSpec', 'ScheduledSensorAttack', 'ATTACK_TYPES',
            'MAGNITUDE_FIELDS', 'check_scenario', 'check_sensor_attacks',
            'secure_estimator_parameters', 'network_attack_parameters', 'attack_entries',
-           'one_line_error', 'live_sensor_attack']
+           'one_line_error', 'live_sensor_attack', 'channel_noise_bound', 'MAX_WINDOW_SAMPLES',
+           'DEFAULT_NOISE_BOUND_SIGMAS']
+
+DEFAULT_NOISE_BOUND_SIGMAS = 2.0
+"""Default ``noise_bound_sigmas`` (module docstring, "Noise bound and tolerances")."""
+MAX_WINDOW_SAMPLES = 500
+"""Largest ``window_samples``: the window's forced-response matrix is ``T rows x T m``."""
+N_STATES = 6
+"""``n`` of the attitude model (rates p q r, angles phi theta psi): the default window."""
 
 ATTACK_TYPES = ('bias', 'ramp', 'sinusoid', 'replay')
 # attack type -> its magnitude fields (exactly one must be given; replay has none)
@@ -233,6 +273,24 @@ class SecureEstimatorSpec(Strict):
     ambiguity_tolerance: NonNegative = 1e-9
     initial_rate_deg_s: Vec3 = [0.0, 0.0, 0.0]
     initial_attitude_deg: Vec3 = [0.0, 0.0, 0.0]
+    noise_bound_sigmas: NonNegative = DEFAULT_NOISE_BOUND_SIGMAS
+    gyro_noise_bound_deg_s: NonNegative | None = None
+    angle_noise_bound_deg: NonNegative | None = None
+    initial_error_bound_deg: NonNegative | None = None
+    mode: Literal['recursive', 'window'] = 'recursive'
+    window_samples: Annotated[int, Field(ge=1, le=MAX_WINDOW_SAMPLES)] | None = None
+
+    @model_validator(mode='after')
+    def _window_only_in_window_mode(self):
+        if self.window_samples is not None and self.mode != 'window':
+            fail(('window_samples',), 'only with mode: window (the recursive bank has no window)',
+                 self.window_samples)
+        return self
+
+    @property
+    def window(self) -> int:
+        """``T`` of the window mode: ``window_samples``, or ``n`` when omitted."""
+        return N_STATES if self.window_samples is None else int(self.window_samples)
 
 
 # ---------------------------------------------------------------------- checks and parameters
@@ -274,6 +332,28 @@ def check_scenario(s) -> None:
                   f'{report.level1_size}-sensor subset contains an observable '
                   f'{report.level2_size}-sensor subset (see spacecraft observability --sensors '
                   f'{cli_name} --attacks {est.attacks})', est.attacks)
+        if est.mode == 'window':
+            _check_window(s, suite)
+
+
+def _check_window(s, suite) -> None:
+    """The window mode can decide: ``T`` samples fit in the run and fix the state of every
+    bank subset (``rank O_J = n``)."""
+    from spacecraft_nodes.core.model import AttitudeModel
+    from spacecraft_nodes.secure_estimation.core.secure_estimator import (
+        SecureEstimatorError, WindowSecureEstimator)
+
+    est = s.secure_estimator
+    T = est.window
+    if T > s.n_ticks:
+        fail(('secure_estimator', 'window_samples'), f'a window of {T} samples is longer than '
+             f'the run ({s.n_ticks} samples)', T)
+    model = AttitudeModel(tuple(s.controller.model_inertia_kg_m2), float(s.sample_time_s))
+    try:
+        WindowSecureEstimator(model.A_d, model.B_d, suite.C, est.attacks, window=T,
+                              sensor_names=suite.channel_names, suite_name=suite.name)
+    except SecureEstimatorError as exc:
+        fail(('secure_estimator', 'window_samples'), str(exc), T)
 
 
 def attack_entries(attacks: Sequence[SensorAttackSpec], suite_name: str) -> dict:
@@ -322,6 +402,23 @@ def live_sensor_attack(spec: SensorAttackSpec, suite, now_s: float):
     return spec.to_attack(suite, start_s=start)
 
 
+def channel_noise_bound(s) -> list[float]:
+    """``eta_bar_i`` of every channel of the plant's suite, in the channel's SI unit (rad/s for
+    rate gyros, rad otherwise): the explicit ``gyro_noise_bound_deg_s`` / ``angle_noise_bound_deg``
+    where given, else ``noise_bound_sigmas`` times the channel's sigma of the ``noise`` section
+    (0 with noise off), see the module docstring."""
+    from spacecraft_nodes.core.noise import channel_sigmas
+    from spacecraft_nodes.core.sensors import sensor_suite
+
+    e, noise = s.secure_estimator, s.noise
+    suite = sensor_suite(s.plant.sensors)
+    k = float(e.noise_bound_sigmas) if noise.enabled else 0.0
+    derived = channel_sigmas(suite, k * noise.gyro_sigma_deg_s * DEG, k * noise.angle_sigma_deg * DEG)
+    explicit = {'rad/s': e.gyro_noise_bound_deg_s, 'rad': e.angle_noise_bound_deg}
+    return [float(d) if explicit.get(unit) is None else float(explicit[unit]) * DEG
+            for d, unit in zip(derived, suite.units)]
+
+
 def _initial_state(e: SecureEstimatorSpec) -> list[float]:
     return [float(v) * DEG for v in e.initial_rate_deg_s] + \
         [float(v) * DEG for v in e.initial_attitude_deg]
@@ -340,7 +437,8 @@ def secure_estimator_parameters(s) -> dict:
     The estimator's model is the controller's (``controller.model_inertia_kg_m2``: the ground
     segment's knowledge, not the true plant); ``input_delay_ticks`` is the link's fixed delay
     from a sample to the torque it causes (uplink + downlink, without jitter), see the node's
-    docstring.
+    docstring; ``noise_bound`` per channel from :func:`channel_noise_bound`;
+    ``initial_error_bound_rad`` -1 when not stated.
     """
     e = s.secure_estimator
     return {
@@ -353,6 +451,11 @@ def secure_estimator_parameters(s) -> dict:
         'secure_estimator.measurement_weight': float(e.measurement_weight),
         'secure_estimator.ambiguity_tolerance': float(e.ambiguity_tolerance),
         'secure_estimator.initial_state': _initial_state(e),
+        'secure_estimator.noise_bound': channel_noise_bound(s),
+        'secure_estimator.initial_error_bound_rad': -1.0 if e.initial_error_bound_deg is None
+        else float(e.initial_error_bound_deg) * DEG,
+        'secure_estimator.mode': e.mode,
+        'secure_estimator.window_samples': e.window,
         'secure_estimator.input_delay_ticks': _fixed_delay_ticks(s.link.uplink, s.sample_time_s)
         + _fixed_delay_ticks(s.link.downlink, s.sample_time_s),
     }

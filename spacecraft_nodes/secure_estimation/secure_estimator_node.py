@@ -10,7 +10,17 @@ with the sample time ``t_k``:
 * ``/secure_estimator/trusted_subset``    ``sigma(k)`` as a 0/1 mask over the sensors;
 * ``/secure_estimator/suspected_sensors`` the sensors left out of ``sigma(k)`` (all zero while the
   minimum score is a tie);
-* ``/secure_estimator/scores``            every ``pi_S(k)``.
+* ``/secure_estimator/scores``            every ``pi_S(k)``;
+* ``/secure_estimator/residual_flags``    the residual check of every sensor as a 0/1 mask:
+  ``|y_i(k) - C_i x_hat(k)|`` beyond its bound (``SecureEstimate.residual_flagged``).
+
+The tolerances take the stated noise bound ``secure_estimator.noise_bound`` (per channel, SI)
+and ``secure_estimator.initial_error_bound_rad`` (-1: not stated).  ``secure_estimator.mode:
+window`` runs the finite-window estimator over the last ``secure_estimator.window_samples``
+samples instead of the observer bank
+(:class:`~spacecraft_nodes.secure_estimation.core.stream.SlidingWindow`): nothing is published
+for the first ``T - 1`` samples (nor for ``T - 1`` samples after a lost one), then every output
+above once per sample, ``x_hat`` at the newest sample, the residual flags over the whole window.
 
 Pairing (:class:`~spacecraft_nodes.secure_estimation.core.stream.SecureEstimatorStream`): samples and commands
 are matched by ``header.stamp`` - a command carries the stamp of the sample it was computed from -
@@ -27,9 +37,10 @@ import numpy as np
 from rclpy.node import Node
 
 from spacecraft_nodes.core.model import STATE_NAMES, AttitudeModel
-from spacecraft_nodes.secure_estimation.core.secure_estimator import ObserverDesign, SecureEstimatorError, SecureStateEstimator
 from spacecraft_nodes.core.sensors import sensor_suite
-from spacecraft_nodes.secure_estimation.core.stream import SecureEstimatorStream
+from spacecraft_nodes.secure_estimation.core.secure_estimator import (
+    ObserverDesign, SecureEstimatorError, SecureStateEstimator, WindowSecureEstimator)
+from spacecraft_nodes.secure_estimation.core.stream import SecureEstimatorStream, SlidingWindow
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, wrench_torque
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.lockstep import LockstepIO
@@ -52,10 +63,28 @@ class SecureEstimatorNode(Node):
         design = ObserverDesign(float(p['secure_estimator.decay_radius']), float(p['secure_estimator.process_weight']),
                                 float(p['secure_estimator.measurement_weight']))
         x0 = np.asarray(p['secure_estimator.initial_state'], dtype=float)
-        self.estimator = SecureStateEstimator.from_suite(
-            self.suite, int(p['secure_estimator.attacks']), model, design=design,
-            ambiguity_tolerance=float(p['secure_estimator.ambiguity_tolerance']), x_hat0=x0)
-        self.stream = SecureEstimatorStream(self.estimator, float(p['sample_time_s']),
+        common = dict(ambiguity_tolerance=float(p['secure_estimator.ambiguity_tolerance']),
+                      noise_bound=np.asarray(p['secure_estimator.noise_bound'], dtype=float))
+        attacks = int(p['secure_estimator.attacks'])
+        self.mode = p['secure_estimator.mode']
+        if self.mode == 'window':
+            self.estimator = WindowSecureEstimator(
+                model.A_d, model.B_d, self.suite.C, attacks,
+                window=int(p['secure_estimator.window_samples']),
+                sensor_names=self.suite.channel_names, suite_name=self.suite.name, **common)
+            source = SlidingWindow(self.estimator)
+            what = f'window of {self.estimator.window} samples'
+        elif self.mode == 'recursive':
+            e0 = float(p['secure_estimator.initial_error_bound_rad'])
+            self.estimator = SecureStateEstimator.from_suite(
+                self.suite, attacks, model, design=design, x_hat0=x0,
+                initial_error_bound=None if e0 < 0 else e0, **common)
+            source = self.estimator
+            what = f'{self.estimator.n_observers} observers'
+        else:
+            raise ValueError(f"secure_estimator.mode must be 'recursive' or 'window', got "
+                             f'{self.mode!r}')
+        self.stream = SecureEstimatorStream(source, float(p['sample_time_s']),
                                             int(p['secure_estimator.input_delay_ticks']), x0)
         self.names = list(self.suite.channel_names)
         self.score_names = score_names(self.estimator.excluded)
@@ -65,14 +94,15 @@ class SecureEstimatorNode(Node):
             self._trusted[j, [i - 1 for i in S]] = 1.0
         self._zeros = [0.0] * self.suite.size
         self.get_logger().info(
-            f"secure estimator: suite '{self.suite.name}', M = {self.estimator.attacks}, "
-            f'{len(self.estimator.subsets)} candidate subsets, {self.estimator.n_observers} observers')
+            f"secure estimator ({self.mode}): suite '{self.suite.name}', M = "
+            f'{self.estimator.attacks}, {len(self.estimator.subsets)} candidate subsets, {what}')
 
         self.io = LockstepIO(self, role)
         self.pub_state = self.io.publisher('/secure_estimator/state')
         self.pub_trusted = self.io.publisher('/secure_estimator/trusted_subset')
         self.pub_suspected = self.io.publisher('/secure_estimator/suspected_sensors')
         self.pub_scores = self.io.publisher('/secure_estimator/scores')
+        self.pub_residual = self.io.publisher('/secure_estimator/residual_flags')
         self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
         self.io.subscription('/controller/measurement', self.on_measurement)
 
@@ -99,6 +129,9 @@ class SecureEstimatorNode(Node):
         suspected = self._zeros if est.ambiguous else 1.0 - trusted
         self.pub_suspected.publish(joint_state(t_ns, self.names, suspected, frame))
         self.pub_scores.publish(joint_state(t_ns, self.score_names, est.pi, frame))
+        flags = np.zeros(self.suite.size)
+        flags[[i - 1 for i in est.residual_flagged]] = 1.0
+        self.pub_residual.publish(joint_state(t_ns, self.names, flags, frame))
 
 
 def main(args=None):

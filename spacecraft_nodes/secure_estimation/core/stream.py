@@ -22,18 +22,33 @@ so the bank stays aligned with the sample clock; nothing is produced for a lost 
 older than (or as old as) one already processed is ignored and ``None`` returned (a reordered or
 duplicated packet).  The first sample received is the estimator's ``k = 0`` (its prior
 ``x_hat(0)`` applies then), whatever its stamp.
+
+Finite-window mode
+------------------
+:class:`SlidingWindow` gives a
+:class:`~.secure_estimator.WindowSecureEstimator` the interface of the recursive estimator, so the
+same stream drives it: every ``step(y(k), u(k-1))`` appends the pair to a window of the last
+``T`` samples and, once ``T`` consecutive samples are in, decides on ``y(k-T+1) .. y(k)`` with
+the inputs between them.  Latency: no decision for the first ``T - 1`` samples (and again for
+``T - 1`` samples after a lost one: a window must hold consecutive samples, so a gap empties it);
+after that one decision per sample, whose ``x_hat`` is the estimate at the newest sample ``k``.
+A sample takes part in ``T`` decisions, so an attack is seen from its first sample on and its
+residual flags (checked over the whole window) outlast it by ``T - 1`` samples.
 """
 from __future__ import annotations
 
 import bisect
+import dataclasses
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from spacecraft_nodes.secure_estimation.core.secure_estimator import SecureEstimate, SecureEstimatorError, SecureStateEstimator
+from spacecraft_nodes.secure_estimation.core.secure_estimator import (
+    SecureEstimate, SecureEstimatorError, SecureStateEstimator, WindowSecureEstimator)
 
-__all__ = ['SecureEstimatorStream', 'StreamEstimate', 'MAX_BRIDGED_SAMPLES']
+__all__ = ['SecureEstimatorStream', 'StreamEstimate', 'SlidingWindow', 'MAX_BRIDGED_SAMPLES']
 
 MAX_BRIDGED_SAMPLES = 100_000
 """Largest gap (samples) bridged by prediction; a longer one restarts the estimator."""
@@ -52,12 +67,71 @@ class StreamEstimate:
     restarted: bool = False
 
 
+class SlidingWindow:
+    """A :class:`WindowSecureEstimator` deciding on the last ``T`` samples, with the ``step`` /
+    ``predict`` / ``reset`` interface of :class:`SecureStateEstimator` (module docstring,
+    "Finite-window mode").
+
+    ``step`` returns ``None`` until the window is full; the estimate's ``k`` is the index of the
+    newest sample since the last reset (as for the recursive estimator).  ``predict`` (a lost
+    sample) empties the window.
+    """
+
+    def __init__(self, estimator: WindowSecureEstimator):
+        self.estimator = estimator
+        self.window = estimator.window
+        self.n_rows, self.n_inputs = estimator.n_rows, estimator.n_inputs
+        self._Y: deque = deque(maxlen=self.window)
+        self._U: deque = deque(maxlen=self.window)
+        self._k = 0
+        self._zero_u = np.zeros(self.n_inputs)
+
+    @property
+    def k(self) -> int:
+        """Index of the next sample ``step`` will take."""
+        return self._k
+
+    def reset(self, x_hat0: ArrayLike | None = None) -> None:
+        """Empty the window and forget the tie-breaking memory (a window needs no prior:
+        ``x_hat0`` is accepted for the stream's sake and not used)."""
+        self._Y.clear()
+        self._U.clear()
+        self._k = 0
+        self.estimator.reset()
+
+    def predict(self, u: ArrayLike | None = None) -> None:
+        """A lost sample: the window must hold consecutive samples, so it starts again."""
+        self._Y.clear()
+        self._U.clear()
+        self._k += 1
+
+    def step(self, y: ArrayLike, u: ArrayLike | None = None) -> SecureEstimate | None:
+        """Take ``y(k)`` with ``u(k-1)``; the decision on the last ``T`` samples once they are
+        in, else ``None``."""
+        y = np.asarray(y, dtype=float)
+        u = self._zero_u if u is None else np.asarray(u, dtype=float)
+        if y.shape != (self.n_rows,) or not np.isfinite(y).all():
+            raise SecureEstimatorError(f'y must be {self.n_rows} finite measurements, got '
+                                       f'{y.tolist()}')
+        if u.shape != (self.n_inputs,) or not np.isfinite(u).all():
+            raise SecureEstimatorError(f'u must be {self.n_inputs} finite inputs, got {u.tolist()}')
+        self._Y.append(y)
+        self._U.append(u)
+        k = self._k
+        self._k += 1
+        if len(self._Y) < self.window:
+            return None
+        est = self.estimator.decide(np.array(self._Y), np.array(self._U))
+        return dataclasses.replace(est, k=k)
+
+
 class SecureEstimatorStream:
-    """Stamp-paired driver of a :class:`SecureStateEstimator` (see the module docstring).
+    """Stamp-paired driver of a :class:`SecureStateEstimator` or a :class:`SlidingWindow` (see the
+    module docstring).
 
     Parameters
     ----------
-    estimator : SecureStateEstimator
+    estimator : SecureStateEstimator or SlidingWindow
     sample_time_s : float
     input_delay_ticks : int
         Ticks from a sample to the torque it causes (uplink + downlink delay).
@@ -65,7 +139,7 @@ class SecureEstimatorStream:
         Prior used at the first sample (and after a restart).
     """
 
-    def __init__(self, estimator: SecureStateEstimator, sample_time_s: float,
+    def __init__(self, estimator: SecureStateEstimator | SlidingWindow, sample_time_s: float,
                  input_delay_ticks: int = 0, x_hat0: ArrayLike | None = None):
         if not (np.isfinite(sample_time_s) and sample_time_s > 0):
             raise SecureEstimatorError(f'sample_time_s must be finite and > 0, got {sample_time_s}')
@@ -114,7 +188,8 @@ class SecureEstimatorStream:
 
     # ------------------------------------------------------------------ samples
     def sample(self, t_ns: int, y: ArrayLike) -> StreamEstimate | None:
-        """Process the measurement stamped ``t_ns``; ``None`` for a stale sample.
+        """Process the measurement stamped ``t_ns``; ``None`` for a stale sample (or, in
+        window mode, while the window fills).
 
         Raises
         ------
@@ -142,4 +217,6 @@ class SecureEstimatorStream:
         out = est.step(y, self.input_over(k - 1))
         self.last_tick = k
         self._prune(k)
+        if out is None:
+            return None
         return StreamEstimate(k, int(t_ns), out, bridged, restarted)
