@@ -48,7 +48,10 @@ def _analysis(suite_name: str, attacks: int):
 
     suite = sensor_suite(suite_name)
     report = analyze_suite_observability(suite, attacks)
-    pairs = {P for S in report.candidates for P in report.observable_level2 if set(P) <= set(S)}
+    # the bank's level-2 observers: observable (N-2M)-subsets inside a candidate; with M = 0
+    # there are none (one observer on all sensors, pi = 0), as the estimator builds it
+    pairs = {P for S in report.candidates for P in report.observable_level2
+             if set(P) <= set(S)} if report.attacks > 0 else set()
     feasible = bool(report.candidates)
     extra = {
         'estimator_feasible': feasible,

@@ -17,7 +17,7 @@ from spacecraft_nodes.bag import RunData, Series, read_bag
 from spacecraft_nodes.secure_estimation.core.secure_estimator import SecureStateEstimator
 from spacecraft_nodes.secure_estimation.core.sweep import SecureLoopConfig, SSEBiasSweepConfig, SweepCase, sweep_sse_bias
 from spacecraft_nodes.run.orchestrator import run_scenario
-from spacecraft_nodes.scenario import load_scenario
+from spacecraft_nodes.scenario import load_scenario, node_parameters
 
 SHORT = ['duration_s=60']
 
@@ -178,6 +178,65 @@ def test_the_graph_estimator_equals_the_core_estimator_on_the_recorded_data(docs
     np.testing.assert_allclose(truth.values, y.values - run.get('/plant/measurement').values,
                                rtol=0, atol=1e-15)
     assert np.count_nonzero(truth.values[:, 1]) == 201 and not np.delete(truth.values, 1, 1).any()
+
+
+def _flags_name_exactly_the_attacked_sensor(run, sensor, onset_s=40.0):
+    """/secure_estimator/residual_flags: no sensor before the onset, exactly ``sensor`` at every
+    sample from it on."""
+    flags = run.get('/secure_estimator/residual_flags')
+    assert flags.columns == run.get('/secure_estimator/trusted_subset').columns
+    before = flags.stamp_s < onset_s - 1e-9
+    assert before.any() and not flags.values[before].any()
+    want = np.zeros(len(flags.columns))
+    want[sensor - 1] = 1.0
+    np.testing.assert_array_equal(flags.values[~before], np.tile(want, ((~before).sum(), 1)))
+
+
+@pytest.mark.parametrize('name, sensor', [
+    ('sse_rate_gyro_attack', 2), ('sse9_roll_angle_attack', 4), ('sse9_summation_attack', 7),
+    ('sse_compact_roll_angle_attack', 1)])
+def test_residual_flags_name_exactly_the_attacked_sensor_after_the_attack_and_none_before(
+        docs, name, sensor):
+    """With the noise bound the scenario states (2 sigma of its noise section), no clean sensor
+    is flagged, also while the observers settle from x_hat(0) = 0, and the attacked one is
+    flagged at every attack sample; the analysis reports the same against the attack truth."""
+    _flags_name_exactly_the_attacked_sensor(read_bag(docs[name]['_bag']), sensor)
+    rc = docs[name]['secure_estimation']['residual_check']
+    assert rc == {'flagged_sensors': [sensor], 'flagged_samples': 201, 'clean_flag_samples': 0,
+                  'clean_flag_samples_before_attack': 0, 'first_detection_s': pytest.approx(40.0),
+                  'detected_fraction': 1.0, 'flagged_fraction_post_attack': {str(sensor): 1.0}}
+    assert docs[name]['secure_estimation']['mode'] == 'recursive'
+
+
+def test_the_window_mode_through_the_graph(tmp_path):
+    """mode: window decides on the last T = n = 6 samples from the sixth sample on: the node's
+    outputs are the window estimator's decisions on the recorded samples and commands."""
+    from spacecraft_nodes.core.sensors import sensor_suite
+    from spacecraft_nodes.core.model import AttitudeModel
+    from spacecraft_nodes.secure_estimation.core.secure_estimator import WindowSecureEstimator
+
+    res = _run(tmp_path, 'sse_rate_gyro_attack', ['secure_estimator.mode=window', 'duration_s=45'])
+    run = read_bag(res.bag_dir)
+    y, u = run.get('/controller/measurement'), run.get('/controller/torque_cmd')
+    x_hat = run.get('/secure_estimator/state')
+    T = 6
+    assert len(y) == 451 and len(x_hat) == 451 - (T - 1)
+    np.testing.assert_allclose(x_hat.stamp_s, y.stamp_s[T - 1:])     # first at 0.5 s
+    suite, model = sensor_suite('six'), AttitudeModel()
+    eta = node_parameters(load_scenario('sse_rate_gyro_attack'))['secure_estimator'][
+        'secure_estimator.noise_bound']
+    ref = WindowSecureEstimator(model.A_d, model.B_d, suite.C, 1, window=T, noise_bound=eta)
+    want = []
+    for k in range(T - 1, len(y)):
+        U = np.zeros((T, 3))
+        U[1:] = u.values[k - T + 1:k]
+        want.append(ref.decide(y.values[k - T + 1:k + 1], U).x_hat)
+    np.testing.assert_allclose(x_hat.values, want, rtol=0, atol=1e-12)
+    _flags_name_exactly_the_attacked_sensor(run, 2)
+    sec = analyze(res.bag_dir)['secure_estimation']
+    assert sec['mode'] == 'window' and sec['decoded_correctly'] is True
+    assert sec['residual_check']['detected_fraction'] == 1.0
+    assert sec['state_error_rms']['angles_deg'] < 0.03 and sec['state_error_rms']['rates_deg_s'] < 0.06
 
 
 def test_runs_without_the_estimator_have_no_section(docs, tmp_path):

@@ -182,3 +182,94 @@ def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_
     assert not any(r['decoded_correctly'] for r in rows if r['suite'] == 'six' and r['unit'] == 'deg')
     assert all(r['decoded_correctly'] for r in rows if r['suite'] == 'nine')
     assert np.isclose(min(r['magnitude'] for r in rows if r['unit'] == 'deg/s'), 0.05)
+
+
+# ---------------------------------------------------------------------- noise bound, window mode
+def _estimator_parameters(name='sse_rate_gyro_attack', overrides=()):
+    return node_parameters(load_scenario(name, list(overrides)))['secure_estimator']
+
+
+def test_the_noise_bound_is_two_sigmas_of_the_noise_section_per_channel_in_si():
+    p = _estimator_parameters()                        # gyro 0.05 deg/s, angle 0.01 deg
+    gyro, angle = math.radians(2 * 0.05), math.radians(2 * 0.01)
+    assert p['secure_estimator.noise_bound'] == pytest.approx([gyro] * 3 + [angle] * 3, rel=1e-12)
+    nine = _estimator_parameters('sse9_summation_attack')['secure_estimator.noise_bound']
+    assert nine == pytest.approx([gyro] * 3 + [angle] * 6, rel=1e-12)    # summation: rad
+    compact = _estimator_parameters('sse_compact_roll_angle_attack')['secure_estimator.noise_bound']
+    assert compact == pytest.approx([angle] * 6, rel=1e-12)              # every channel in rad
+    p = _estimator_parameters(overrides=['secure_estimator.noise_bound_sigmas=4',
+                                         'noise.gyro_sigma_deg_s=0.1'])
+    assert p['secure_estimator.noise_bound'][:3] == pytest.approx([math.radians(0.4)] * 3)
+    assert _estimator_parameters(overrides=['noise.enabled=false'])[
+        'secure_estimator.noise_bound'] == [0.0] * 6                     # noise off: 0
+
+
+def test_an_explicit_noise_bound_replaces_the_derived_one_for_its_channels():
+    p = _estimator_parameters(overrides=['secure_estimator.gyro_noise_bound_deg_s=0.3'])
+    assert p['secure_estimator.noise_bound'] == pytest.approx(
+        [math.radians(0.3)] * 3 + [math.radians(0.02)] * 3)
+    p = _estimator_parameters(overrides=['noise.enabled=false',
+                                         'secure_estimator.angle_noise_bound_deg=0.05'])
+    assert p['secure_estimator.noise_bound'] == pytest.approx([0.0] * 3 + [math.radians(0.05)] * 3)
+
+
+def test_initial_error_bound_and_mode_reach_the_node_typed_and_in_si():
+    p = _estimator_parameters()
+    assert p['secure_estimator.initial_error_bound_rad'] == -1.0        # not stated
+    assert p['secure_estimator.mode'] == 'recursive'
+    assert p['secure_estimator.window_samples'] == 6                    # n, resolved
+    p = _estimator_parameters(overrides=['secure_estimator.initial_error_bound_deg=10',
+                                         'secure_estimator.mode=window',
+                                         'secure_estimator.window_samples=8'])
+    assert p['secure_estimator.initial_error_bound_rad'] == pytest.approx(math.radians(10.0))
+    assert (p['secure_estimator.mode'], p['secure_estimator.window_samples']) == ('window', 8)
+    for name, value in p.items():                      # typed like the rest: no None
+        assert isinstance(value, (bool, int, float, str, list)), name
+
+
+@pytest.mark.parametrize('overrides, message', [
+    (['secure_estimator.noise_bound_sigmas=-1'],
+     'secure_estimator.noise_bound_sigmas: Input should be greater than or equal to 0 (got -1)'),
+    (['secure_estimator.gyro_noise_bound_deg_s=.nan'],
+     'secure_estimator.gyro_noise_bound_deg_s: Input should be a finite number (got nan)'),
+    (['secure_estimator.angle_noise_bound_deg=small'],
+     "secure_estimator.angle_noise_bound_deg: Input should be a valid number (got 'small')"),
+    (['secure_estimator.initial_error_bound_deg=-2'],
+     'secure_estimator.initial_error_bound_deg: Input should be greater than or equal to 0 (got -2)'),
+    (['secure_estimator.mode=batch'],
+     "secure_estimator.mode: Input should be 'recursive' or 'window' (got 'batch')"),
+    (['secure_estimator.window_samples=8'],
+     'secure_estimator.window_samples: only with mode: window (the recursive bank has no window) (got 8)'),
+    (['secure_estimator.mode=window', 'secure_estimator.window_samples=0'],
+     'secure_estimator.window_samples: Input should be greater than or equal to 1 (got 0)'),
+    (['secure_estimator.mode=window', 'secure_estimator.window_samples=501'],
+     'secure_estimator.window_samples: Input should be less than or equal to 500 (got 501)'),
+    (['secure_estimator.mode=window', 'secure_estimator.window_samples=1'],
+     'secure_estimator.window_samples: sensor subset [2, 3, 4, 5, 6] is not observable within a window of 1 samples (rank O_J < 6); lengthen the window (got 1)'),
+    (['secure_estimator.mode=window', 'secure_estimator.window_samples=20', 'duration_s=1'],
+     'secure_estimator.window_samples: a window of 20 samples is longer than the run (11 samples) (got 20)'),
+])
+def test_bad_noise_bound_or_window_fields_give_one_line_naming_the_field(overrides, message):
+    with pytest.raises(ScenarioError, match='^scenario error: sse_rate_gyro_attack.yaml: ') as exc:
+        load_scenario('sse_rate_gyro_attack', overrides)
+    text = str(exc.value)
+    assert '\n' not in text and message in text
+
+
+def test_observability_cli_counts_the_observers_the_estimator_builds(capsys):
+    from spacecraft_nodes.secure_estimation.core.secure_estimator import SecureStateEstimator
+
+    for sensors, suite, attacks in (('6', 'six', 0), ('6', 'six', 1), ('9', 'nine', 0),
+                                    ('9', 'nine', 1), ('compact', 'compact', 1)):
+        est = SecureStateEstimator.from_suite(suite, attacks)
+        n1, n2 = len(est.subsets), len(est.level2_subsets)
+        assert n1 + n2 == est.n_observers
+        code, out, _ = _cli(capsys, 'observability', '--sensors', sensors, '--attacks', str(attacks))
+        assert code == 0
+        assert f'secure estimator for M = {attacks}: feasible - a bank of {n1} level-1 + {n2} ' \
+               'level-2 observers' in out
+        code, out, _ = _cli(capsys, 'observability', '--sensors', sensors, '--attacks',
+                            str(attacks), '--json')
+        assert json.loads(out)['estimator_observers'] == {'level1': n1, 'level2': n2}
+    est = SecureStateEstimator.from_suite('six', 0)
+    assert (len(est.subsets), len(est.level2_subsets)) == (1, 0)        # one plain observer

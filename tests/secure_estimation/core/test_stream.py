@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from spacecraft_nodes.core.model import AttitudeModel
-from spacecraft_nodes.secure_estimation.core.secure_estimator import SecureEstimatorError, SecureStateEstimator
-from spacecraft_nodes.secure_estimation.core.stream import SecureEstimatorStream
+from spacecraft_nodes.secure_estimation.core.secure_estimator import (
+    SecureEstimatorError, SecureStateEstimator, WindowSecureEstimator)
+from spacecraft_nodes.secure_estimation.core.stream import SecureEstimatorStream, SlidingWindow
 
 TS_NS = 100_000_000
 
@@ -105,3 +106,64 @@ def test_predict_needs_a_first_sample_and_propagates_open_loop():
     assert est.k == 2
     with pytest.raises(SecureEstimatorError, match='finite inputs'):
         est.predict([np.nan, 0.0, 0.0])
+
+
+def _window(suite='nine', T=6, **kw):
+    from spacecraft_nodes.core.sensors import sensor_suite
+
+    su, model = sensor_suite(suite), AttitudeModel()
+    return WindowSecureEstimator(model.A_d, model.B_d, su.C, 1, window=T,
+                                 sensor_names=su.channel_names, **kw)
+
+
+def test_the_sliding_window_decides_on_the_last_T_samples_once_they_are_in():
+    """Each decision is the window estimator's on y(k-T+1..k) with u(k-T)..u(k-1) between them
+    (row 0 of U unused), so x_hat is the estimate at the newest sample."""
+    _, Y, U = _data()
+    T = 6
+    ref = _window(T=T)
+    stream = SecureEstimatorStream(SlidingWindow(_window(T=T)), 0.1)
+    for k in range(len(Y)):
+        out = stream.sample(k * TS_NS, Y[k])
+        stream.command(k * TS_NS, U[k])
+        if k < T - 1:
+            assert out is None                           # the window is filling
+            continue
+        Uw = np.zeros((T, 3))
+        Uw[1:] = U[k - T + 1:k]
+        want = ref.decide(Y[k - T + 1:k + 1], Uw)
+        assert out.tick == k and out.estimate.k == k
+        np.testing.assert_array_equal(out.estimate.x_hat, want.x_hat)
+        np.testing.assert_array_equal(out.estimate.pi, want.pi)
+        assert out.estimate.residual_flagged == want.residual_flagged
+
+
+def test_a_lost_sample_empties_the_window():
+    _, Y, U = _data()
+    T = 4
+    stream = SecureEstimatorStream(SlidingWindow(_window(T=T)), 0.1)
+    produced = []
+    for k in range(30):
+        if k == 10:
+            continue                                     # lost on the link
+        if stream.sample(k * TS_NS, Y[k]) is not None:
+            produced.append(k)
+        stream.command(k * TS_NS, U[k])
+    # decisions from sample T-1 = 3 to 9, then T consecutive samples again: from 14 on
+    assert produced == list(range(3, 10)) + list(range(14, 30))
+
+
+def test_the_window_flags_a_sensor_no_state_explains_and_outlasts_it_by_T_minus_1_samples():
+    _, Y, U = _data(n=40)
+    Y = Y.copy()
+    Y[20:25, 6] += np.radians(2.0)                      # sum_phi_theta off by 2 deg for 5 samples
+    T = 6
+    window = SlidingWindow(_window(T=T, noise_bound=5e-4))
+    flagged = []
+    for k in range(40):
+        out = window.step(Y[k], U[k - 1] if k else None)
+        if out is not None and out.residual_flagged:
+            flagged.append((k, out.residual_flagged))
+    assert flagged == [(k, (7,)) for k in range(20, 25 + T - 1)]
+    with pytest.raises(SecureEstimatorError, match='9 finite measurements'):
+        window.step(Y[0][:4])
