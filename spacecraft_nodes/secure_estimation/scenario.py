@@ -14,7 +14,8 @@ Two top-level sections of a scenario file (:class:`~spacecraft_nodes.scenario.Sc
       noise_bound_sigmas: 2.0     # eta_bar_i = 2 sigma_i of the noise section (0 with noise off)
       gyro_noise_bound_deg_s: 0.1 # optional: eta_bar of every rate gyro, instead of the above
       angle_noise_bound_deg: 0.02 # optional: eta_bar of every channel in rad (angle, sum, compact)
-      initial_error_bound_deg: 10 # optional: bound on ||x(0) - x_hat(0)|| (deg/s and deg mixed)
+      initial_error_bound_deg: 10 # optional, recursive mode: bound on ||x(0) - x_hat(0)||
+                                  #   (the norm over rates in deg/s and angles in deg)
       mode: recursive             # recursive (observer bank) | window (finite-window batch)
       window_samples: 6           # mode window only: T samples per decision (default n = 6)
 
@@ -285,6 +286,9 @@ class SecureEstimatorSpec(Strict):
         if self.window_samples is not None and self.mode != 'window':
             fail(('window_samples',), 'only with mode: window (the recursive bank has no window)',
                  self.window_samples)
+        if self.initial_error_bound_deg is not None and self.mode == 'window':
+            fail(('initial_error_bound_deg',), 'only with mode: recursive (a window decision '
+                 'uses no prior x_hat(0))', self.initial_error_bound_deg)
         return self
 
     @property

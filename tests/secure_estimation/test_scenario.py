@@ -240,6 +240,8 @@ def test_initial_error_bound_and_mode_reach_the_node_typed_and_in_si():
      "secure_estimator.mode: Input should be 'recursive' or 'window' (got 'batch')"),
     (['secure_estimator.window_samples=8'],
      'secure_estimator.window_samples: only with mode: window (the recursive bank has no window) (got 8)'),
+    (['secure_estimator.mode=window', 'secure_estimator.initial_error_bound_deg=1'],
+     'secure_estimator.initial_error_bound_deg: only with mode: recursive (a window decision uses no prior x_hat(0)) (got 1.0)'),
     (['secure_estimator.mode=window', 'secure_estimator.window_samples=0'],
      'secure_estimator.window_samples: Input should be greater than or equal to 1 (got 0)'),
     (['secure_estimator.mode=window', 'secure_estimator.window_samples=501'],
