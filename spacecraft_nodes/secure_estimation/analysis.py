@@ -287,7 +287,9 @@ def secure_estimation_text(doc: dict) -> list[str]:
     s = doc.get('secure_estimation')
     if not s:
         return []
-    head = f"secure estimation ({s['suite']}, M = {s['attacks_budget']}, {s['samples']} samples): "
+    mode = ', window mode' if s.get('mode') == 'window' else ''
+    head = (f"secure estimation ({s['suite']}, M = {s['attacks_budget']}, {s['samples']} samples"
+            f"{mode}): ")
     if not s['attacked_sensors']:
         lines = [head + ('no sensor attack in the ground truth' if s['attack_truth_recorded']
                          else 'no attack ground truth recorded')]
