@@ -19,28 +19,6 @@ Two top-level sections of a scenario file (:class:`~spacecraft_nodes.scenario.Sc
       mode: recursive             # recursive (observer bank) | window (finite-window batch)
       window_samples: 6           # mode window only: T samples per decision (default n = 6)
 
-Noise bound and tolerances
---------------------------
-The estimator's tie tolerance ``tau(k)`` and its per-sensor residual checks
-(:mod:`~spacecraft_nodes.secure_estimation.core.secure_estimator`, equation (tau) and "Residual
-checks") need a bound ``eta_bar_i`` on the noise of every channel.  By default it is derived
-from the ``noise`` section: ``noise_bound_sigmas`` times ``gyro_sigma_deg_s`` for rate gyros and
-times ``angle_sigma_deg`` for every channel measured in rad, and 0 when ``noise.enabled`` is
-false; ``gyro_noise_bound_deg_s`` / ``angle_noise_bound_deg`` state it explicitly instead.
-Two sigmas, not four: equation (tau) adds the noise of every lag and every row at its bound at
-once (``gamma eta_bar``, an l_inf -> l_2 worst case), which for white noise is already several
-times the estimation error actually seen, and at four sigmas it would exceed the score margin
-of the shipped 1 deg/s rate-gyro attack, so that attack would no longer be named.
-``initial_error_bound_deg`` omitted: the estimates' own scale stands in for it.
-
-Window mode
------------
-``mode: window`` runs :class:`~spacecraft_nodes.secure_estimation.core.secure_estimator.WindowSecureEstimator`
-over the last ``window_samples`` samples (:class:`~spacecraft_nodes.secure_estimation.core.stream.SlidingWindow`):
-no output until ``T`` consecutive samples are in, then one decision per sample.  Every bank
-subset must be observable within ``T`` samples (checked here), and ``T`` is at most
-:data:`MAX_WINDOW_SAMPLES` (the batch matrices grow as ``T^2``).
-
     sensor_attacks:               # applied by the network to y on its way to the controller
       - {type: bias, sensor: 4, start_s: 40.0, bias_deg: 5.0}
       - {type: bias, sensor: gyro_q, start_s: 40.0, end_s: 80.0, bias_deg_s: 1.0}
@@ -71,6 +49,28 @@ degree-based with the unit in the name: ``*_deg`` fields are for channels measur
 summation, compact channels), ``*_deg_s`` fields for rate gyros (rad/s); the scenario check
 rejects the wrong one, naming the field.
 
+Noise bound and tolerances
+--------------------------
+The estimator's tie tolerance ``tau(k)`` and its per-sensor residual checks
+(:mod:`~spacecraft_nodes.secure_estimation.core.secure_estimator`, equation (tau) and "Residual
+checks") need a bound ``eta_bar_i`` on the noise of every channel.  By default it is derived
+from the ``noise`` section: ``noise_bound_sigmas`` times ``gyro_sigma_deg_s`` for rate gyros and
+times ``angle_sigma_deg`` for every channel measured in rad, and 0 when ``noise.enabled`` is
+false; ``gyro_noise_bound_deg_s`` / ``angle_noise_bound_deg`` state it explicitly instead.
+Two sigmas, not four: equation (tau) adds the noise of every lag and every row at its bound at
+once (``gamma eta_bar``, an l_inf -> l_2 worst case), which for white noise is already several
+times the estimation error actually seen, and at four sigmas it would exceed the score margin
+of the shipped 1 deg/s rate-gyro attack, so that attack would no longer be named.
+``initial_error_bound_deg`` omitted: the estimates' own scale stands in for it.
+
+Window mode
+-----------
+``mode: window`` runs :class:`~spacecraft_nodes.secure_estimation.core.secure_estimator.WindowSecureEstimator`
+over the last ``window_samples`` samples (:class:`~spacecraft_nodes.secure_estimation.core.stream.SlidingWindow`):
+no output until ``T`` consecutive samples are in, then one decision per sample.  Every bank
+subset must be observable within ``T`` samples (checked here), and ``T`` is at most
+:data:`MAX_WINDOW_SAMPLES` (the batch matrices grow as ``T^2``).
+
 Live injection
 --------------
 :class:`SensorAttackSpec` is the attack *without* a schedule (``start_s`` optional: "now"); it is
@@ -98,6 +98,7 @@ from typing import Annotated, Any, ClassVar, Literal, Sequence
 from pydantic import Field, PlainValidator, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
+from spacecraft_nodes.core.model import STATE_NAMES
 from spacecraft_nodes.scenario_base import DEG, Finite, NonNegative, Positive, Strict, Vec3, one_line_error
 from spacecraft_nodes.scenario_signals import ChannelSignalSpec, fail
 
@@ -111,7 +112,7 @@ DEFAULT_NOISE_BOUND_SIGMAS = 2.0
 """Default ``noise_bound_sigmas`` (module docstring, "Noise bound and tolerances")."""
 MAX_WINDOW_SAMPLES = 500
 """Largest ``window_samples``: the window's forced-response matrix is ``T rows x T m``."""
-N_STATES = 6
+N_STATES = len(STATE_NAMES)
 """``n`` of the attitude model (rates p q r, angles phi theta psi): the default window."""
 
 ATTACK_TYPES = ('bias', 'ramp', 'sinusoid', 'replay')

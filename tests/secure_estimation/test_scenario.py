@@ -218,10 +218,10 @@ def test_initial_error_bound_and_mode_reach_the_node_typed_and_in_si():
     assert p['secure_estimator.initial_error_bound_rad'] == -1.0        # not stated
     assert p['secure_estimator.mode'] == 'recursive'
     assert p['secure_estimator.window_samples'] == 6                    # n, resolved
-    p = _estimator_parameters(overrides=['secure_estimator.initial_error_bound_deg=10',
-                                         'secure_estimator.mode=window',
-                                         'secure_estimator.window_samples=8'])
+    p = _estimator_parameters(overrides=['secure_estimator.initial_error_bound_deg=10'])
     assert p['secure_estimator.initial_error_bound_rad'] == pytest.approx(math.radians(10.0))
+    p = _estimator_parameters(overrides=['secure_estimator.mode=window',
+                                         'secure_estimator.window_samples=8'])
     assert (p['secure_estimator.mode'], p['secure_estimator.window_samples']) == ('window', 8)
     for name, value in p.items():                      # typed like the rest: no None
         assert isinstance(value, (bool, int, float, str, list)), name
