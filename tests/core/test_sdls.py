@@ -297,3 +297,19 @@ def test_unreadable_key_file(tmp_path):
     path = _write(tmp_path / 'k.json', _good_doc(), 0o000)
     with pytest.raises(KeyFileError, match='cannot read key file'):
         load_key_file(path)
+
+
+# -- payloads ----------------------------------------------------------------------------------
+
+def test_sample_payload_layout_and_round_trip():
+    import struct
+
+    import numpy as np
+
+    from spacecraft_nodes.core.link_payload import PayloadError, pack_sample, unpack_sample
+    p = pack_sample(100_000_000, [0.5, -1.25, 3.0])
+    assert p == struct.pack('>q3d', 100_000_000, 0.5, -1.25, 3.0) and len(p) == 32
+    stamp, v = unpack_sample(p, 3)
+    assert stamp == 100_000_000 and np.array_equal(v, [0.5, -1.25, 3.0]) and v.dtype == float
+    with pytest.raises(PayloadError, match=r'expected a sample of 6 values \(56 octets\), got 32 octets'):
+        unpack_sample(p, 6)
