@@ -4,14 +4,16 @@ A frame carries one payload (a sensor sample or a torque command) across one dir
 link, laid out as the Space Data Link Security protocol lays out a protected transfer frame
 (CCSDS 355.0-B):
 
-``| SPI (2 octets) | IV (12 octets) | data field (ciphertext) | MAC (16 octets) |``
+``| primary header (h octets) | SPI (2) | IV (12) | data field (ciphertext) | MAC (16) |``
 
+* **primary header**: what the link itself must read, in the clear (here the sample time, by which
+  the network slots the frame), fixed in length per link; authenticated, not encrypted.
 * **security header** = SPI + IV.  The Security Parameter Index names the security association
   (SA) that protects the frame; the initialisation vector carries the frame's **sequence number**
   ``n`` (96 bits, big-endian), so every frame of an SA has a distinct GCM nonce.
 * **data field** = the payload encrypted with AES-256-GCM under the SA's key;
-  **MAC trailer** = the 128-bit GCM tag over the data field and the security header (additional
-  authenticated data), so SPI and sequence number cannot be changed either.
+  **MAC trailer** = the 128-bit GCM tag over the data field with the primary and security headers
+  as additional authenticated data, so no header octet can be changed either.
 
 One SA, with its own key, per link direction.  The receiver of an SA keeps the last sequence
 number it accepted, ``n_last``, and the **anti-replay rule** of SDLS as CryptoLib implements it:
@@ -146,16 +148,18 @@ class SecurityAssociation:
         object.__setattr__(self, 'key', _check_key(self.key))
         object.__setattr__(self, '_aead', AESGCM(self.key))
 
-    def seal(self, sequence_number: int, payload: bytes) -> bytes:
-        """The frame ``SPI | IV(n) | C | T`` of ``payload`` under sequence number ``n``."""
-        header = SecurityHeader(self.spi, sequence_number).to_bytes()
-        return header + self._aead.encrypt(header[SPI_OCTETS:], bytes(payload), header)
+    def seal(self, sequence_number: int, payload: bytes, primary_header: bytes = b'') -> bytes:
+        """The frame ``primary header | SPI | IV(n) | C | T`` of ``payload`` under sequence number
+        ``n``; the AAD is everything before the data field."""
+        aad = bytes(primary_header) + SecurityHeader(self.spi, sequence_number).to_bytes()
+        return aad + self._aead.encrypt(aad[-IV_OCTETS:], bytes(payload), aad)
 
-    def verify(self, frame: bytes) -> bytes | None:
+    def verify(self, frame: bytes, primary_octets: int = 0) -> bytes | None:
         """The payload of a well-formed frame of this SA if its MAC verifies, else None."""
-        header, body = frame[:HEADER_OCTETS], frame[HEADER_OCTETS:]
+        split = primary_octets + HEADER_OCTETS
+        aad, body = frame[:split], frame[split:]
         try:
-            return self._aead.decrypt(header[SPI_OCTETS:], body, header)
+            return self._aead.decrypt(aad[-IV_OCTETS:], body, aad)
         except InvalidTag:
             return None
 
@@ -180,12 +184,13 @@ class SecurityHeader:
         return self.spi.to_bytes(SPI_OCTETS, 'big') + self.iv
 
 
-def parse_header(frame: bytes) -> SecurityHeader:
-    """The security header at the start of ``frame`` (raises :class:`SdlsError` if too short)."""
-    if len(frame) < HEADER_OCTETS:
-        raise SdlsError(f'a frame has at least {HEADER_OCTETS} header octets, got {len(frame)}')
-    return SecurityHeader(int.from_bytes(frame[:SPI_OCTETS], 'big'),
-                          int.from_bytes(frame[SPI_OCTETS:HEADER_OCTETS], 'big'))
+def parse_header(frame: bytes, primary_octets: int = 0) -> SecurityHeader:
+    """The security header after the primary header (raises :class:`SdlsError` if too short)."""
+    h = primary_octets
+    if len(frame) < h + HEADER_OCTETS:
+        raise SdlsError(f'a frame has at least {h + HEADER_OCTETS} header octets, got {len(frame)}')
+    return SecurityHeader(int.from_bytes(frame[h:h + SPI_OCTETS], 'big'),
+                          int.from_bytes(frame[h + SPI_OCTETS:h + HEADER_OCTETS], 'big'))
 
 
 class FrameSender:
@@ -198,9 +203,9 @@ class FrameSender:
         self.sa = sa
         self.last_sequence_number = 0
 
-    def seal(self, payload: bytes) -> bytes:
+    def seal(self, payload: bytes, primary_header: bytes = b'') -> bytes:
         n = self.last_sequence_number + 1
-        frame = self.sa.seal(n, payload)
+        frame = self.sa.seal(n, payload, primary_header)
         self.last_sequence_number = n
         return frame
 
@@ -231,6 +236,7 @@ class OpenResult:
     reason: str                       # 'accepted' or one of REJECTION_REASONS
     payload: bytes | None = None
     sequence_number: int | None = None
+    primary_header: bytes | None = None   # authenticated, if accepted
 
     @property
     def accepted(self) -> bool:
@@ -250,18 +256,25 @@ class FrameReceiver:
         procedure), so the default is generous.
     max_payload_octets : int
         Longer frames are refused as malformed before any cryptography is spent on them.
+    primary_header_octets : int
+        Length of the link's primary header (the same for every frame of the link).
     """
 
     def __init__(self, sa: SecurityAssociation, window: int = DEFAULT_REPLAY_WINDOW,
-                 max_payload_octets: int = DEFAULT_MAX_PAYLOAD_OCTETS):
+                 max_payload_octets: int = DEFAULT_MAX_PAYLOAD_OCTETS, primary_header_octets: int = 0):
         if isinstance(window, bool) or not isinstance(window, int) or window < 1:
             raise SdlsError(f'replay window must be an integer >= 1, got {window!r}')
         if isinstance(max_payload_octets, bool) or not isinstance(max_payload_octets, int) \
                 or max_payload_octets < 0:
             raise SdlsError(f'max_payload_octets must be an integer >= 0, got {max_payload_octets!r}')
+        if isinstance(primary_header_octets, bool) or not isinstance(primary_header_octets, int) \
+                or primary_header_octets < 0:
+            raise SdlsError(f'primary_header_octets must be an integer >= 0, got {primary_header_octets!r}')
         self.sa = sa
         self.window = window
-        self.max_frame_octets = OVERHEAD_OCTETS + max_payload_octets
+        self.primary_octets = primary_header_octets
+        self.min_frame_octets = primary_header_octets + OVERHEAD_OCTETS
+        self.max_frame_octets = self.min_frame_octets + max_payload_octets
         self.last_sequence_number = 0
         self.counters = SecurityCounters()
 
@@ -278,12 +291,12 @@ class FrameReceiver:
     def _check(self, frame) -> OpenResult:
         if isinstance(frame, (bytearray, memoryview)):
             frame = bytes(frame)
-        if not isinstance(frame, bytes) or not OVERHEAD_OCTETS <= len(frame) <= self.max_frame_octets:
+        if not isinstance(frame, bytes) or not self.min_frame_octets <= len(frame) <= self.max_frame_octets:
             return OpenResult('malformed')
-        header = parse_header(frame)
+        header = parse_header(frame, self.primary_octets)
         if header.spi != self.sa.spi:
             return OpenResult('unknown_spi', sequence_number=header.sequence_number)
-        payload = self.sa.verify(frame)
+        payload = self.sa.verify(frame, self.primary_octets)
         n = header.sequence_number
         if payload is None:
             return OpenResult('bad_mac', sequence_number=n)
@@ -291,7 +304,7 @@ class FrameReceiver:
             return OpenResult('replayed', sequence_number=n)
         if n > self.last_sequence_number + self.window:
             return OpenResult('out_of_window', sequence_number=n)
-        return OpenResult('accepted', payload, n)
+        return OpenResult('accepted', payload, n, frame[:self.primary_octets])
 
 
 # -- keys --------------------------------------------------------------------------------------

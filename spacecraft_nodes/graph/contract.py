@@ -5,6 +5,7 @@ Every node, the recorder, the orchestrator and the tests read the contract throu
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 from dataclasses import dataclass, field
@@ -114,6 +115,27 @@ class Contract:
     schema_version: int
     roles: dict   # name -> RoleSpec
     topics: dict  # name -> TopicSpec
+    # scenario flag (dotted path) -> {topic: {'publishers': (...), 'subscribers': (...)}}: a layer
+    # that reroutes existing topics when its flag is on (see resolved())
+    overrides: dict = field(default_factory=dict, compare=False, hash=False)
+
+    def resolved(self, flags) -> 'Contract':
+        """The contract of a run in which the scenario flags ``flags`` are true: each layer's
+        ``overrides`` for those flags replace the publishers or subscribers of the topics they name
+        (e.g. with ``link.security.enabled`` the controller, not the network, publishes the
+        measurement it opened from a sealed frame)."""
+        flags = [f for f in self.overrides if f in set(flags)]
+        if not flags:
+            return self
+        topics = dict(self.topics)
+        for flag in flags:
+            for name, change in self.overrides[flag].items():
+                topics[name] = dataclasses.replace(topics[name], **change)
+        return Contract(self.schema_version, self.roles, topics, self.overrides)
+
+    def flags(self) -> list[str]:
+        """The scenario flags that some layer's ``overrides`` depend on."""
+        return list(self.overrides)
 
     def topic(self, name: str) -> TopicSpec:
         try:
@@ -189,7 +211,21 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                 if role not in roles:
                     raise ContractError(f'{source}: topic {name}: unknown role {role!r}')
             topics[name] = topic
-        return Contract(int(raw['schema_version']), roles, topics)
+        overrides = {}
+        for src, doc in extra:
+            for flag, changes in (doc.get('overrides') or {}).items():
+                for name, change in changes.items():
+                    if name not in topics:
+                        raise ContractError(f'{src}: overrides.{flag}: unknown topic {name}')
+                    if not set(change) <= {'publishers', 'subscribers'}:
+                        raise ContractError(f'{src}: overrides.{flag}.{name}: only publishers and '
+                                            f'subscribers can be overridden')
+                    change = {k: tuple(v) for k, v in change.items()}
+                    for role in sum(change.values(), ()):
+                        if role not in roles:
+                            raise ContractError(f'{src}: overrides.{flag}.{name}: unknown role {role!r}')
+                    overrides.setdefault(flag, {})[name] = change
+        return Contract(int(raw['schema_version']), roles, topics, overrides)
     except (KeyError, TypeError) as exc:
         raise ContractError(f'{source}: malformed contract ({exc})') from None
 

@@ -299,17 +299,34 @@ def test_unreadable_key_file(tmp_path):
         load_key_file(path)
 
 
-# -- payloads ----------------------------------------------------------------------------------
+# -- the primary header and the sample payload --------------------------------------------------
+
+def test_primary_header_is_clear_but_authenticated():
+    from spacecraft_nodes.core.link_payload import frame_time_ns, time_header
+    sa = SecurityAssociation(5, bytes(range(32)))
+    tx, rx = FrameSender(sa), FrameReceiver(sa, primary_header_octets=8)
+    frame = tx.seal(b'values', time_header(1_500_000_000))
+    assert frame[:8] == (1_500_000_000).to_bytes(8, 'big') and frame_time_ns(frame) == 1_500_000_000
+    assert parse_header(frame, 8) == SecurityHeader(5, 1)
+    key, header = sa.key, frame[:8 + HEADER_OCTETS]
+    assert frame == header + b''.join(aead_seal(key, header[-12:], b'values', header))
+    late = bytearray(frame)
+    late[7] ^= 1                                   # the network moves the sample time by 1 ns
+    assert rx.open(bytes(late)).reason == 'bad_mac'
+    r = rx.open(frame)
+    assert r.accepted and r.payload == b'values' and r.primary_header == frame[:8]
+    assert rx.open(frame[:8 + OVERHEAD_OCTETS - 1]).reason == 'malformed'
+
 
 def test_sample_payload_layout_and_round_trip():
     import struct
 
     import numpy as np
 
-    from spacecraft_nodes.core.link_payload import PayloadError, pack_sample, unpack_sample
-    p = pack_sample(100_000_000, [0.5, -1.25, 3.0])
-    assert p == struct.pack('>q3d', 100_000_000, 0.5, -1.25, 3.0) and len(p) == 32
-    stamp, v = unpack_sample(p, 3)
-    assert stamp == 100_000_000 and np.array_equal(v, [0.5, -1.25, 3.0]) and v.dtype == float
-    with pytest.raises(PayloadError, match=r'expected a sample of 6 values \(56 octets\), got 32 octets'):
-        unpack_sample(p, 6)
+    from spacecraft_nodes.core.link_payload import PayloadError, pack_values, unpack_values
+    p = pack_values([0.5, -1.25, 3.0])
+    assert p == struct.pack('>3d', 0.5, -1.25, 3.0) and len(p) == 24
+    v = unpack_values(p, 3)
+    assert np.array_equal(v, [0.5, -1.25, 3.0]) and v.dtype == float
+    with pytest.raises(PayloadError, match=r'expected 6 values \(48 octets\), got 24 octets'):
+        unpack_values(p, 6)
