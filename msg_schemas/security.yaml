@@ -88,7 +88,9 @@ topics:
     type: std_msgs/msg/String
     publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]
     subscribers: []
-    qos: latched
+    # transient local, so that late joiners get every identity; deep, because all writers share the
+    # one instance of a keyless topic and a reader of depth 1 would keep only the newest of them
+    qos: {reliability: reliable, durability: transient_local, history: keep_last, depth: 200}
     record: false
     lockstep: false
     infrastructure: true

@@ -1,6 +1,6 @@
 """The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
-    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X]
+    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft scenarios
     spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
@@ -71,7 +71,21 @@ def cmd_run(args) -> int:
     bag = Path(args.bag) if args.bag else _default_bag(scenario.name)
     if bag.exists():
         return _err(f'error: bag directory {bag} exists already; choose another --bag')
-    result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime)
+    if scenario.link.security.enabled and scenario.link.security.key_file:
+        from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
+        try:
+            load_key_file(scenario.link.security.key_file)
+        except KeyFileError as exc:
+            return _err(f'scenario error: link.security.key_file: {exc}')
+    from spacecraft_nodes.run.isolation import IsolationError, private_graph
+    try:
+        isolation = private_graph(expose=args.expose)
+    except IsolationError as exc:
+        print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
+        return 1
+    print(f'[spacecraft] {isolation.describe()}', file=sys.stderr)
+    result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
+                          admit_only_run=isolation.mode != 'netns')
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
           f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
     print(f'[spacecraft] bag: {bag}')
@@ -133,6 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--bag', help='output bag directory (default bags/<scenario>-<time>)')
     run.add_argument('--seed', type=int, help='override the scenario seed')
     run.add_argument('--in-process', action='store_true', help='run every node in this process (one executor)')
+    run.add_argument('--expose', action='store_true',
+                     help='run on the shared ROS_DOMAIN_ID of the host network (for `spacecraft inject`, '
+                          'ros2 topic echo, Foxglove); default: a private graph (own network namespace, '
+                          'or a ROS domain claimed for this run)')
     run.add_argument('--realtime', type=float, metavar='X',
                      help='pace simulation time at X times wall time (1.0 = real time)')
     run.set_defaults(func=cmd_run)

@@ -86,9 +86,24 @@ class LinkDirectionSpec(Strict):
         return self
 
 
+class LinkSecuritySpec(Strict):
+    """SDLS-style authentication of what crosses the link (core/sdls.py, graph/secure_link.py).
+
+    When ``enabled``, sensor samples (uplink) and torque commands (downlink) travel as frames sealed
+    with AES-256-GCM, one key and SPI per direction from ``key_file`` (a JSON key file of mode 0600;
+    empty: the run creates a fresh one), and a receiver accepts a frame only if its MAC verifies and
+    its sequence number lies in (last accepted, last accepted + ``replay_window``].
+    """
+
+    enabled: bool = False
+    key_file: str = ''
+    replay_window: Annotated[int, Field(ge=1, le=2**32)] = 65536
+
+
 class LinkSpec(Strict):
     uplink: LinkDirectionSpec = LinkDirectionSpec()
     downlink: LinkDirectionSpec = LinkDirectionSpec()
+    security: LinkSecuritySpec = LinkSecuritySpec()
 
 
 class ReferenceEvent(Strict):
@@ -264,6 +279,13 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
         raise ScenarioError(one_line_error(exc, f'scenario error: {source}: ', _EVENT_TAGS, more=True)) from None
 
 
+def _link_security_parameters(s: Scenario) -> dict:
+    """The ``link.security.*`` parameters of the link's two ends and the network (the key file
+    and the run nonce are added per run by the orchestrator)."""
+    return {'link.security.enabled': s.link.security.enabled,
+            'link.security.replay_window': s.link.security.replay_window}
+
+
 def _plant_parameters(s: Scenario) -> dict:
     x0 = [float(v) * DEG for v in s.plant.initial_rate_deg_s] + [float(v) * DEG for v in s.plant.initial_attitude_deg]
     return {
@@ -279,6 +301,7 @@ def _plant_parameters(s: Scenario) -> dict:
         'seed': s.seed,
         **_enc.plant_parameters(s),  # continuous-time plant, master circuit, decoder (issue 5)
         **_flt.plant_parameters(s),  # sensor faults and their ground truth (issue 3)
+        **_link_security_parameters(s),
     }
 
 
@@ -301,6 +324,7 @@ def _network_parameters(s: Scenario) -> dict:
             out[f'{name}_{k}'] = v
     out.update(network_attack_parameters(s))  # sensor attacks (scenario_sse)
     out.update(_enc.network_parameters(s))  # Lemma-1 stealthy attacker (scenario_encoding)
+    out['link.security.enabled'] = s.link.security.enabled
     return out
 
 
@@ -312,6 +336,7 @@ def _controller_parameters(s: Scenario) -> dict:
         'sensors': s.plant.sensors,
         'state_source': s.controller.state_source,
         **_enc.controller_parameters(s),  # observer, slave circuit, encoder (issue 5)
+        **_link_security_parameters(s),
     }
 
 

@@ -1,12 +1,31 @@
 """Node entry-point helpers shared by every executable (rclpy examples' ``main`` pattern)."""
 from __future__ import annotations
 
+import os
+
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-__all__ = ['run_node', 'SPIN_TIMEOUT_S']
+__all__ = ['run_node', 'graph_executor', 'SPIN_TIMEOUT_S']
 
 SPIN_TIMEOUT_S = 0.1
+
+
+def graph_executor(context=None, *, checks_publishers: bool | None = None):
+    """The executor of a graph process: the ``EventsExecutor`` (fastest), or the
+    ``SingleThreadedExecutor`` when the run admits only its own publishers (a run secret is set,
+    see :mod:`spacecraft_nodes.graph.trust`): that check needs each message's publisher GID
+    (``message_info``), which the EventsExecutor of rclpy 9.1.2 cannot deliver (its callbacks with
+    message info fail with ``SystemError``, measured here)."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+
+    from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
+
+    if checks_publishers is None:
+        checks_publishers = bool(os.environ.get(RUN_SECRET_ENV))
+    kwargs = {} if context is None else {'context': context}
+    return SingleThreadedExecutor(**kwargs) if checks_publishers else EventsExecutor(**kwargs)
 
 
 def run_node(factory, args=None) -> int:
@@ -16,13 +35,11 @@ def run_node(factory, args=None) -> int:
     The loop calls ``spin_once``: with rclpy 9.1.2, ``EventsExecutor.spin()`` busy-waits and
     never fires timers (measured here), while ``spin_once`` serves events and timers alike.
     """
-    from rclpy.experimental import EventsExecutor
-
     rclpy.init(args=args)
     node = None
     try:
         node = factory()
-        executor = EventsExecutor()
+        executor = graph_executor()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)

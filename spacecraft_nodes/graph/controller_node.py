@@ -15,6 +15,12 @@ It regulates to the origin (the attitude reference is not used in this mode).
 Defended mode (``state_source: secure_estimate``): the PD law acts on the secure estimator's
 ``/secure_estimator/state`` x_hat(k) (paired by stamp) instead of the measurement, so an attack the
 estimator rejects does not steer the craft either.
+
+Authenticated link (``link.security.enabled``, :mod:`spacecraft_nodes.graph.secure_link`): samples
+arrive as frames on ``/controller/sensor_frame``; an accepted one is published on
+``/controller/measurement``, which the controller's own subscription (and the secure estimator)
+takes as above.  Every torque command is also sealed onto ``/controller/command_frame``.  Refused
+frames are reported on ``/controller/link_security``.
 """
 from __future__ import annotations
 
@@ -23,10 +29,11 @@ from rclpy.node import Node
 
 from spacecraft_nodes.core.control import pd_gains, pd_torque
 from spacecraft_nodes.core.sensors import sensor_suite
-from spacecraft_nodes.graph.messages import joint_values, stamp_ns, vector3_values, wrench
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, vector3_values, wrench, wrench_torque
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.encoding.hooks import CONTROLLER_PARAMETERS as _ENCODING_PARAMETERS, ControllerEncoding
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.secure_link import PARAMETERS as _LINK_SECURITY_PARAMETERS, SealingPublisher, SecureLinkEnd
 
 __all__ = ['ControllerNode', 'main', 'PARAMETERS']
 
@@ -38,6 +45,7 @@ PARAMETERS = {
     'state_source': 'measurement',
 }
 PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: continuous-time observer mode, slave circuit, encoder
+PARAMETERS.update(_LINK_SECURITY_PARAMETERS)  # the authenticated link (secure_link.py)
 
 
 class ControllerNode(Node):
@@ -62,8 +70,24 @@ class ControllerNode(Node):
             self.io.subscription('/secure_estimator/state', self.on_secure_estimate)
         elif self.state_source == 'secure_estimate':
             raise ValueError('state_source secure_estimate needs the secure_estimator role running')
+        # the authenticated link: open each sensor frame, seal each command
+        self.link = SecureLinkEnd(self, self.io, p, send='downlink', receive='uplink',
+                                  frame_topic='/controller/command_frame',
+                                  status_topic='/controller/link_security', receive_values=self.suite.size)
+        if self.link.enabled:
+            self.pub_cmd = SealingPublisher(self.pub_cmd, self.link, wrench_torque)
+            self.pub_opened = self.io.publisher('/controller/measurement')
+            self._newest_opened_ns = 0
+            self.io.subscription('/controller/sensor_frame', self.on_sensor_frame)
         # issue 5 (encoding_layer.py): observer_enabled switches to the continuous-time mode
         self.encoding = ControllerEncoding(self, p)
+
+    def on_sensor_frame(self, msg) -> None:
+        opened = self.link.open(msg, self._newest_opened_ns)
+        if opened is not None:
+            t_ns, y = opened
+            self._newest_opened_ns = max(self._newest_opened_ns, t_ns)
+            self.pub_opened.publish(joint_state(t_ns, self.suite.channel_names, y, self.suite.name))
 
     def on_reference(self, msg) -> None:
         ref = vector3_values(msg)

@@ -10,17 +10,27 @@ unmatched count, so the rule never advances early.
 
 Before the first tick each node repeats a readiness ack (wall-clock timer) once all its
 publishers and subscriptions have matched the peers the contract promises.
+
+Only the run's own participants count: every subscription drops a message whose publisher has not
+proven (on ``/sim/roster``, :mod:`spacecraft_nodes.graph.roster_io`) one of the roles the contract
+lets publish the topic, before it is counted, acknowledged or handed to the node; peers are counted
+the same way for readiness.  Topics open to any publisher (role ``commander``) are exempt.
+The contract is resolved for the scenario flags of the run (parameter ``contract_flags``,
+comma-separated, e.g. ``link.security.enabled``).
 """
 from __future__ import annotations
-
-import json
 
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
+from spacecraft_nodes.graph.ack import encode_ack
 from spacecraft_nodes.graph.contract import ContractError, load_contract
+from spacecraft_nodes.graph.roster_io import RosterIO
 
-__all__ = ['LockstepIO', 'READY_PERIOD_S']
+__all__ = ['LockstepIO', 'READY_PERIOD_S', 'OPEN_ROLES']
+
+#: Publisher roles that stand for anyone: their topics admit every publisher.
+OPEN_ROLES = frozenset({'commander'})
 
 READY_PERIOD_S = 0.05
 READY_WARN_S = 5.0
@@ -50,10 +60,15 @@ class LockstepIO:
         The node's role in the contract (``plant``, ``network``, ``controller``, ...).
     """
 
-    def __init__(self, node, role: str, *, acks: bool = True):
+    def __init__(self, node, role: str, *, acks: bool = True, secret: bytes | None = None):
         self.node = node
         self.role = role
-        self.contract = load_contract()
+        if node.has_parameter('contract_flags'):
+            flags = node.get_parameter('contract_flags').value
+        else:
+            flags = node.declare_parameter('contract_flags', '').value
+        self.flags = [f for f in str(flags).split(',') if f]
+        self.contract = load_contract().resolved(self.flags)
         if role not in self.contract.roles:
             raise ContractError(f'role {role!r} is not in the contract')
         if node.has_parameter('graph_roles'):
@@ -70,6 +85,8 @@ class LockstepIO:
         self.on_received = None  # optional hook called after each counted callback
         self._acks = acks
         self._waited = 0
+        self.roster = RosterIO(node, [role], self.contract, secret)
+        self.strangers: dict[str, int] = {}   # messages refused per topic (publisher not of this run)
         if acks:
             ack = self.contract.topic('/sim/ack')
             self._ack_pub = node.create_publisher(String, ack.name, ack.qos.profile())
@@ -95,6 +112,8 @@ class LockstepIO:
         if self.role not in spec.barrier_subscribers:
             raise ContractError(f'the contract does not let role {self.role!r} subscribe {topic}')
         self.sub_counts[topic] = 0
+        publishers = frozenset(spec.publishers)
+        check = self.roster.enabled and not (publishers & OPEN_ROLES)
 
         def counted(msg, _topic=topic, _cb=callback):
             self.sub_counts[_topic] += 1
@@ -107,7 +126,18 @@ class LockstepIO:
                 if self.on_received is not None:
                     self.on_received()
 
-        sub = self.node.create_subscription(spec.msg_class(), topic, counted, spec.qos.profile(),
+        def checked(msg, info, _topic=topic):
+            # (a callback with message info only where needed: the EventsExecutor cannot call one)
+            if not self.roster.admits(publishers, info):
+                self.strangers[_topic] = self.strangers.get(_topic, 0) + 1
+                self.node.get_logger().warning(
+                    f'{_topic}: ignored a message from a publisher that is not part of this run '
+                    f'({sum(self.strangers.values())} so far)', throttle_duration_sec=5.0)
+                return
+            counted(msg)
+
+        sub = self.node.create_subscription(spec.msg_class(), topic, checked if check else counted,
+                                            spec.qos.profile(),
                                             raw=raw)
         self._subs[topic] = sub
         return sub
@@ -119,27 +149,39 @@ class LockstepIO:
     def _expected_publishers(self, topic: str) -> int:
         return sum(r in self.active_roles for r in self.contract.topic(topic).publishers)
 
+    def _peers(self, topic: str, kind: str) -> int:
+        """Matched peers of ``kind`` ('subscribers'/'publishers') on ``topic`` that belong to the run
+        (all of them without a roster): a stranger's endpoint must not make a node look ready."""
+        if kind == 'subscribers':
+            count, infos = self._pubs[topic].get_subscription_count, self.node.get_subscriptions_info_by_topic
+            roles = self.contract.topic(topic).barrier_subscribers
+        else:
+            count, infos = self._subs[topic].get_publisher_count, self.node.get_publishers_info_by_topic
+            roles = self.contract.topic(topic).publishers
+        if not self.roster.enabled or set(roles) & OPEN_ROLES:
+            return count()
+        return sum(self.roster.roster.admits(bytes(i.endpoint_gid), roles) for i in infos(topic))
+
     def ready(self) -> bool:
         """All publishers and subscriptions matched the running peers the contract promises."""
         return not self.unmatched() and not (self._acks and self._ack_pub.get_subscription_count() < 1)
 
     def unmatched(self) -> list[str]:
         """Human-readable list of the endpoints still waiting for peers."""
-        out = []
-        for topic, pub in self._pubs.items():
-            want = self._expected_subscribers(topic)
-            if pub.get_subscription_count() < want:
-                out.append(f'{topic}: {pub.get_subscription_count()}/{want} subscribers')
-        for topic, sub in self._subs.items():
-            want = self._expected_publishers(topic)
-            if sub.get_publisher_count() < want:
-                out.append(f'{topic}: {sub.get_publisher_count()}/{want} publishers')
+        out = [f'/sim/roster: no proof yet from {r}'
+               for r in self.roster.missing(self.active_roles & set(self.contract.roles))]
+        for topic in self._pubs:
+            want, got = self._expected_subscribers(topic), self._peers(topic, 'subscribers')
+            if got < want:
+                out.append(f'{topic}: {got}/{want} subscribers')
+        for topic in self._subs:
+            want, got = self._expected_publishers(topic), self._peers(topic, 'publishers')
+            if got < want:
+                out.append(f'{topic}: {got}/{want} publishers')
         return out
 
     def ack(self, ready: bool = True) -> None:
-        self._ack_msg.data = json.dumps({'role': self.role, 'ready': ready,
-                                         'pub': self.pub_counts, 'sub': self.sub_counts},
-                                        separators=(',', ':'))
+        self._ack_msg.data = encode_ack(self.role, ready, self.pub_counts, self.sub_counts)
         self._ack_pub.publish(self._ack_msg)
 
     def _ready_tick(self) -> None:

@@ -8,6 +8,13 @@ directions) is released then.  Releasing on the plant's sample, which the plant 
 integrating, guarantees a delayed torque is applied over ``[t_k, t_k+1)`` and never leaks into
 the previous interval.  Messages are forwarded unchanged (same stamp).
 
+Authenticated link (``link.security.enabled``, :mod:`spacecraft_nodes.graph.secure_link`): the
+network carries sealed frames instead (``/plant/sensor_frame -> /controller/sensor_frame``,
+``/controller/command_frame -> /plant/command_frame``), slotted by the sample time in their clear
+header, through the same link model.  It holds no key: an attack that would change a sample or a
+command (the sensor attacks, the Lemma-1 attacker) can only damage the frame, which the receiver
+then refuses; the ground truth still records what the attacker meant to add.
+
 Sensor attacks (issue 4, :mod:`.sensor_attack_layer`): on the uplink, before the link's delay and
 loss, the scenario's (and live) attacks corrupt the sample, ``y_i(k) = C_i x(k) + a_i(k)``, and
 ``/network/attack_truth`` records the ``a_i(k)`` added to every sample.  The attack list is the
@@ -32,6 +39,8 @@ from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.encoding.hooks import NETWORK_PARAMETERS as _ENCODING_PARAMETERS, NetworkEncoding
 from spacecraft_nodes.secure_estimation.hooks import PARAMETERS as _SENSOR_ATTACK_PARAMETERS, NetworkSensorAttacks
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.messages import joint_state, tick_time_ns, to_time
+from spacecraft_nodes.graph.secure_link import frame_slot_time_ns, tamper
 
 __all__ = ['NetworkNode', 'main', 'PARAMETERS', 'LINK_STATS_NAMES']
 
@@ -47,6 +56,7 @@ PARAMETERS = {
     **_SENSOR_ATTACK_PARAMETERS,  # issue 4: sensors, sensor_attacks_json, publish_attack_truth
 }
 PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: Lemma-1 stealthy attacker
+PARAMETERS['link.security.enabled'] = False  # frames instead of samples (secure_link.py)
 
 
 class NetworkNode(Node):
@@ -62,13 +72,22 @@ class NetworkNode(Node):
         self.slot = -1
 
         self.io = LockstepIO(self, role)
-        self.pub_to_controller = self.io.publisher('/controller/measurement')
-        self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
+        self.frames = bool(p['link.security.enabled'])
+        if self.frames:
+            self.pub_to_controller = self.io.publisher('/controller/sensor_frame')
+            self.pub_to_plant = self.io.publisher('/plant/command_frame')
+        else:
+            self.pub_to_controller = self.io.publisher('/controller/measurement')
+            self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.pub_link_stats = self.io.publisher('/network/link_stats')
         # issue 4 (sensor_attack_layer.py): y_i + a_i(k) on the uplink, ground truth
         self.sensor_attacks = NetworkSensorAttacks(self, self.io, p)
-        self.io.subscription('/plant/measurement', self.on_plant_measurement)
-        self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
+        if self.frames:
+            self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)
+            self.io.subscription('/controller/command_frame', self.on_command_frame)
+        else:
+            self.io.subscription('/plant/measurement', self.on_plant_measurement)
+            self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
         self.commands = CommandPort(self, self.io, '/network/command')
         self.commands.register('link', self.on_link_command)
         self.commands.register('sensor_attack', self.sensor_attacks.on_command)
@@ -113,6 +132,45 @@ class NetworkNode(Node):
         for m in self.uplink.release(self.slot):
             self.pub_to_controller.publish(m)
         self.publish_link_stats(msg.header.stamp)
+
+    # -- frames (link.security) ------------------------------------------------------------------
+    def _attacked(self, t_ns: int) -> bool:
+        """Would an attack change the sample of time ``t_ns``?  (Keeps the attacks' ground truth.)"""
+        suite = self.sensor_attacks.suite
+        attacked = False
+        if suite is not None:
+            probe = joint_state(t_ns, suite.channel_names, [0.0] * suite.size, suite.name)
+            attacked = self.sensor_attacks.sensor(probe) is not probe
+            if self.encoding.attacker is not None:
+                self.encoding.sensor(self.slot, probe)
+        return attacked or self._stealthy_active(t_ns)
+
+    def _stealthy_active(self, t_ns: int) -> bool:
+        a = self.encoding.attacker
+        return a is not None and self.slot >= 0 and bool(a.is_active(t_ns * 1e-9))
+
+    def on_sensor_frame(self, msg) -> None:
+        t_ns = frame_slot_time_ns(msg)
+        if t_ns is None:
+            self.get_logger().warning('dropped a sensor frame without a time header', throttle_duration_sec=5.0)
+            return
+        self.slot = max(self.slot, int(round(t_ns / (self.sample_time_s * 1e9))))
+        for m in self.downlink.release(self.slot):
+            self.pub_to_plant.publish(m)
+        if self._attacked(t_ns):
+            msg = tamper(msg)
+        self.uplink.offer(self.slot, msg)
+        for m in self.uplink.release(self.slot):
+            self.pub_to_controller.publish(m)
+        self.publish_link_stats(to_time(t_ns))
+
+    def on_command_frame(self, msg) -> None:
+        if self._stealthy_active(tick_time_ns(self.slot, self.sample_time_s)):
+            self.encoding._latch(self.slot)
+            msg = tamper(msg)
+        self.downlink.offer(self.slot, msg)
+        for m in self.downlink.release(self.slot):
+            self.pub_to_plant.publish(m)
 
     def on_torque_cmd(self, msg) -> None:
         msg = self.encoding.actuator(self.slot, msg)  # issue 5: + u_a (Lemma-1 attacker)

@@ -13,6 +13,11 @@ integrated with RK4 sub-steps between ticks (the observer's map), the master Chu
 Sensor faults (issue 3, :mod:`.fault_layer`): the scheduled and live faults corrupt the sample,
 ``y(k) = C x(k) + n(k) + D_f a(k)`` (the measurement, not the motion), and ``/plant/fault_truth``
 records ``a(k)`` for every sample; live faults arrive as commands of kind ``fault``.
+
+Authenticated link (``link.security.enabled``, :mod:`spacecraft_nodes.graph.secure_link`): each
+sample is also sealed onto ``/plant/sensor_frame``; torque commands arrive as frames on
+``/plant/command_frame``, and an accepted one is published on ``/plant/torque_cmd``, which the
+plant's own subscription takes as above.  Refused frames are reported on ``/plant/link_security``.
 """
 from __future__ import annotations
 
@@ -24,12 +29,13 @@ from spacecraft_nodes.core.noise import SensorNoise, channel_sigmas
 from spacecraft_nodes.core.plant import make_plant
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
-from spacecraft_nodes.graph.messages import joint_state, stamp_ns, tick_time_ns, wrench, wrench_torque
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns, wrench, wrench_torque
 from spacecraft_nodes.graph.command_port import CommandPort
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.encoding.hooks import PLANT_PARAMETERS as _ENCODING_PARAMETERS, PlantEncoding
 from spacecraft_nodes.fault_diagnosis.hooks import PLANT_PARAMETERS as _FAULT_PARAMETERS, PlantFaults
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.secure_link import PARAMETERS as _LINK_SECURITY_PARAMETERS, SealingPublisher, SecureLinkEnd
 
 __all__ = ['PlantNode', 'main', 'PARAMETERS']
 
@@ -47,6 +53,7 @@ PARAMETERS = {
 }
 PARAMETERS.update(_ENCODING_PARAMETERS)  # issue 5: continuous-time plant, master Chua circuit, decoder
 PARAMETERS.update(_FAULT_PARAMETERS)  # issue 3: sensor faults (faults_json) and their ground truth
+PARAMETERS.update(_LINK_SECURITY_PARAMETERS)  # the authenticated link (secure_link.py)
 
 
 class PlantNode(Node):
@@ -69,6 +76,14 @@ class PlantNode(Node):
         self.pub_applied = self.io.publisher('/plant/torque_applied')
         self.io.subscription('/plant/torque_cmd', self.on_torque)
         self.io.subscription('/clock', self.on_clock)
+        # the authenticated link: seal each sample, open each command frame
+        self.link = SecureLinkEnd(self, self.io, p, send='uplink', receive='downlink',
+                                  frame_topic='/plant/sensor_frame', status_topic='/plant/link_security',
+                                  receive_values=3)
+        if self.link.enabled:
+            self.pub_meas = SealingPublisher(self.pub_meas, self.link, joint_values)
+            self.pub_opened_cmd = self.io.publisher('/plant/torque_cmd')
+            self.io.subscription('/plant/command_frame', self.on_command_frame)
         self.commands = CommandPort(self, self.io, '/plant/command')
         # issue 5 (encoding_layer.py): may replace self.plant by the RK4 continuous-time plant
         self.encoding = PlantEncoding(self, p)
@@ -88,6 +103,11 @@ class PlantNode(Node):
             return
         self.u_held = u
         self._u_stamp_ns = t_ns
+
+    def on_command_frame(self, msg) -> None:
+        opened = self.link.open(msg, tick_time_ns(max(self._tick, 0), self.sample_time_s))
+        if opened is not None:
+            self.pub_opened_cmd.publish(wrench(*opened))
 
     def on_clock(self, msg) -> None:
         t_ns = stamp_ns(msg.clock)

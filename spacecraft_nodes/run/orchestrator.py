@@ -4,7 +4,7 @@ Multi-process mode (default) starts each graph node as its own process
 (``python -m spacecraft_nodes.graph.<role>_node --ros-args --params-file ...``) with the scenario's
 parameters; ``in_process=True`` builds the same node classes in this process's executor.  In both
 modes this process runs the lockstep :class:`~spacecraft_nodes.run.sim_driver.SimDriver` and the
-:class:`~spacecraft_nodes.run.recorder.Recorder` in an ``EventsExecutor``, and:
+:class:`~spacecraft_nodes.run.recorder.Recorder` in one executor, and:
 
 1. waits until every node reports its endpoints matched (deadline ``ready_timeout_s``);
 2. runs the scenario tick by tick to its duration;
@@ -30,7 +30,10 @@ from pathlib import Path
 import yaml
 
 from spacecraft_nodes import __version__
+from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import load_contract
+from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
+from spacecraft_nodes.run.run_secrets import prepare_run_secrets
 from spacecraft_nodes.scenario import Scenario, node_parameters
 
 __all__ = ['RunResult', 'run_scenario', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
@@ -163,25 +166,43 @@ def scenario_topics(scenario: Scenario) -> list[str]:
     return [t.name for t in load_contract().active_topics(scenario_enables(scenario))]
 
 
-def _role_parameters(scenario: Scenario, roles: list[str]) -> dict:
-    """Per-role ROS parameters: the scenario's, plus sim time and the list of running roles."""
+def scenario_flags(scenario: Scenario) -> list[str]:
+    """The contract flags (layer overrides) that are on for ``scenario``."""
+    enabled = scenario_enables(scenario)
+    return [f for f in load_contract().flags() if enabled(f)]
+
+
+def _role_parameters(scenario: Scenario, roles: list[str], secrets=None) -> dict:
+    """Per-role ROS parameters: the scenario's, plus sim time, the list of running roles, the
+    contract flags and (``secrets``, :class:`~spacecraft_nodes.run.run_secrets.RunSecrets`) the
+    link's key file and run nonce."""
     params = node_parameters(scenario)
-    return {role: {**params.get(role, {}), 'use_sim_time': True, 'graph_roles': list(roles)}
+    common = {'use_sim_time': True, 'graph_roles': list(roles),
+              'contract_flags': ','.join(scenario_flags(scenario))}
+    link = secrets.link_parameters() if secrets is not None else {}
+    return {role: {**params.get(role, {}), **common,
+                   **(link if 'link.security.enabled' in params.get(role, {}) else {})}
             for role in roles}
 
 
 def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = False,
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
-                 roles: list[str] | None = None, replay=None, extra_custom: dict | None = None) -> RunResult:
+                 roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
+                 admit_only_run: bool = False) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
+
+    ``admit_only_run``: the graph shares its ROS domain with participants it did not start (the
+    run is exposed, or no private network namespace could be had): every node then admits only
+    messages from the run's own participants (:mod:`spacecraft_nodes.graph.trust`), at the cost of
+    the slower executor (:func:`~spacecraft_nodes.graph.common.graph_executor`).
 
     ``kill_after_ticks`` (``{role: tick}``, multi-process only) kills a node with SIGKILL once the
     run has reached that tick: the fault-injection hook of the failure tests.  ``roles`` and
     ``replay`` (a :class:`~spacecraft_nodes.run.replay.ReplaySource`) are used by :func:`replay_bag`.
     """
     import rclpy
-    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
 
     from spacecraft_nodes.run.recorder import Recorder
     from spacecraft_nodes.run.sim_driver import SimDriver
@@ -191,11 +212,20 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     if bag_dir.exists():
         raise FileExistsError(f'bag directory {bag_dir} exists already; choose another --bag')
     bag_dir.parent.mkdir(parents=True, exist_ok=True)
+    security = scenario.link.security
+    secrets = prepare_run_secrets(security.enabled, security.key_file or None)  # KeyFileError: bad input
     env = graph_environment()
+    env.pop(RUN_SECRET_ENV, None)
+    if admit_only_run:
+        env.update(secrets.environment())
     for key in ('FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION'):
         os.environ.setdefault(key, env[key])
+    saved_secret_env = os.environ.pop(RUN_SECRET_ENV, None)
+    if admit_only_run:
+        os.environ[RUN_SECRET_ENV] = env[RUN_SECRET_ENV]   # the driver, the recorder, in-process nodes
     roles = roles if roles is not None else scenario_roles(scenario)
-    params = _role_parameters(scenario, roles)
+    params = _role_parameters(scenario, roles, secrets)
+    flags = [Parameter('contract_flags', value=','.join(scenario_flags(scenario)))]
     mode = ('replay ' if replay is not None else '') + ('in-process' if in_process else 'multi-process')
     custom = {
         'spacecraft_nodes.version': __version__,
@@ -207,8 +237,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
 
     context = rclpy.Context()
     rclpy.init(context=context)
-    executor = EventsExecutor(context=context)
-    recorder = Recorder(bag_dir, custom, topics=topics, roles=roles, context=context)
+    executor = graph_executor(context, checks_publishers=admit_only_run)
+    recorder = Recorder(bag_dir, custom, topics=topics, roles=roles, context=context, parameter_overrides=flags)
     procs = None
     nodes = []
     workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
@@ -216,7 +246,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     interrupted = False
     t_start = time.monotonic()
     try:
-        driver = SimDriver(scenario, recorder, realtime, roles, topics=topics, replay=replay, context=context)
+        driver = SimDriver(scenario, recorder, realtime, roles, topics=topics, replay=replay, context=context,
+                           parameter_overrides=flags)
         executor.add_node(driver)
         executor.add_node(recorder)
         if in_process:
@@ -308,6 +339,11 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
         recorder.destroy_node()
         rclpy.try_shutdown(context=context)
         workdir.cleanup()
+        secrets.remove()
+        if saved_secret_env is None:
+            os.environ.pop(RUN_SECRET_ENV, None)
+        else:
+            os.environ[RUN_SECRET_ENV] = saved_secret_env
     if interrupted:
         log(f'[spacecraft] bag closed at tick {result.ticks}: {bag_dir}')
     return result
@@ -318,7 +354,10 @@ class _RunFailure(RuntimeError):
 
 
 def _other_graph(driver) -> str:
-    """Another lockstep driver on this ROS domain would interleave its /clock with ours."""
+    """Another lockstep driver on this ROS domain would interleave its /clock with ours -- unless
+    the run's roster keeps strangers out, as it does for every run the orchestrator starts."""
+    if driver.io.roster.enabled:
+        return ''
     if driver.count_publishers('/clock') > 1:
         return (f'another spacecraft graph (a second /clock publisher) is running on '
                 f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}; give this run its own domain, '

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
+from spacecraft_nodes.graph.ack import AckError, parse_ack
 from spacecraft_nodes.graph.commands import KINDS, Command, CommandError, parse_command
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.messages import tick_time_ns, to_time, vector3_stamped
@@ -108,7 +109,8 @@ class SimDriver(Node):
         self._event_index = 0
         self.acks: dict[str, dict] = {}
         self.ready_roles: set[str] = set()
-        self.sub_ack = self.create_subscription(String, '/sim/ack', self._on_ack,
+        self.sub_ack = self.create_subscription(String, '/sim/ack', self._on_ack if self.io.roster.enabled
+                                                else (lambda msg: self._on_ack(msg, {})),
                                                 self.contract.topic('/sim/ack').qos.profile())
         if recorder is not None:
             recorder.io.on_received = self.poll
@@ -172,16 +174,21 @@ class SimDriver(Node):
             out += [f'recorder {u}' for u in self.recorder.io.unmatched()]
         return out
 
-    def _on_ack(self, msg: String) -> None:
+    def _on_ack(self, msg: String, info: dict) -> None:
+        """Take an ack from one of the run's own nodes: a stranger's, or one that claims a role
+        its participant has not proven, or a malformed one is ignored with a log line."""
         try:
-            ack = json.loads(msg.data)
-            role = ack['role']
-        except (ValueError, KeyError, TypeError):
-            self.get_logger().error(f'ignored malformed ack {msg.data[:80]!r}')
+            ack = parse_ack(msg.data, self.roles)
+        except AckError as exc:
+            self.get_logger().error(f'ignored ack: {exc}', throttle_duration_sec=2.0)
             return
-        self.acks[role] = ack
-        if ack.get('ready'):
-            self.ready_roles.add(role)
+        if not self.io.roster.admits({ack.role}, info):
+            self.get_logger().error(f'ignored ack for role {ack.role!r} from a participant that is '
+                                    'not that role of this run', throttle_duration_sec=2.0)
+            return
+        self.acks[ack.role] = {'pub': ack.pub, 'sub': ack.sub}
+        if ack.ready:
+            self.ready_roles.add(ack.role)
         self.poll()
 
     # -- lockstep ---------------------------------------------------------------------------
@@ -198,7 +205,7 @@ class SimDriver(Node):
         if self._plan is None:
             active = set(self.roles) | {'sim_driver'} | ({'recorder'} if self.recorder else set())
             self._plan = []
-            for t in self.contract.lockstep_topics():
+            for t in self.io.contract.lockstep_topics():
                 if self.topics is not None and t.name not in self.topics:
                     continue
                 pubs = tuple(r for r in t.publishers if r in active)
