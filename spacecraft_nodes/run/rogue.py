@@ -55,6 +55,7 @@ class Rogue:
         self._pubs: dict = {}
         self._latched = latched
         self.last_clock_ns = -1
+        self._own_clocks: set[int] = set()
         self.node.create_subscription(self._type('rosgraph_msgs/Clock'), '/clock', self._on_clock, qos)
         if 'frames' in self.attacks:
             for topic in ('/plant/sensor_frame', '/controller/sensor_frame', '/controller/command_frame',
@@ -109,9 +110,10 @@ class Rogue:
         return t
 
     def _on_clock(self, msg) -> None:
+        """One round of forgeries per tick of the run (not of its own forged clock)."""
         t_ns = msg.clock.sec * _NS + msg.clock.nanosec
-        if t_ns <= self.last_clock_ns:
-            return                       # our own forged or stale clock, or a repeat
+        if t_ns <= self.last_clock_ns or t_ns in self._own_clocks:
+            return
         self.last_clock_ns = t_ns
         if t_ns >= self.at_ns:
             self.strike(t_ns)
@@ -156,6 +158,7 @@ class Rogue:
                      't_s': (tick + 1) * self.sample_time_ns / _NS}
             self._send('/plant/command', 'std_msgs/String', String(data=json.dumps(fault)))
         if 'clock' in a:
+            self._own_clocks.add(t_ns + 100 * self.sample_time_ns)
             self._send('/clock', 'rosgraph_msgs/Clock', Clock(clock=stamp(t_ns + 100 * self.sample_time_ns)))
             self._send('/clock', 'rosgraph_msgs/Clock', Clock(clock=stamp(0)))
         if 'ack' in a:

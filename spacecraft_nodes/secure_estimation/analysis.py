@@ -257,6 +257,10 @@ def secure_estimation_text(doc: dict) -> list[str]:
         who = ', '.join(f'{i} ({c})' for i, c in zip(s['attacked_sensors'], s['attacked_channels']))
         delay = s['isolation_delay_s']
         frac = s['decoded_correct_fraction']
+        if frac is None:  # no attacked sample reached the estimator (e.g. refused on the link)
+            lines = [head + f"attack on sensor {who} from {s['attack_start_s']:.1f} s: no attack "
+                     f"sample reached the estimator"]
+            return lines
         verdict = 'decoded correctly' if s['decoded_correctly'] else (
             'decoder FOOLED' if frac <= 1.0 - DECODED_CORRECTLY_THRESHOLD else
             'decoded correctly only in part')
