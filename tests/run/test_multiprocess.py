@@ -75,7 +75,7 @@ def test_ctrl_c_closes_the_bag(tmp_path):
 
 
 def test_a_second_graph_on_the_same_domain_is_refused(tmp_path):
-    first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process',
+    first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process', '--expose',
                               '--set', 'duration_s=100000', '--bag', str(tmp_path / 'first'), '--realtime', '5'],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     lines = []
