@@ -187,6 +187,7 @@ def main(argv=None) -> int:
     ap.add_argument('--duration-s', type=float, default=30.0, help='wall time to stay on the domain')
     args = ap.parse_args(argv)
     import rclpy
+    from rclpy.executors import ExternalShutdownException
 
     rclpy.init()
     rogue = Rogue(args.attack or ATTACKS, args.at_s, args.sample_time_s)
@@ -196,7 +197,7 @@ def main(argv=None) -> int:
     try:
         while time.monotonic() < end:
             rclpy.spin_once(rogue.node, timeout_sec=0.05)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     print(f'rogue: forged {rogue.forged} messages, last /clock seen {rogue.last_clock_ns / _NS:.1f} s', flush=True)
     rogue.node.destroy_node()
