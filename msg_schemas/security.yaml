@@ -80,7 +80,7 @@ topics:
     lockstep: true
     enabled_by: link.security.enabled
     fields:
-      header.stamp: "sample time of the newest sample accepted when the controller refused a frame (one message per refused frame)"
+      header.stamp: "sample time in the refused frame's clear header (not verified), or of the newest accepted sample if later (one message per refused frame)"
       name: "as /plant/link_security"
       position: "cumulative counts of uplink (sensor) frames the controller accepted and refused, by reason"
 

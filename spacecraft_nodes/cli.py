@@ -32,7 +32,7 @@ SWEEPS: dict[str, tuple[str, str]] = {}
 SWEEPS['sse-bias'] = ('spacecraft_nodes.secure_estimation.cli:cmd_sweep_sse_bias',
                       'deterministic sensor-bias sweep of the secure state estimator (six, nine, compact)')
 # modules whose register(subparsers) adds subcommands
-SUBCOMMANDS: list[str] = ['spacecraft_nodes.run.inject', 'spacecraft_nodes.run.replay']
+SUBCOMMANDS: list[str] = ['spacecraft_nodes.run.inject', 'spacecraft_nodes.run.replay', 'spacecraft_nodes.run.attack_matrix']
 SUBCOMMANDS.append('spacecraft_nodes.secure_estimation.cli')
 # issue 5: nonlinear encoding (sweeps_encoding.py, compare.py)
 SWEEPS['epsilon'] = ('spacecraft_nodes.encoding.cli:epsilon',

@@ -33,7 +33,8 @@ from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns,
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.encoding.hooks import CONTROLLER_PARAMETERS as _ENCODING_PARAMETERS, ControllerEncoding
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.secure_link import PARAMETERS as _LINK_SECURITY_PARAMETERS, SealingPublisher, SecureLinkEnd
+from spacecraft_nodes.graph.secure_link import (PARAMETERS as _LINK_SECURITY_PARAMETERS, SealingPublisher,
+                                                SecureLinkEnd, frame_slot_time_ns)
 
 __all__ = ['ControllerNode', 'main', 'PARAMETERS']
 
@@ -83,7 +84,8 @@ class ControllerNode(Node):
         self.encoding = ControllerEncoding(self, p)
 
     def on_sensor_frame(self, msg) -> None:
-        opened = self.link.open(msg, self._newest_opened_ns)
+        # a refusal is reported at the frame's (clear, here unverified) sample time, if it has one
+        opened = self.link.open(msg, max(self._newest_opened_ns, frame_slot_time_ns(msg) or 0))
         if opened is not None:
             t_ns, y = opened
             self._newest_opened_ns = max(self._newest_opened_ns, t_ns)
