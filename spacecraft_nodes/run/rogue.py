@@ -31,6 +31,7 @@ import time
 
 __all__ = ['ATTACKS', 'Rogue', 'main']
 
+_LATCHED = ('/sim/roster', '/guidance/attitude_reference')   # the graph's own QoS: transient local
 ATTACKS = ('torque', 'measurement', 'reference', 'command', 'clock', 'ack', 'frames', 'roster')
 _NS = 1_000_000_000
 
@@ -85,7 +86,7 @@ class Rogue:
     def create_publishers(self) -> None:
         """Create every publisher up front so that discovery has matched them when the attack starts."""
         for topic, type_name in self._topics():
-            self._pub(topic, type_name, topic == '/sim/roster')
+            self._pub(topic, type_name, topic in _LATCHED)
 
     def _topics(self):
         t = []
@@ -147,7 +148,7 @@ class Rogue:
             r = Vector3Stamped()
             r.header.stamp = stamp(t_ns)
             r.vector.x = r.vector.y = r.vector.z = 0.7853981633974483
-            self._send('/guidance/attitude_reference', 'geometry_msgs/Vector3Stamped', r)
+            self._send('/guidance/attitude_reference', 'geometry_msgs/Vector3Stamped', r, latched=True)
         if 'command' in a:
             cmd = {'id': 'rogue', 'kind': 'link', 'action': 'start', 'name': 'rogue',
                    'spec': {'direction': 'both', 'drop_probability': 1.0}, 'tick': tick + 1,
