@@ -8,7 +8,8 @@
 # command as /plant/torque_cmd.  The network cannot read, change or forge a sample any more; what
 # it does to a frame is refused by the receiver and counted on /plant/link_security and
 # /controller/link_security.  The frames themselves are not recorded: their octets differ in
-# every run (fresh keys), while the samples on both sides of the link are.
+# every run (fresh keys), while the samples on both sides of the link are.  The topics belong to
+# always-on roles, so they exist in every run and carry messages only with link.security.enabled.
 #
 # Frame layout (data, octets): SPI (2, big-endian) | IV (12) = sequence number, big-endian |
 # AES-256-GCM ciphertext of the sample | MAC (16).  Sample: stamp_ns (int64, big-endian) then the
@@ -21,7 +22,6 @@ topics:
     qos: lockstep
     record: false
     lockstep: true
-    enabled_by: link.security.enabled
     fields:
       data: "a sealed frame (uplink security association) of the plant's sensor sample y(k): stamp t_k, values in /plant/measurement's channel order (rad/s, rad)"
 
@@ -32,7 +32,6 @@ topics:
     qos: lockstep
     record: false
     lockstep: true
-    enabled_by: link.security.enabled
     fields:
       data: "a frame of /plant/sensor_frame after the link (delayed, lost, duplicated, reordered, or tampered with, replayed or forged by the network's attackers)"
 
@@ -43,7 +42,6 @@ topics:
     qos: lockstep
     record: false
     lockstep: true
-    enabled_by: link.security.enabled
     fields:
       data: "a sealed frame (downlink security association) of the torque command /controller/torque_cmd: stamp, torque x y z (N m)"
 
@@ -54,7 +52,6 @@ topics:
     qos: lockstep
     record: false
     lockstep: true
-    enabled_by: link.security.enabled
     fields:
       data: "a frame of /controller/command_frame after the link (as /controller/sensor_frame)"
 
@@ -65,7 +62,6 @@ topics:
     qos: lockstep
     record: true
     lockstep: true
-    enabled_by: link.security.enabled
     fields:
       header.stamp: "simulation time of the tick in which the receiver refused a frame (one message per refused frame)"
       name: "accepted malformed unknown_spi bad_mac replayed out_of_window"
@@ -78,7 +74,6 @@ topics:
     qos: lockstep
     record: true
     lockstep: true
-    enabled_by: link.security.enabled
     fields:
       header.stamp: "sample time in the refused frame's clear header (not verified), or of the newest accepted sample if later (one message per refused frame)"
       name: "as /plant/link_security"

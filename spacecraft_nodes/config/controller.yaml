@@ -48,3 +48,8 @@ controller:
     encoding_allow_clipping_on_attractor: false
     encoding_start_s: 2.0
     use_sim_time: true
+    # the authenticated link (graph/secure_link.py; key file and run nonce are set per run)
+    link.security.enabled: false
+    link.security.key_file: ''
+    link.security.run_nonce: ''
+    link.security.replay_window: 65536

@@ -37,3 +37,5 @@ network:
     stealthy_attack_damping_ratio: 0.8
     stealthy_attack_sensors: six
     use_sim_time: true
+    # the authenticated link: frames instead of samples (graph/secure_link.py)
+    link.security.enabled: false

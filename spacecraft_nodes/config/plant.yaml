@@ -47,3 +47,8 @@ plant:
     faults_json: '[]'
     publish_fault_truth: false
     use_sim_time: true
+    # the authenticated link (graph/secure_link.py; key file and run nonce are set per run)
+    link.security.enabled: false
+    link.security.key_file: ''
+    link.security.run_nonce: ''
+    link.security.replay_window: 65536

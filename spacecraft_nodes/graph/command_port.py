@@ -1,10 +1,12 @@
 """A node's end of the live-command path (see :mod:`spacecraft_nodes.graph.commands`).
 
 The driver relays each accepted command on ``/<role>/command`` at a tick boundary; the port
-validates it again (the topic is open to any publisher), calls the handler registered for its
+validates it again, calls the handler registered for its
 kind and reports ``applied`` or ``failed`` (with the reason) on ``/sim/command_status``.  A
 handler is ``handler(command, spec, tick)``; it raises ``CommandError`` (or ``ValueError``/
-``KeyError``) to refuse.  Nothing a command contains can stop the node.
+``KeyError``) to refuse.  Nothing a command contains can stop the node.  When the run admits only its own participants
+(:mod:`spacecraft_nodes.graph.trust`), a message on the topic from anyone but the driver is not
+executed: the port answers ``failed`` ("not relayed by this run's driver").
 """
 from __future__ import annotations
 
@@ -23,13 +25,24 @@ class CommandPort:
         self.handlers: dict[str, object] = {}
         spec = io.contract.topic('/sim/command_status')
         self._status = node.create_publisher(String, spec.name, spec.qos.profile())
-        io.subscription(topic, self._on_command)
+        io.subscription(topic, self._on_command, on_stranger=self._on_stranger)
 
     def register(self, kind: str, handler) -> None:
         self.handlers[kind] = handler
 
     def _report(self, payload: dict) -> None:
         self._status.publish(String(data=json.dumps(payload, separators=(',', ':'))))
+
+    def _on_stranger(self, msg) -> None:
+        base = {'role': self.node.get_name()}
+        try:
+            raw = json.loads(msg.data) if len(msg.data) < 65536 else None
+            if isinstance(raw, dict):
+                base.update({k: str(raw.get(k))[:64] for k in ('id', 'name', 'kind', 'action') if k in raw})
+        except (ValueError, RecursionError, TypeError):
+            pass
+        self._report({**base, 'status': 'failed', 'tick': None,
+                      'reason': "not relayed by this run's driver: ignored"})
 
     def _on_command(self, msg) -> None:
         text = msg.data

@@ -74,12 +74,12 @@ class ControllerNode(Node):
         # the authenticated link: open each sensor frame, seal each command
         self.link = SecureLinkEnd(self, self.io, p, send='downlink', receive='uplink',
                                   frame_topic='/controller/command_frame',
-                                  status_topic='/controller/link_security', receive_values=self.suite.size)
+                                  status_topic='/controller/link_security', receive_values=self.suite.size,
+                                  receive_topic='/controller/sensor_frame', on_opened=self.on_sensor_frame)
+        self._newest_opened_ns = 0
         if self.link.enabled:
             self.pub_cmd = SealingPublisher(self.pub_cmd, self.link, wrench_torque)
             self.pub_opened = self.io.publisher('/controller/measurement')
-            self._newest_opened_ns = 0
-            self.io.subscription('/controller/sensor_frame', self.on_sensor_frame)
         # issue 5 (encoding_layer.py): observer_enabled switches to the continuous-time mode
         self.encoding = ControllerEncoding(self, p)
 

@@ -107,7 +107,9 @@ class LockstepIO:
         self._pubs[topic] = _CountingPublisher(pub, self, topic)
         return self._pubs[topic]
 
-    def subscription(self, topic: str, callback, *, raw: bool = False):
+    def subscription(self, topic: str, callback, *, raw: bool = False, on_stranger=None):
+        """A counted subscription; ``on_stranger(msg)``, if given, hears the messages dropped
+        because their publisher is not part of the run (they are never counted)."""
         spec = self.contract.topic(topic)
         if self.role not in spec.barrier_subscribers:
             raise ContractError(f'the contract does not let role {self.role!r} subscribe {topic}')
@@ -133,6 +135,8 @@ class LockstepIO:
                 self.node.get_logger().warning(
                     f'{_topic}: ignored a message from a publisher that is not part of this run '
                     f'({sum(self.strangers.values())} so far)', throttle_duration_sec=5.0)
+                if on_stranger is not None:
+                    on_stranger(msg)
                 return
             counted(msg)
 

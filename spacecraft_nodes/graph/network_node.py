@@ -73,19 +73,19 @@ class NetworkNode(Node):
 
         self.io = LockstepIO(self, role)
         self.frames = bool(p['link.security.enabled'])
+        # the frame topics exist in both modes (as every layer's topics do); unsecured, no frame flows
+        frame_pubs = (self.io.publisher('/controller/sensor_frame'), self.io.publisher('/plant/command_frame'))
         if self.frames:
-            self.pub_to_controller = self.io.publisher('/controller/sensor_frame')
-            self.pub_to_plant = self.io.publisher('/plant/command_frame')
+            self.pub_to_controller, self.pub_to_plant = frame_pubs
         else:
             self.pub_to_controller = self.io.publisher('/controller/measurement')
             self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.pub_link_stats = self.io.publisher('/network/link_stats')
         # issue 4 (sensor_attack_layer.py): y_i + a_i(k) on the uplink, ground truth
         self.sensor_attacks = NetworkSensorAttacks(self, self.io, p)
-        if self.frames:
-            self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)
-            self.io.subscription('/controller/command_frame', self.on_command_frame)
-        else:
+        self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)
+        self.io.subscription('/controller/command_frame', self.on_command_frame)
+        if not self.frames:
             self.io.subscription('/plant/measurement', self.on_plant_measurement)
             self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
         self.commands = CommandPort(self, self.io, '/network/command')
@@ -150,6 +150,8 @@ class NetworkNode(Node):
         return a is not None and self.slot >= 0 and bool(a.is_active(t_ns * 1e-9))
 
     def on_sensor_frame(self, msg) -> None:
+        if not self.frames:
+            return
         t_ns = frame_slot_time_ns(msg)
         if t_ns is None:
             self.get_logger().warning('dropped a sensor frame without a time header', throttle_duration_sec=5.0)
@@ -165,6 +167,8 @@ class NetworkNode(Node):
         self.publish_link_stats(to_time(t_ns))
 
     def on_command_frame(self, msg) -> None:
+        if not self.frames:
+            return
         if self._stealthy_active(tick_time_ns(self.slot, self.sample_time_s)):
             self.encoding._latch(self.slot)
             msg = tamper(msg)

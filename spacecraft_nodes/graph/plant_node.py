@@ -79,11 +79,11 @@ class PlantNode(Node):
         # the authenticated link: seal each sample, open each command frame
         self.link = SecureLinkEnd(self, self.io, p, send='uplink', receive='downlink',
                                   frame_topic='/plant/sensor_frame', status_topic='/plant/link_security',
-                                  receive_values=3)
+                                  receive_values=3, receive_topic='/plant/command_frame',
+                                  on_opened=self.on_command_frame)
         if self.link.enabled:
             self.pub_meas = SealingPublisher(self.pub_meas, self.link, joint_values)
             self.pub_opened_cmd = self.io.publisher('/plant/torque_cmd')
-            self.io.subscription('/plant/command_frame', self.on_command_frame)
         self.commands = CommandPort(self, self.io, '/plant/command')
         # issue 5 (encoding_layer.py): may replace self.plant by the RK4 continuous-time plant
         self.encoding = PlantEncoding(self, p)

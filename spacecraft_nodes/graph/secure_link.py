@@ -84,14 +84,25 @@ class SecureLinkEnd:
         Where it reports refused frames.
     receive_values : int
         How many values a frame it opens carries.
+    receive_topic : str
+        Where its frames arrive.
+    on_opened : callable(msg)
+        The node's handler of an arriving frame (it calls :meth:`open`).
     """
 
     def __init__(self, node, io, p: dict, *, send: str, receive: str, frame_topic: str,
-                 status_topic: str, receive_values: int):
+                 status_topic: str, receive_values: int, receive_topic: str, on_opened):
+        # the topics exist whether or not the link is secured (as every layer's do), so that the
+        # graph's endpoints match in both modes; frames that arrive unsecured are ignored
         self.enabled = bool(p['link.security.enabled'])
+        self.node = node
+        self.pub_frame = io.publisher(frame_topic)
+        self.pub_status = io.publisher(status_topic)
+        self.status_topic = status_topic
+        self._on_opened = on_opened
+        io.subscription(receive_topic, self._on_frame)
         if not self.enabled:
             return
-        self.node = node
         keys = load_key_file(p['link.security.key_file'])     # KeyFileError: one line, the node stops
         nonce = bytes.fromhex(p['link.security.run_nonce'])
         self.sender = FrameSender(keys.session(send, nonce))
@@ -99,9 +110,10 @@ class SecureLinkEnd:
                                       max_payload_octets=payload_octets(receive_values),
                                       primary_header_octets=TIME_HEADER_OCTETS)
         self.receive_values = receive_values
-        self.pub_frame = io.publisher(frame_topic)
-        self.pub_status = io.publisher(status_topic)
-        self.status_topic = status_topic
+
+    def _on_frame(self, msg) -> None:
+        if self.enabled:
+            self._on_opened(msg)
 
     @property
     def counters(self):

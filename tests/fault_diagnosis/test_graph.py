@@ -288,7 +288,7 @@ def test_live_fault_commands_start_change_stop_with_status_and_ground_truth(tmp_
 def test_spacecraft_inject_fault_into_a_running_multi_process_graph(tmp_path):
     bag = tmp_path / 'bag'
     env = dict(os.environ)
-    run = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'uio_fault_free',
+    run = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'uio_fault_free', '--expose',
                             '--set', 'duration_s=40', '--bag', str(bag), '--realtime', '8'],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:

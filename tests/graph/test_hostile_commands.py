@@ -117,7 +117,7 @@ class Attacker:
 @pytest.fixture(scope='module')
 def graph(tmp_path_factory):
     bag = tmp_path_factory.mktemp('hostile') / 'bag'
-    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', *sum((['--set', o] for o in OVERRIDES), []),
+    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--expose', *sum((['--set', o] for o in OVERRIDES), []),
                              '--bag', str(bag), '--realtime', '20'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True).start()
