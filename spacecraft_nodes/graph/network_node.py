@@ -28,6 +28,8 @@ to the command entering the link in slot ``k`` (ground truth on ``/network/steal
 """
 from __future__ import annotations
 
+import math
+
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -73,6 +75,7 @@ class NetworkNode(Node):
 
         self.io = LockstepIO(self, role)
         self.frames = bool(p['link.security.enabled'])
+        self._captured: list = []   # (t_s, frame) recorded by a replay attack (frames mode)
         # the frame topics exist in both modes (as every layer's topics do); unsecured, no frame flows
         frame_pubs = (self.io.publisher('/controller/sensor_frame'), self.io.publisher('/plant/command_frame'))
         if self.frames:
@@ -134,16 +137,28 @@ class NetworkNode(Node):
         self.publish_link_stats(msg.header.stamp)
 
     # -- frames (link.security) ------------------------------------------------------------------
-    def _attacked(self, t_ns: int) -> bool:
-        """Would an attack change the sample of time ``t_ns``?  (Keeps the attacks' ground truth.)"""
-        suite = self.sensor_attacks.suite
-        attacked = False
+    def _attack_frame(self, t_ns: int, msg):
+        """What the link's attackers make of a sensor frame of time ``t_ns``: a replay attack
+        sends a frame it captured in its recording window instead, any other active attack damages
+        the frame (:func:`tamper`); the attacks' ground truth is published as usual."""
+        suite, schedule = self.sensor_attacks.suite, self.sensor_attacks.schedule
         if suite is not None:
             probe = joint_state(t_ns, suite.channel_names, [0.0] * suite.size, suite.name)
-            attacked = self.sensor_attacks.sensor(probe) is not probe
+            self.sensor_attacks.sensor(probe)            # ground truth of the schedule
             if self.encoding.attacker is not None:
-                self.encoding.sensor(self.slot, probe)
-        return attacked or self._stealthy_active(t_ns)
+                self.encoding.sensor(self.slot, probe)  # the Lemma-1 attacker's ground truth
+        t_s = t_ns * 1e-9
+        active = [a for a in (schedule.attacks if schedule is not None else ()) if a.active(t_s)]
+        for a in (schedule.attacks if schedule is not None else ()):
+            if getattr(a, 'kind', '') == 'replay' and a.record_start_s <= t_s < a.record_end_s:
+                self._captured.append((t_s, msg))
+        replay = next((a for a in active if getattr(a, 'kind', '') == 'replay'), None)
+        if replay is not None and self._captured:
+            t_rec = replay.record_start_s + math.fmod(t_s - replay.start_s, replay.record_end_s - replay.record_start_s)
+            return min(self._captured, key=lambda c: abs(c[0] - t_rec))[1]
+        if active or self._stealthy_active(t_ns):
+            return tamper(msg)
+        return msg
 
     def _stealthy_active(self, t_ns: int) -> bool:
         a = self.encoding.attacker
@@ -159,8 +174,7 @@ class NetworkNode(Node):
         self.slot = max(self.slot, int(round(t_ns / (self.sample_time_s * 1e9))))
         for m in self.downlink.release(self.slot):
             self.pub_to_plant.publish(m)
-        if self._attacked(t_ns):
-            msg = tamper(msg)
+        msg = self._attack_frame(t_ns, msg)
         self.uplink.offer(self.slot, msg)
         for m in self.uplink.release(self.slot):
             self.pub_to_controller.publish(m)

@@ -22,7 +22,7 @@ Attacks (rows), on the six-sensor attitude loop (noise on, x(0) = (5, -3, 2) deg
 (roll angle, replaying 5-15 s), ``link-dos`` (the uplink drops every sample), ``rogue-torque`` (a
 stranger publishes a torque command of 0.5 N m stamped 1e6 s on every tick; see
 :mod:`spacecraft_nodes.run.rogue`), ``stealthy`` (the Lemma-1 attacker, 1 kHz loop, from 3 s of
-4 s).  Defences (columns): ``none``; ``sdls`` (``link.security``); ``detectors`` (secure
+6 s).  Defences (columns): ``none``; ``sdls`` (``link.security``); ``detectors`` (secure
 estimator, UIO and residual detector; the nonlinear encoding and its detector for ``stealthy``);
 ``rings`` (``sdls`` and the roster of an exposed run); ``all`` (``rings`` and ``detectors``).
 """
@@ -81,7 +81,7 @@ def _scenario(attack: str, defence: str):
     detectors = defence in ('detectors', 'all')
     if attack == 'stealthy':
         name = 'stealthy_attack_encoded' if detectors else 'stealthy_attack_unencoded'
-        sets = ['duration_s=4', 'stealthy_attack.start_s=3.0']
+        sets = ['duration_s=6', 'stealthy_attack.start_s=3.0']
         start = 3.0
     else:
         name, start = 'step_response', ATTACK_START_S
@@ -114,17 +114,24 @@ def _first_alarm_s(run, start: float) -> float | None:
     return min(times) if times else None
 
 
-def _refused(run, start: float) -> int:
+def _refused(bag: Path, start: float) -> int:
+    """Frames refused from the tick of ``start`` on, by the bag's log time (the tick a message
+    belongs to; a refusal's own stamp is the refused frame's, which a replay makes old)."""
+    from rosbags.highlevel import AnyReader
+
     n = 0
-    for topic in _STATUS:
-        s = run.get(topic)
-        if s is None or not len(s):
-            continue
-        cols = list(s.columns)
-        before = s.values[s.stamp_s < start - 1e-9]
-        last = s.values[-1]
-        first = before[-1] if len(before) else np.zeros_like(last)
-        n += int(sum(last[cols.index(r)] - first[cols.index(r)] for r in cols if r != 'accepted'))
+    with AnyReader([Path(bag)]) as reader:
+        for conn in [c for c in reader.connections if c.topic in _STATUS]:
+            before = last = None
+            for _, t_ns, raw in reader.messages(connections=[conn]):
+                msg = reader.deserialize(raw, conn.msgtype)
+                counts = dict(zip(msg.name, msg.position))
+                refused = sum(v for k, v in counts.items() if k != 'accepted')
+                if t_ns < start * 1e9 - 1:
+                    before = refused
+                last = refused
+            if last is not None:
+                n += int(last - (before or 0))
     return n
 
 
@@ -168,7 +175,7 @@ def run_cell(attack: str, defence: str, workdir: Path, clean_truth: dict | None 
     if not res.ok:
         return Cell(attack, defence, 'undetected', None, 0, math.nan, f'run failed: {res.error}')
     run = read_bag(bag)
-    refused = _refused(run, start)
+    refused = _refused(bag, start)
     alarm = _first_alarm_s(run, start)
     error = _final_error_deg(run, scenario)
     outcome = 'blocked' if refused else ('detected' if alarm is not None else 'undetected')
