@@ -83,6 +83,16 @@ def test_a_link_attacker_can_only_destroy_frames(tmp_path):
     assert len(refusals) == attacked                               # one status message per refused frame
 
 
+def test_a_replay_on_the_secured_link_resends_captured_frames_which_are_refused(tmp_path):
+    replay = '[{type: replay, sensor: 4, start_s: 40.0, record_start_s: 10.0, record_end_s: 20.0}]'
+    res = _run(tmp_path, 'replay', 'sse_rate_gyro_attack',
+               ['duration_s=45', 'link.security.enabled=true', f'sensor_attacks={replay}'])
+    run = read_bag(res.bag_dir)
+    ctrl = _status(run, '/controller/link_security')
+    assert ctrl['replayed'] == 51 and ctrl['bad_mac'] == 0           # 40.0 .. 45.0 s, all refused
+    assert run.get('/controller/measurement').stamp_s.max() < 40.0 - 1e-9
+
+
 def test_a_bad_key_file_is_one_line_and_exit_2(tmp_path):
     key = tmp_path / 'keys.json'
     key.write_text('{}')
