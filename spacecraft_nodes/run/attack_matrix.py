@@ -8,7 +8,8 @@ verdict read from its bag:
   start), or, for a rogue participant, the run's flight equals the unattacked run's sample for
   sample (its messages were dropped by the roster);
 * **detected** (with the delay from the attack's start to the first alarm) -- a detector saw it: the
-  secure estimator named a suspect sensor, the residual detector or the encoding detector alarmed;
+  secure estimator isolated the attacked sensor, the residual detector or the encoding detector
+  alarmed;
 * **undetected** -- neither.
 
 Beside the verdict, the final attitude error: the largest over the three axes of
@@ -100,17 +101,25 @@ def _scenario(attack: str, defence: str):
     return name, sets, start
 
 
-def _first_alarm_s(run, start: float) -> float | None:
+def _first_alarm_s(run, bag: Path, start: float) -> float | None:
+    """The first alarm at or after ``start``: the residual detector's or the encoding detector's
+    alarm flag, or the secure estimator isolating the attacked sensor (its ``isolation_delay_s``;
+    the estimator names *some* suspect at most samples, so a suspect alone is no alarm)."""
+    from spacecraft_nodes.analysis import analyze
+
     times = []
-    for topic, column in (('/detector/alarm', 'alarm'), ('/encoding_detector/alarm', 'alarm'),
-                          ('/secure_estimator/suspected_sensors', None)):
+    for topic in ('/detector/alarm', '/encoding_detector/alarm'):
         s = run.get(topic)
         if s is None or not len(s):
             continue
-        v = s.values if column is None else s.values[:, list(s.columns).index(column)][:, None]
-        hit = np.flatnonzero((s.stamp_s >= start - 1e-9) & (np.nan_to_num(v) > 0.5).any(axis=1))
+        flag = np.nan_to_num(s.values[:, list(s.columns).index('alarm')])
+        hit = np.flatnonzero((s.stamp_s >= start - 1e-9) & (flag > 0.5))
         if hit.size:
             times.append(float(s.stamp_s[hit[0]]))
+    if run.get('/secure_estimator/suspected_sensors') is not None:
+        delay = (analyze(bag).get('secure_estimation') or {}).get('isolation_delay_s')
+        if delay is not None:
+            times.append(start + float(delay))
     return min(times) if times else None
 
 
@@ -176,7 +185,7 @@ def run_cell(attack: str, defence: str, workdir: Path, clean_truth: dict | None 
         return Cell(attack, defence, 'undetected', None, 0, math.nan, f'run failed: {res.error}')
     run = read_bag(bag)
     refused = _refused(bag, start)
-    alarm = _first_alarm_s(run, start)
+    alarm = _first_alarm_s(run, bag, start)
     error = _final_error_deg(run, scenario)
     outcome = 'blocked' if refused else ('detected' if alarm is not None else 'undetected')
     if attack == 'rogue-torque':
