@@ -2,50 +2,45 @@
 
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
     spacecraft analyze BAG [--json] [--plots DIR]
+    spacecraft bag recover BAG
     spacecraft scenarios
+    spacecraft config [--write]                    (the shipped parameter files)
     spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
     spacecraft inject KIND ACTION NAME [--set field=value ...]   (a running graph)
     spacecraft replay BAG [--roles ...] [--set key=value ...]
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
 
-Layers add subcommands through :data:`SUBCOMMANDS` (modules with ``register(subparsers)``) and
-sweeps through :data:`SWEEPS` (``name -> "module:function"``, ``function(args) -> int``; the
-function prints a table, shows progress on stderr and writes its figure into ``args.out``).
+Layers add subcommands (``Layer.register_cli``) and sweeps (``Layer.sweeps``: ``run(args) -> int``
+prints a table, shows progress on stderr and writes its figure into ``args.out``) in their
+``layer.py``; :func:`sweeps` and :func:`build_parser` read them.
 
 Exit codes: 0 success, 1 a run failed (node died, stall), 2 bad input (one line on stderr naming
-the field or file), 130 interrupted by Ctrl-C (the bag is closed and readable).
+the field or file), 130 interrupted by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (in all three the
+bag is closed and readable).
 """
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
+import re
 import sys
 import time
 from pathlib import Path
 
-__all__ = ['main', 'build_parser', 'SWEEPS', 'SUBCOMMANDS']
+from spacecraft_nodes.errors import SpacecraftNodesError
 
-# sweep name -> ("module:function", one-line description)
-SWEEPS: dict[str, tuple[str, str]] = {}
-SWEEPS['sse-bias'] = ('spacecraft_nodes.secure_estimation.cli:cmd_sweep_sse_bias',
-                      'deterministic sensor-bias sweep of the secure state estimator (six, nine, compact)')
-# modules whose register(subparsers) adds subcommands
-SUBCOMMANDS: list[str] = ['spacecraft_nodes.run.inject', 'spacecraft_nodes.run.replay', 'spacecraft_nodes.run.attack_matrix']
-SUBCOMMANDS.append('spacecraft_nodes.secure_estimation.cli')
-# issue 5: nonlinear encoding (sweeps_encoding.py, compare.py)
-SWEEPS['epsilon'] = ('spacecraft_nodes.encoding.cli:epsilon',
-                     'encoding depth eps: peak residual and detection delay of the Lemma-1 attack')
-SWEEPS['attack-magnitude'] = ('spacecraft_nodes.encoding.cli:attack_magnitude',
-                              'Lemma-1 attack magnitude r_a: peak attitude deviation, linear fit and R^2')
-SUBCOMMANDS.append('spacecraft_nodes.encoding.compare')
-# issue 3: fault diagnosis (sweeps_faults.py)
-SWEEPS['inertia'] = ('spacecraft_nodes.fault_diagnosis.cli:inertia',
-                     'true inertia (1+delta) I_nom, delta -60..+60 %: stability, settling, worst fault-free UIO residual vs mu')
-# issue 6: the radio link (sweeps_link.py)
-SWEEPS['loss'] = ('spacecraft_nodes.run.link_sweep:loss',
-                  'uplink loss rate (i.i.d. and bursty): how secure estimation and fault detection degrade')
+__all__ = ['main', 'build_parser', 'sweeps']
+
+def sweeps() -> dict:
+    """Every sweep: name -> :class:`~spacecraft_nodes.layers.Sweep` (the layers', then the link's)."""
+    from spacecraft_nodes.layers import Sweep, layers
+    from spacecraft_nodes.run import link_sweep
+
+    out = {name: sweep for layer in layers() for name, sweep in layer.sweeps.items()}
+    out['loss'] = Sweep(link_sweep.loss, 'uplink loss rate (i.i.d. and bursty): how secure '
+                        'estimation and fault detection degrade')
+    return out
 
 
 def _err(msg: str) -> int:
@@ -54,38 +49,45 @@ def _err(msg: str) -> int:
 
 
 def _default_bag(name: str) -> Path:
-    return Path('bags') / f'{name}-{time.strftime("%Y%m%d-%H%M%S")}'
+    safe = re.sub(r'[^A-Za-z0-9_.+-]', '_', name)[:80].lstrip('.') or 'run'
+    return Path('bags') / f'{safe}-{time.strftime("%Y%m%d-%H%M%S")}'
 
 
 def cmd_run(args) -> int:
     from spacecraft_nodes.analysis import analyze, format_text
-    from spacecraft_nodes.run.orchestrator import run_scenario
+    from spacecraft_nodes.run.orchestrator import BagDirError, prepare_bag_dir, run_scenario
+    from spacecraft_nodes.run.pacing import check_realtime
     from spacecraft_nodes.scenario import ScenarioError, load_scenario
+
+    from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
+    from spacecraft_nodes.run.isolation import IsolationError, private_graph
 
     try:
         scenario = load_scenario(args.scenario, args.set, args.seed)
-    except ScenarioError as exc:
+        if scenario.link.security.enabled and scenario.link.security.key_file:
+            try:
+                load_key_file(scenario.link.security.key_file)
+            except KeyFileError as exc:
+                raise ScenarioError(f'scenario error: link.security.key_file: {exc}') from None
+        check_realtime(args.realtime)
+        if not 0.1 <= args.stall_timeout <= 3600:
+            raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
+        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(scenario.name))
+    except (ScenarioError, BagDirError) as exc:
         return _err(str(exc))
-    if args.realtime is not None and not args.realtime > 0:
-        return _err(f'--realtime must be > 0, got {args.realtime}')
-    bag = Path(args.bag) if args.bag else _default_bag(scenario.name)
-    if bag.exists():
-        return _err(f'error: bag directory {bag} exists already; choose another --bag')
-    if scenario.link.security.enabled and scenario.link.security.key_file:
-        from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
-        try:
-            load_key_file(scenario.link.security.key_file)
-        except KeyFileError as exc:
-            return _err(f'scenario error: link.security.key_file: {exc}')
-    from spacecraft_nodes.run.isolation import IsolationError, private_graph
+    except ValueError as exc:
+        return _err(f'error: {exc}')
     try:
         isolation = private_graph(expose=args.expose)
     except IsolationError as exc:
         print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
         return 1
     print(f'[spacecraft] {isolation.describe()}', file=sys.stderr)
-    result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
-                          admit_only_run=isolation.mode != 'netns')
+    try:
+        result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
+                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns')
+    except BagDirError as exc:
+        return _err(f'error: {exc}')
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
           f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
     print(f'[spacecraft] bag: {bag}')
@@ -99,25 +101,53 @@ def cmd_run(args) -> int:
     return result.exit_code
 
 
+def _open_bag(path):
+    """Read the bag at ``path``, rebuilding it first if its recording was killed."""
+    from spacecraft_nodes.bag import needs_recovery, read_bag, recover_bag
+
+    if needs_recovery(path):
+        print(f'[spacecraft] {recover_bag(path)}', file=sys.stderr)
+    return read_bag(path)
+
+
 def cmd_analyze(args) -> int:
     from spacecraft_nodes.analysis import analyze_run, format_text
-    from spacecraft_nodes.bag import BagError, read_bag
+    from spacecraft_nodes.bag import BagError
 
     try:
-        run = read_bag(args.bag)
+        run = _open_bag(args.bag)
     except BagError as exc:
         return _err(f'error: {exc}')
     doc = analyze_run(run)
     if args.plots:
         from spacecraft_nodes.plots import write_plots
 
-        doc['figures'] = [str(p) for p in write_plots(run, doc, args.plots)]
+        try:
+            Path(args.plots).mkdir(parents=True, exist_ok=True)
+            doc['figures'] = [str(p) for p in write_plots(run, doc, args.plots)]
+        except OSError as exc:
+            return _err(f'error: --plots {args.plots}: cannot write the figures there ({exc.strerror or exc})')
     if args.json:
         print(json.dumps(doc, indent=2, sort_keys=False, allow_nan=False, default=str))
     else:
         print(format_text(doc))
         for fig in doc.get('figures', []):
             print(f'figure: {fig}')
+    return 0
+
+
+def cmd_bag_recover(args) -> int:
+    from spacecraft_nodes.bag import BagError, needs_recovery, recover_bag
+
+    if not Path(args.bag).is_dir():
+        return _err(f'error: {args.bag}: no such bag directory')
+    try:
+        if not needs_recovery(args.bag) and not args.force:
+            print(f'{args.bag}: the bag is complete; nothing to recover (--force rebuilds it anyway)')
+            return 0
+        print(recover_bag(args.bag))
+    except BagError as exc:
+        return _err(f'error: {exc}')
     return 0
 
 
@@ -130,13 +160,31 @@ def cmd_scenarios(_args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    if args.name not in SWEEPS:
-        return _err(f'error: unknown sweep {args.name!r}; known: {", ".join(sorted(SWEEPS))}')
-    module, func = SWEEPS[args.name][0].split(':')
-    return getattr(importlib.import_module(module), func)(args)
+    known = sweeps()
+    if args.name not in known:
+        return _err(f'error: unknown sweep {args.name!r}; known: {", ".join(sorted(known))}')
+    return known[args.name].run(args)
+
+
+def cmd_config(args) -> int:
+    from spacecraft_nodes.graph.node_config import stale_configs, write_configs
+
+    if args.write:
+        for path in write_configs():
+            print(f'wrote {path}')
+        return 0
+    stale = stale_configs()
+    for role in stale:
+        print(f'config/{role}.yaml is out of date with the defaults (spacecraft config --write)',
+              file=sys.stderr)
+    return 1 if stale else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from spacecraft_nodes.layers import layers
+    from spacecraft_nodes.run import attack_matrix, inject, replay
+
+    known = sweeps()
     parser = argparse.ArgumentParser(prog='spacecraft', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
 
@@ -147,12 +195,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--bag', help='output bag directory (default bags/<scenario>-<time>)')
     run.add_argument('--seed', type=int, help='override the scenario seed')
     run.add_argument('--in-process', action='store_true', help='run every node in this process (one executor)')
+    run.add_argument('--realtime', type=float, metavar='X',
+                     help='pace simulation time at X times wall time (1.0 = real time; 0.001..10000)')
     run.add_argument('--expose', action='store_true',
                      help='run on the shared ROS_DOMAIN_ID of the host network (for `spacecraft inject`, '
                           'ros2 topic echo, Foxglove); default: a private graph (own network namespace, '
                           'or a ROS domain claimed for this run)')
-    run.add_argument('--realtime', type=float, metavar='X',
-                     help='pace simulation time at X times wall time (1.0 = real time)')
+    run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
+                     help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
     run.set_defaults(func=cmd_run)
 
     an = sub.add_parser('analyze', help='print the metrics of a recorded bag')
@@ -161,18 +211,34 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument('--plots', metavar='DIR', help='write the figures into DIR')
     an.set_defaults(func=cmd_analyze)
 
+    bag = sub.add_parser('bag', help='bag maintenance: rebuild a bag whose recording was killed')
+    bag_sub = bag.add_subparsers(dest='bag_command', required=True)
+    rec = bag_sub.add_parser('recover', help='rebuild the MCAP index and metadata.yaml of a bag from what '
+                                             'reached the disk (the damaged file is kept beside it)')
+    rec.add_argument('bag', help='rosbag2 directory written by `spacecraft run`')
+    rec.add_argument('--force', action='store_true', help='rebuild even a bag that looks complete')
+    rec.set_defaults(func=cmd_bag_recover)
+
     sc = sub.add_parser('scenarios', help='list the shipped scenarios')
     sc.set_defaults(func=cmd_scenarios)
 
+    cf = sub.add_parser('config', help='check (or --write) the shipped parameter files against the defaults')
+    cf.add_argument('--write', action='store_true', help='regenerate spacecraft_nodes/config/<role>.yaml')
+    cf.set_defaults(func=cmd_config)
+
     sw = sub.add_parser('sweep', help='run a parameter sweep: prints a table, writes a figure',
-                        description='sweeps: ' + '; '.join(f'{k}: {v[1]}' for k, v in SWEEPS.items()))
-    sw.add_argument('name', choices=sorted(SWEEPS) or ['(none)'], help='which sweep')
+                        description='sweeps: ' + '; '.join(f'{k}: {v.description}' for k, v in known.items()))
+    sw.add_argument('name', choices=sorted(known) or ['(none)'], help='which sweep')
     sw.add_argument('--out', default='sweeps', metavar='DIR', help='directory for the figure and JSON (default sweeps/)')
     sw.add_argument('--json', action='store_true', help='print the sweep result as JSON instead of a table')
     sw.set_defaults(func=cmd_sweep)
 
-    for module in SUBCOMMANDS:
-        importlib.import_module(module).register(sub)
+    inject.register(sub)
+    replay.register(sub)
+    attack_matrix.register(sub)
+    for layer in layers():
+        if layer.register_cli is not None:
+            layer.register_cli(sub)
     return parser
 
 
@@ -180,6 +246,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except SpacecraftNodesError as exc:  # bad input found below the command's own checks
+        return _err(f'error: {exc}')
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # e.g. `spacecraft analyze BAG | head`

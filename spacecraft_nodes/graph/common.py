@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['run_node', 'graph_executor', 'SPIN_TIMEOUT_S']
 
@@ -29,19 +31,25 @@ def graph_executor(context=None, *, checks_publishers: bool | None = None):
 
 
 def run_node(factory, args=None) -> int:
-    """``rclpy.init``, build the node, spin it with the EventsExecutor, end cleanly.
+    """``rclpy.init``, build the node, spin it with :func:`graph_executor`, end cleanly.
 
-    ``KeyboardInterrupt`` (Ctrl-C) and ``ExternalShutdownException`` are the normal ways to end.
+    SIGINT (Ctrl-C) and SIGTERM (what the orchestrator sends when it stops a graph) only set a
+    flag that the spin loop reads between two ``spin_once`` calls: an exception raised by a signal
+    handler inside a callback would unwind through the executor's C++ code and abort the process
+    (``pybind11::error_already_set``).  ``ExternalShutdownException`` ends the loop too.
     The loop calls ``spin_once``: with rclpy 9.1.2, ``EventsExecutor.spin()`` busy-waits and
     never fires timers (measured here), while ``spin_once`` serves events and timers alike.
     """
-    rclpy.init(args=args)
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = factory()
         executor = graph_executor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -50,4 +58,6 @@ def run_node(factory, args=None) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()
+        for sig, old in previous.items():
+            signal.signal(sig, old)
     return 0

@@ -1,6 +1,6 @@
 """The nodes' ends of the authenticated link (``link.security``): seal what crosses, open what arrives.
 
-With ``link.security.enabled`` (topics in ``msg_schemas/security.yaml``):
+With ``link.security.enabled`` (topics in ``msg_schemas/link.yaml``):
 
 * the **plant** publishes its sample on ``/plant/measurement`` as before and, sealed under the
   uplink SA, on ``/plant/sensor_frame``; it opens each ``/plant/command_frame`` and publishes the
@@ -25,19 +25,11 @@ from std_msgs.msg import UInt8MultiArray
 
 from spacecraft_nodes.core.link_payload import (TIME_HEADER_OCTETS, PayloadError, frame_time_ns,
                                                 pack_values, payload_octets, time_header, unpack_values)
-from spacecraft_nodes.core.sdls import (DEFAULT_REPLAY_WINDOW, REJECTION_REASONS, FrameReceiver,
-                                        FrameSender, load_key_file)
+from spacecraft_nodes.core.sdls import REJECTION_REASONS, FrameReceiver, FrameSender, load_key_file
 from spacecraft_nodes.graph.messages import stamp_ns
 
-__all__ = ['PARAMETERS', 'SecureLinkEnd', 'SealingPublisher', 'frame_message', 'frame_octets',
+__all__ = ['SecureLinkEnd', 'SealingPublisher', 'frame_message', 'frame_octets',
            'frame_slot_time_ns', 'tamper', 'STATUS_NAMES']
-
-PARAMETERS = {
-    'link.security.enabled': False,
-    'link.security.key_file': '',
-    'link.security.run_nonce': '',
-    'link.security.replay_window': DEFAULT_REPLAY_WINDOW,
-}
 
 STATUS_NAMES = ['accepted', *REJECTION_REASONS]
 
@@ -75,7 +67,7 @@ class SecureLinkEnd:
     node : rclpy.node.Node
     io : LockstepIO of the node
     p : dict
-        The node's parameters (:data:`PARAMETERS` among them).
+        The node's parameters (``link.security.*`` among them, see ``scenario.LinkSecuritySpec``).
     send, receive : str
         The directions it seals and opens (``'uplink'`` sensor frames, ``'downlink'`` torque frames).
     frame_topic : str

@@ -1,7 +1,7 @@
-"""Nonlinear encoding (issue 5) through the node graph: every claim checked from the bags.
+"""Nonlinear encoding through the node graph: every claim checked from the bags.
 
 The five shipped scenarios run in-process, shortened with --set overrides that keep the claims:
-the encoding starts at 1.5 s (the slave is bit-identical to the master from ~1.6 s at the latest,
+the encoding starts at 1.5 s (the slave is on the master to rounding, within 1e-12, from 1.4 s,
 and the encoded and unencoded loops share the whole transient either way), the detector
 calibrates over 0.2 s and arms at 1.7 s, the attack starts at 1.8 s and the runs end at 2.3 s.
 """
@@ -21,8 +21,8 @@ from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.cli import main as cli_main
 from spacecraft_nodes.encoding.compare import compare_figures, compare_runs
 from spacecraft_nodes.graph.contract import load_contract
-from spacecraft_nodes.encoding.core.continuous_loop import (ContinuousLoopConfig, DetectorParameters,
-                                                   simulate_continuous_loop)
+from spacecraft_nodes.core.detector import CalibratedThreshold
+from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, simulate_continuous_loop
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.plots import write_plots
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
@@ -67,6 +67,43 @@ def test_slave_synchronises_below_1e_2_by_0_3_s_and_keeps_decaying(bags, tmp_pat
     assert 'alarms' not in doc                                   # no detector in this scenario
     figures = write_plots(run, doc, tmp_path)
     assert tmp_path / 'encoding_sync.png' in figures
+
+
+def _rows_at(series, t):
+    """Rows of ``series`` stamped at the times ``t`` (first occurrence of each stamp)."""
+    rows = [int(np.flatnonzero(np.isclose(series.stamp_s, ti, rtol=0, atol=1e-9))[0]) for ti in t]
+    return series.values[rows]
+
+
+def test_run_figures_show_the_recorded_data(bags, tmp_path, saved_figures):
+    """encoding_sync.png draws the bag's xi and xi_hat over the first 2 s; the comparison figure
+    draws each run's true and estimated pitch angle (deg) and the encoded run's residual."""
+    from tests.figures import lines
+
+    _, run, doc = bags['sync']
+    (path,) = [p for p in write_plots(run, doc, tmp_path) if p.name == 'encoding_sync.png']
+    top, _bottom = saved_figures[path.resolve()].axes
+    t, xi = lines(top)[r'master $\xi$']
+    _, xi_hat = lines(top)[r'slave $\hat\xi$']
+    assert t[-1] <= t[0] + 2.0 + 1e-9 and len(t) > 100     # the first 2 s (or the whole run)
+    sync, est = run.get('/plant/chua_sync'), run.get('/controller/estimate')
+    np.testing.assert_array_equal(xi, _rows_at(sync, t)[:, sync.columns.index('xi')])
+    np.testing.assert_array_equal(xi_hat, _rows_at(est, t)[:, est.columns.index('xi_hat')])
+
+    off, on = bags['attack_off'][1], bags['attack_on'][1]
+    (path,) = compare_figures(off, on, compare_runs(off, on), tmp_path)
+    ax_r, ax_x, ax_e = saved_figures[path.resolve()].axes
+    t, r_on = lines(ax_r)['encoding on']
+    res = on.get('/controller/residual')
+    r = _rows_at(res, t)[:, res.columns.index('residual')]
+    np.testing.assert_array_equal(r_on[r > 0], r[r > 0])
+    for label, bag in (('encoding off', off), ('encoding on', on)):
+        truth, estimate = bag.get('/plant/state_truth'), bag.get('/controller/estimate')
+        np.testing.assert_allclose(lines(ax_x)[label][1],
+                                   np.rad2deg(_rows_at(truth, t)[:, truth.columns.index('theta')]))
+        np.testing.assert_allclose(lines(ax_e)[label][1],
+                                   np.rad2deg(_rows_at(estimate, t)[:, estimate.columns.index('theta')]))
+    assert ax_x.get_ylabel() == r'true $\theta$ (deg)'
 
 
 def test_graph_equals_the_pure_core_loop_bit_for_bit(bags):
@@ -173,7 +210,7 @@ def test_cli_analyze_and_compare_json(bags, capsys):
     ('stealthy_attack_encoded', 'stealthy_attack.target_axis=up', 'stealthy_attack.target_axis'),
 ])
 def test_bad_encoding_scenarios_give_one_line_naming_the_field(name, override, field):
-    with pytest.raises(ScenarioError) as err:
+    with pytest.raises(ScenarioError, match='^scenario error: ') as err:
         load_scenario(name, [override])
     msg = str(err.value)
     assert '\n' not in msg and msg.startswith('scenario error:')
@@ -182,18 +219,19 @@ def test_bad_encoding_scenarios_give_one_line_naming_the_field(name, override, f
 
 def test_layer_parameters_reach_the_nodes():
     p = node_parameters(load_scenario('stealthy_attack_encoded'))
-    assert p['plant']['continuous_time'] and p['plant']['chua_enabled'] and p['plant']['encoding_enabled']
-    assert p['controller']['observer_enabled'] and p['controller']['chua_lc'] == 8.0
-    assert p['network']['stealthy_attack_enabled'] and p['network']['stealthy_attack_start_s'] == 5.0
-    assert p['encoding_detector']['mu'] == 0.0 and p['encoding_detector']['calibration_start_s'] == 2.0
+    assert p['plant']['observer.enabled'] and p['plant']['chua.enabled'] and p['plant']['encoding.enabled']
+    assert p['controller']['observer.enabled'] and p['controller']['chua.lc'] == 8.0
+    assert p['network']['stealthy_attack.enabled'] and p['network']['stealthy_attack.start_s'] == 5.0
+    assert p['encoding_detector']['encoding_detector.mu'] == 0.0
+    assert p['encoding_detector']['encoding_detector.calibration_start_s'] == 2.0
     # the off switches of a scenario without the layer
     q = node_parameters(load_scenario('step_response'))
-    assert not (q['plant']['continuous_time'] or q['plant']['chua_enabled']
-                or q['controller']['observer_enabled'] or q['network']['stealthy_attack_enabled'])
+    assert not (q['plant']['observer.enabled'] or q['plant']['chua.enabled']
+                or q['controller']['observer.enabled'] or q['network']['stealthy_attack.enabled'])
 
 
 def test_detector_node_publishes_only_what_the_contract_lists():
-    from spacecraft_nodes.encoding.detector_node import EncodingDetectorNode
+    from spacecraft_nodes.graph.detector_node import EncodingDetectorNode
 
     contract = load_contract()
     ctx = rclpy.Context()
@@ -202,9 +240,11 @@ def test_detector_node_publishes_only_what_the_contract_lists():
         node = EncodingDetectorNode(context=ctx)
         ex = EventsExecutor(context=ctx)
         ex.add_node(node)
-        deadline = time.monotonic() + 5
+        # the node's own publishers show in the graph once its cache has seen them; the
+        # deadline only stops a hang and is far beyond any load
+        deadline = time.monotonic() + 300
         published = {}
-        while time.monotonic() < deadline and '/encoding_detector/alarm' not in published:
+        while '/encoding_detector/alarm' not in published and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
             published = dict(node.get_publisher_names_and_types_by_node(node.get_name(), '/'))
         allowed = {t.name: t.type for t in contract.published_by('encoding_detector',
@@ -218,9 +258,12 @@ def test_detector_node_publishes_only_what_the_contract_lists():
         rclpy.try_shutdown(context=ctx)
 
 
-def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, capsys):
+def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, capsys, saved_figures):
+    """Each sweep's figure draws the numbers of its JSON file."""
+    from tests.figures import lines
+
     base = ContinuousLoopConfig(encoding_start_s=1.5,
-                                detector=DetectorParameters(calibration_window_s=0.2))
+                                detector=CalibratedThreshold(calibration_window_s=0.2))
     monkeypatch.setattr(sweeps_encoding, 'BASE', base)
     monkeypatch.setattr(sweeps_encoding, 'EPS_VALUES', (1e-9, 0.15))
     monkeypatch.setattr(sweeps_encoding, 'R_A_VALUES_N_M', (0.5, 1.0, 2.0))
@@ -228,16 +271,27 @@ def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, c
     monkeypatch.setattr(sweeps_encoding, 'ATTACK_MAGNITUDE_POST_ATTACK_S', 0.5)
     assert cli_main(['sweep', 'epsilon', '--out', str(tmp_path)]) == 0
     out = capsys.readouterr()
-    assert 'peak_residual' in out.out and '[sweep] epsilon: 2/2' in out.err
+    assert 'peak_residual' in out.out and '[epsilon]' in out.err and '2/2' in out.err
     data = json.loads((tmp_path / 'epsilon_sweep.json').read_text())
     assert data['detection_delay_s'][0] is None and data['detection_delay_s'][1] <= 0.05
     assert (tmp_path / 'epsilon_sweep.png').is_file()
+    ax_p, ax_d = saved_figures[(tmp_path / 'epsilon_sweep.png').resolve()].axes
+    x, y = lines(ax_p)['peak residual']
+    np.testing.assert_array_equal(x, data['eps'])
+    np.testing.assert_allclose(y, data['peak_residual'])
+    x, y = lines(ax_d)['detection delay']
+    assert x.tolist() == [0.15] and y.tolist() == [pytest.approx(data['detection_delay_s'][1])]
+    np.testing.assert_allclose(lines(ax_d)['not detected'][0], [1e-9])
     assert cli_main(['sweep', 'attack-magnitude', '--out', str(tmp_path)]) == 0
     out = capsys.readouterr()
-    assert 'R^2 = ' in out.out and '[sweep] attack-magnitude' in out.err
+    assert 'R^2 = ' in out.out and '[attack-magnitude]' in out.err
     data = json.loads((tmp_path / 'attack_magnitude_sweep.json').read_text())
     assert data['r_squared'] > 0.999999
     assert (tmp_path / 'attack_magnitude_sweep.png').is_file()
+    (ax,) = saved_figures[(tmp_path / 'attack_magnitude_sweep.png').resolve()].axes
+    x, y = lines(ax)['peak deviation']
+    np.testing.assert_array_equal(x, [0.5, 1.0, 2.0])
+    np.testing.assert_allclose(y, np.rad2deg(data['peak_attitude_deviation_rad']))
 
 
 def test_multiprocess_encoded_attack_matches_in_process(tmp_path):
@@ -259,11 +313,14 @@ def test_multiprocess_encoded_attack_matches_in_process(tmp_path):
     assert doc['encoding'] == analyze_run(b)['encoding']
 
 
-def test_default_master_state_parameter_is_on_the_attractor():
-    from spacecraft_nodes.encoding.core.chua import attractor_state
-    from spacecraft_nodes.encoding.hooks import PLANT_PARAMETERS
+def test_default_master_state_parameter_is_the_shipped_attractor_point():
+    """The plant's master state, by default and in a shipped scenario, is the literal
+    chua.MASTER_INITIAL_STATE (tests/encoding/core/test_chua.py checks it is on the attractor)."""
+    from spacecraft_nodes.encoding.core.chua import MASTER_INITIAL_STATE
 
-    assert PLANT_PARAMETERS['chua_master_initial_state'] == [float(v) for v in attractor_state()]
+    for name in ('chua_sync', 'stealthy_attack_encoded'):
+        plant = node_parameters(load_scenario(name))['plant']
+        assert plant['chua.master_initial_state'] == list(MASTER_INITIAL_STATE)
 
 
 def test_zero_cost_survives_link_delays_and_drops(tmp_path):

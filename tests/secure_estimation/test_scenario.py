@@ -10,9 +10,17 @@ from pydantic import ValidationError
 
 from spacecraft_nodes import cli
 from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.graph.hooks import entries_of
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
-from spacecraft_nodes.secure_estimation.scenario import (SensorAttackSpec, parse_sensor_attacks_json,
-                                           sensor_attacks_json)
+from spacecraft_nodes.secure_estimation.core.sensor_attacks import SensorAttackError
+from spacecraft_nodes.secure_estimation.hooks import attack_from_entry
+from spacecraft_nodes.secure_estimation.scenario import SensorAttackSpec, attack_entries
+
+
+
+def parse(specs, suite_name):
+    params = attack_entries([SensorAttackSpec.model_validate(x) for x in specs], suite_name)
+    return [attack_from_entry(e) for e in entries_of(params, 'sensor_attacks')]
 
 SSE_SCENARIOS = ('sse_rate_gyro_attack', 'sse_roll_angle_attack', 'sse9_roll_angle_attack',
                  'sse9_summation_attack', 'sse_compact_roll_angle_attack')
@@ -24,11 +32,10 @@ def test_shipped_sse_scenarios_validate_and_enable_the_estimator(name):
     assert s.secure_estimator.enabled and s.sensor_attacks
     assert s.sensor_attacks[0].start_s == 40.0
     p = node_parameters(s)
-    assert p['network']['publish_attack_truth'] is True
-    attacks, errors = parse_sensor_attacks_json(p['network']['sensor_attacks_json'],
-                                                sensor_suite(s.plant.sensors), s.sample_time_s)
-    assert errors == [] and len(attacks) == 1
-    assert p['secure_estimator']['sensors'] == s.plant.sensors
+    assert p['network']['sensor_attacks.publish_truth'] is True
+    attacks = [attack_from_entry(e) for e in entries_of(p['network'], 'sensor_attacks')]
+    assert len(attacks) == 1
+    assert p['secure_estimator']['plant.sensors'] == s.plant.sensors
 
 
 @pytest.mark.parametrize('override, message', [
@@ -42,7 +49,7 @@ def test_shipped_sse_scenarios_validate_and_enable_the_estimator(name):
     ('secure_estimator.decay_radius=1.5', 'secure_estimator.decay_radius: Input should be less than or equal to 1'),
 ])
 def test_bad_attack_or_estimator_fields_give_one_line_naming_the_field(override, message):
-    with pytest.raises(ScenarioError) as exc:
+    with pytest.raises(ScenarioError, match='^scenario error: sse_rate_gyro_attack.yaml: ') as exc:
         load_scenario('sse_rate_gyro_attack', [override])
     text = str(exc.value)
     assert '\n' not in text
@@ -51,16 +58,16 @@ def test_bad_attack_or_estimator_fields_give_one_line_naming_the_field(override,
 
 
 def test_the_spec_validates_a_live_command_without_a_schedule():
-    # the spec of issue 6's command {"kind": "sensor_attack", "spec": {...}}: no start_s needed
+    # the spec of a live command {"kind": "sensor_attack", "spec": {...}}: no start_s needed
     spec = SensorAttackSpec.model_validate_json('{"type": "bias", "sensor": 4, "bias_deg": 5.0}')
     assert spec.start_s is None
     attack = spec.to_attack(sensor_suite('six'), start_s=12.3)
     assert attack.start_s == 12.3 and math.isinf(attack.end_s)
     assert attack.magnitude == pytest.approx((math.radians(5.0),))
-    with pytest.raises(ValidationError) as exc:
+    with pytest.raises(ValidationError, match='frequency_hz') as exc:
         SensorAttackSpec.model_validate({'type': 'sinusoid', 'sensor': 'gyro_q', 'amplitude_deg_s': 1.0})
     assert exc.value.errors()[0]['loc'] == ('frequency_hz',)
-    with pytest.raises(ValidationError) as exc:
+    with pytest.raises(ValidationError, match='bias_deg') as exc:
         SensorAttackSpec.model_validate({'type': 'bias', 'sensor': 2})
     assert exc.value.errors()[0]['loc'] == ('bias_deg',)
 
@@ -74,33 +81,20 @@ def test_every_attack_type_reaches_the_core_in_si_units():
          'frequency_hz': 0.25, 'phase_deg': 90.0},
         {'type': 'replay', 'sensor': 4, 'start_s': 3.0, 'record_start_s': 0.0, 'record_end_s': 1.0},
     ]
-    text = json.dumps(specs)
-    attacks, errors = parse_sensor_attacks_json(text, suite, 0.1)
-    assert errors == []
-    bias, ramp, sine, rep = attacks
+    bias, ramp, sine, rep = parse(specs, suite.name)
     assert bias.channels == (1, 2) and bias.magnitude == pytest.approx((math.radians(2.0),) * 2)
     assert ramp.offsets(3.0, None) == pytest.approx([math.radians(1.0)])
     assert sine.offsets(0.0, None) == pytest.approx([math.radians(1.0)])    # phase 90 deg
     assert (rep.record_start_s, rep.record_end_s, rep.channels) == (0.0, 1.0, (4,))
 
 
-def test_bad_parameter_entries_are_reported_and_the_good_ones_kept():
-    suite = sensor_suite('six')
-    text = json.dumps([{'type': 'bias', 'sensor': 4, 'start_s': 1.0, 'bias_deg': 1.0},
-                       {'type': 'bias', 'sensor': 12, 'start_s': 1.0, 'bias_deg': 1.0},
-                       {'type': 'bias', 'sensor': 1, 'start_s': 1.0, 'bias_deg': 1.0}])
-    attacks, errors = parse_sensor_attacks_json(text, suite)
-    assert len(attacks) == 1
-    assert errors[0].startswith('sensor_attacks.1.sensor: sensor number 12 is outside 1..6')
-    assert errors[1].startswith('sensor_attacks.2.bias_deg: sensor 1 (gyro_p) measures rad/s; '
-                                'give bias_deg_s instead')
-    assert parse_sensor_attacks_json('{nope', suite)[1][0].startswith('sensor_attacks_json: not valid JSON')
-    assert parse_sensor_attacks_json('[{"type": "bias", "sensor": 1, "start_s": 0, '
-                                     '"bias_deg_s": NaN}]', suite)[1] == [
-        'sensor_attacks.0.bias_deg_s: Input should be a finite number (got nan)']
+def test_a_bad_parameter_entry_is_refused_with_its_field():
+    with pytest.raises(SensorAttackError, match='unknown attack type'):
+        attack_from_entry({'type': 'wobble', 'channels': [1], 'start_s': 0.0})
     s = load_scenario('sse_roll_angle_attack')
-    assert json.loads(sensor_attacks_json(s.sensor_attacks)) == [
-        {'type': 'bias', 'sensor': 4, 'start_s': 40.0, 'bias_deg': 5.0}]
+    assert entries_of(node_parameters(s)['network'], 'sensor_attacks') == [
+        {'type': 'bias', 'channels': [4], 'start_s': 40.0, 'channel_unit': 'rad',
+         'magnitude': [pytest.approx(math.radians(5.0))]}]
 
 
 # ---------------------------------------------------------------------- command line
@@ -138,7 +132,7 @@ def test_observability_cli_six_nine_compact(capsys):
 @pytest.mark.parametrize('argv, message', [
     (('observability', '--sensors', '7'), "error: --sensors: unknown sensor suite '7'; use 6, 9 or compact"),
     (('observability', '--sensors', '6', '--attacks', 'two'), "error: --attacks: expected an integer"),
-    (('observability', '--sensors', '6', '--attacks', '6'), 'error: --attacks: the attack budget M must be an integer in 1..5'),
+    (('observability', '--sensors', '6', '--attacks', '6'), 'error: --attacks: the attack budget M must be an integer in 0..5'),
     (('run', 'sse_rate_gyro_attack', '--set', 'sensor_attacks.0.sensor=12'),
      'scenario error: sse_rate_gyro_attack.yaml: sensor_attacks.0.sensor: sensor number 12 is outside 1..6'),
     (('run', 'sse_rate_gyro_attack', '--set', 'sensor_attacks.0.bias_deg_s=.nan'),
@@ -154,17 +148,36 @@ def test_cli_bad_input_exits_2_with_one_line(capsys, tmp_path, argv, message):
     assert not (tmp_path / 'bag').exists()
 
 
-def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_path):
+def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_path, saved_figures):
+    """The figure draws one line per (suite, sensor) of the JSON rows: magnitude against
+    100 x the decoded-correct fraction, rate attacks and angle attacks on their own axes."""
+    from tests.figures import lines
+
     code, out, err = _cli(capsys, 'sweep', 'sse-bias', '--out', str(tmp_path))
     assert code == 0
     assert 'six      sensor 2 (gyro_q): 8/8 correct for 0.05-10 deg/s -> decoded correctly' in out
     assert 'six      sensor 4 (angle_phi): 0/8 correct for 0.5-90 deg -> decoded wrongly' in out
     assert 'nine     sensor 4 (angle_phi): 8/8 correct for 0.5-90 deg -> decoded correctly' in out
-    assert '[sse-bias] 56/56 runs' in err                 # progress on stderr
-    assert (tmp_path / 'sse_bias_sweep.png').stat().st_size > 10_000
+    assert '[sse-bias]' in err and '56/56' in err          # the progress bar on stderr
     doc = json.loads((tmp_path / 'sse_bias_sweep.json').read_text())
     rows = doc['rows']
     assert len(rows) == 56
+    fig = saved_figures[(tmp_path / 'sse_bias_sweep.png').resolve()]
+    drawn = {}
+    for ax in fig.axes:
+        for label, xy in lines(ax).items():
+            drawn[label] = (ax.get_xlabel(), *xy)
+    expected = {}
+    for r in rows:
+        e = expected.setdefault(f"{r['suite']}: sensor {r['sensor']} ({r['channel']})",
+                                (f"bias magnitude ({r['unit']})", [], []))
+        e[1].append(r['magnitude'])
+        e[2].append(100 * r['decoded_correct_fraction'])
+    assert set(drawn) == set(expected)
+    for label, (xlabel, x, y) in expected.items():
+        assert drawn[label][0] == xlabel
+        np.testing.assert_allclose(drawn[label][1], x)
+        np.testing.assert_allclose(drawn[label][2], y)
     assert all(r['decoded_correctly'] for r in rows if r['suite'] == 'six' and r['unit'] == 'deg/s')
     assert not any(r['decoded_correctly'] for r in rows if r['suite'] == 'six' and r['unit'] == 'deg')
     assert all(r['decoded_correctly'] for r in rows if r['suite'] == 'nine')

@@ -9,7 +9,8 @@ Components (each a small object a ROS node can own; the simulation only composes
 * :class:`ObserverPD` -- continuous-time observer ``x_hat' = A x_hat + B u + L (y - C x_hat)`` and
   the PD law ``u = -K x_hat`` (:func:`.control.pd_gains`).
 * :class:`~.chua.ChuaSlave` and :class:`~.encoding.Encoder` (controller side).
-* :class:`ResidualDetector` -- latching alarm on ``r = ||y - C x_hat||`` against ``mu``.
+* :class:`~spacecraft_nodes.core.detector.Detector` with the mu rule -- latching alarm on
+  ``r = ||y - C x_hat||`` against ``mu``.
 
 Link schedule (deterministic, ``t_n = n T``).  At every link sample ``t_n``:
 
@@ -37,19 +38,14 @@ unit, so ``h * 50 * 13.5 = 0.17``) and the held coupling needs ``T * 50 * lc = 0
 (:func:`~.chua.check_step_resolution`).  The attitude model is a double integrator, so RK4 is
 exact for it with any step.  Observer poles ``A - L C = diag(-5, -5, -5, -4, -4, -4)`` rad/s
 (rates, angles): 40-50 times the PD bandwidth (0.1 rad/s) and 200 times slower than the link,
-placed exactly with ``L = (A - Lambda) C^+`` (``C`` has full column rank for both sensor suites).
-Encoding starts at ``encoding_start_s = 2.0 s``: the slave error is below 1e-2 by 0.3 s and, with
-the held-error coupling, reaches exactly zero (bit-identical circuits) near 1.4 s, so encoded and
-unencoded runs share the whole transient and differ only by rounding afterwards.
+placed exactly by :func:`~spacecraft_nodes.core.control.diagonal_observer_gain`,
+``L = (A - Lambda) C^+`` (``C`` has full column rank for both sensor suites).  Encoding starts at
+``encoding_start_s = 2.0 s``, after the slave has synchronised (with the held-error coupling the
+two circuits become bit-identical), so encoded and unencoded runs share the transient.
 
-Detector threshold ``mu``.  Unless given explicitly, ``mu = max(mu_factor * floor, mu_min)``,
-where ``floor`` is the largest residual the run shows in a trusted calibration window
-``[calibration_start_s, calibration_start_s + calibration_window_s)`` (default: the first 0.5 s
-after the encoding starts); ``mu_factor = 1e3`` (three decades above the floor) and
-``mu_min = 1e-10`` (far above float64 rounding of the residual, ``2.2e-16 |y|``, for measurements
-up to 1e5 rad).  The detector is armed at the end of the calibration window and latches at the
-first crossing ``r_n > mu`` (the attacker's copy self-stabilises, so the encoded residual decays
-back after firing).
+Detector threshold ``mu``: the calibrated rule of :class:`~spacecraft_nodes.core.detector.CalibratedThreshold`
+(by default calibrated in the first 0.5 s after the encoding starts); the attacker's copy
+self-stabilises, so the encoded residual decays back after the alarm latched.
 """
 from __future__ import annotations
 
@@ -59,8 +55,11 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spacecraft_nodes.errors import LoopConfigError
 from spacecraft_nodes.encoding.core.chua import DEFAULT_LC, ChuaMaster, ChuaParameters, ChuaSlave, check_step_resolution
-from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S, pd_gains
+from spacecraft_nodes.core.control import (DAMPING_RATIO, DEFAULT_OBSERVER_POLES, NATURAL_FREQUENCY_RAD_S,
+                                          diagonal_observer_gain, pd_gains)
+from spacecraft_nodes.core.detector import CalibratedThreshold, Detector
 from spacecraft_nodes.encoding.core.encoding import TIME_TOLERANCE_S, Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.core.integrators import rk4_advance
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
@@ -69,41 +68,16 @@ from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, Ste
 
 __all__ = [
     'LoopConfigError', 'DEFAULT_LINK_RATE_HZ', 'DEFAULT_SUBSTEPS', 'DEFAULT_OBSERVER_POLES',
-    'DEFAULT_ENCODING_START_S', 'observer_gain', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
-    'DetectorParameters', 'ResidualDetector', 'ContinuousLoopConfig', 'LoopResult',
+    'DEFAULT_ENCODING_START_S', 'observer_rhs', 'AttitudePlant', 'ObserverPD',
+    'ContinuousLoopConfig', 'ContinuousLoopResult',
     'simulate_continuous_loop', 'simulate_batch', 'BATCH_FIELDS',
 ]
 
 DEFAULT_LINK_RATE_HZ = 1000.0
 DEFAULT_SUBSTEPS = 4
-DEFAULT_OBSERVER_POLES = (-5.0, -5.0, -5.0, -4.0, -4.0, -4.0)
 DEFAULT_ENCODING_START_S = 2.0
 BATCH_FIELDS = ('encoding_enabled', 'encoding', 'attack', 'sync_tamper')
 """Configuration fields that may differ between the members of one :func:`simulate_batch`."""
-
-
-class LoopConfigError(ValueError):
-    """Raised for a loop configuration a user must correct."""
-
-
-def observer_gain(A: ArrayLike, C: ArrayLike, poles: ArrayLike = DEFAULT_OBSERVER_POLES):
-    """Observer gain ``L = (A - Lambda) C^+`` giving ``A - L C = Lambda = diag(poles)`` exactly.
-
-    Raises
-    ------
-    LoopConfigError
-        If ``C`` lacks full column rank (the construction needs ``C^+ C = I``) or a pole is not
-        real and negative.
-    """
-    A = np.asarray(A, dtype=float)
-    C = np.asarray(C, dtype=float)
-    poles = np.asarray(poles, dtype=float)
-    if poles.shape != (A.shape[0],) or not np.all(np.isfinite(poles)) or np.any(poles >= 0):
-        raise LoopConfigError(f'observer poles must be {A.shape[0]} finite negative reals (rad/s), '
-                              f'got {poles.tolist()}')
-    if np.linalg.matrix_rank(C) < A.shape[0]:
-        raise LoopConfigError('observer_gain needs C with full column rank')
-    return (A - np.diag(poles)) @ np.linalg.pinv(C)
 
 
 def observer_rhs(t: float, x_hat: NDArray, A: NDArray, B: NDArray, u: NDArray, L: NDArray,
@@ -187,88 +161,6 @@ class ObserverPD:
 
 
 @dataclass(frozen=True)
-class DetectorParameters:
-    """Residual detector threshold rule (module docstring, "Detector threshold").
-
-    Attributes
-    ----------
-    mu : float or None
-        Fixed threshold; ``None`` derives it from the calibration window.
-    mu_factor : float
-        Threshold above the calibrated floor (1e3).
-    mu_min : float
-        Lower bound on ``mu`` (1e-10).
-    calibration_start_s : float or None
-        Start of the trusted window; ``None`` uses the loop's encoding start.
-    calibration_window_s : float
-        Length of the window (0.5 s); the detector is armed at its end.
-    """
-
-    mu: float | None = None
-    mu_factor: float = 1e3
-    mu_min: float = 1e-10
-    calibration_start_s: float | None = None
-    calibration_window_s: float = 0.5
-
-    def __post_init__(self):
-        if self.mu is not None and not (np.isfinite(self.mu) and self.mu > 0):
-            raise LoopConfigError(f'mu must be finite and > 0, got {self.mu}')
-        if not (np.isfinite(self.mu_factor) and self.mu_factor >= 1):
-            raise LoopConfigError(f'mu_factor must be finite and >= 1, got {self.mu_factor}')
-        if not (np.isfinite(self.mu_min) and self.mu_min > 0):
-            raise LoopConfigError(f'mu_min must be finite and > 0, got {self.mu_min}')
-        if self.calibration_start_s is not None and not (np.isfinite(self.calibration_start_s)
-                                                         and self.calibration_start_s >= 0):
-            raise LoopConfigError(f'calibration start must be >= 0 s, got '
-                                  f'{self.calibration_start_s}')
-        if not (np.isfinite(self.calibration_window_s) and self.calibration_window_s > 0):
-            raise LoopConfigError(f'calibration window must be > 0 s, got '
-                                  f'{self.calibration_window_s}')
-
-
-class ResidualDetector:
-    """Latching residual detector: calibrate ``mu`` in a trusted window, then alarm on ``r > mu``.
-
-    Parameters
-    ----------
-    params : DetectorParameters
-    calibration_start_s : float
-        Used when ``params.calibration_start_s`` is None.
-    batch_shape : tuple
-        Shape of the residual (one detector per batch member).
-    """
-
-    def __init__(self, params: DetectorParameters = DetectorParameters(),
-                 calibration_start_s: float = DEFAULT_ENCODING_START_S, batch_shape: tuple = ()):
-        self.params = params
-        start = params.calibration_start_s if params.calibration_start_s is not None \
-            else calibration_start_s
-        self.calibration_start_s = float(start)
-        self.armed_from_s = self.calibration_start_s + params.calibration_window_s
-        self.floor = np.zeros(batch_shape)
-        self.mu = np.full(batch_shape, np.nan if params.mu is None else params.mu)
-        self.alarm = np.zeros(batch_shape, dtype=bool)
-        self.alarm_time_s = np.full(batch_shape, np.nan)
-
-    def armed(self, t: float) -> bool:
-        return t >= self.armed_from_s - TIME_TOLERANCE_S
-
-    def update(self, t: float, residual: ArrayLike):
-        """Feed ``r_n`` at sample ``t``; return the latched alarm."""
-        r = np.asarray(residual, dtype=float)
-        if not self.armed(t):
-            if t >= self.calibration_start_s - TIME_TOLERANCE_S:
-                self.floor = np.fmax(self.floor, r)
-            return self.alarm
-        if self.params.mu is None and np.all(np.isnan(self.mu)):
-            self.mu = np.maximum(self.params.mu_factor * self.floor, self.params.mu_min)
-        new = (r > self.mu) & ~self.alarm
-        self.alarm_time_s = np.where(new, t, self.alarm_time_s)
-        self.alarm = self.alarm | new
-        return self.alarm
-
-
-@dataclass(frozen=True)
 class ContinuousLoopConfig:
     """Everything one run of the continuous-time encoding layer needs (SI units, radians).
 
@@ -291,7 +183,7 @@ class ContinuousLoopConfig:
     encoding_enabled, encoding, encoding_start_s
         Encoding on/off, depth and guard, and the shared start time (2 s, after sync).
     attack : StealthyAttackParameters or None
-    detector : DetectorParameters
+    detector : CalibratedThreshold
     sync_tamper : callable or None
         ``xi_rx = sync_tamper(t, xi)`` (floats): what the network delivers to the slave; the sync
         scalar crosses the link like any other message, so an attacker can tamper with it.
@@ -319,7 +211,7 @@ class ContinuousLoopConfig:
     encoding: EncodingParameters = field(default_factory=EncodingParameters)
     encoding_start_s: float = DEFAULT_ENCODING_START_S
     attack: StealthyAttackParameters | None = None
-    detector: DetectorParameters = field(default_factory=DetectorParameters)
+    detector: CalibratedThreshold = field(default_factory=CalibratedThreshold)
     sync_tamper: Callable | None = None
     record_every: int = 1
 
@@ -346,7 +238,7 @@ class ContinuousLoopConfig:
             raise LoopConfigError(
                 f'the attack starts at {self.attack.start_time_s:g} s, before the detector has '
                 f'calibrated mu and armed ({self.detector_armed_from_s:g} s); start the attack '
-                f'later or give DetectorParameters(mu=...)')
+                f'later or give CalibratedThreshold(mu=...)')
 
     @property
     def link_period_s(self) -> float:
@@ -377,7 +269,7 @@ class ContinuousLoopConfig:
 
 
 @dataclass(frozen=True)
-class LoopResult:
+class ContinuousLoopResult:
     """Arrays recorded at the link samples (time first; batched runs add a member axis).
 
     ``t (N,)``; ``x, x_hat, x_a (N, [B,] 6)``; ``y (N, [B,] ny)`` as received by the controller;
@@ -421,7 +313,7 @@ class LoopResult:
         """Number of batch members."""
         return len(self.configs)
 
-    def member(self, i: int) -> 'LoopResult':
+    def member(self, i: int) -> 'ContinuousLoopResult':
         """The ``i``-th member of a batched result as an un-batched result."""
         if not self.batched:
             if i != 0:
@@ -443,7 +335,7 @@ class LoopResult:
                 values[f.name] = v[:, i]
             else:
                 values[f.name] = v
-        return LoopResult(**values)
+        return ContinuousLoopResult(**values)
 
 
 def _check_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopConfig:
@@ -461,12 +353,12 @@ def _check_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopConfi
     return ref
 
 
-def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
+def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopResult:
     """Simulate several runs that differ only in :data:`BATCH_FIELDS`, vectorised.
 
     Each member gets its own plant, observer, slave, encoder/decoder, attacker and detector
     state (a leading batch axis); they share the master circuit, which no member can influence.
-    Returns a batched :class:`LoopResult` (member axis after time).
+    Returns a batched :class:`ContinuousLoopResult` (member axis after time).
     """
     ref = _check_batch(configs)
     configs = tuple(configs)
@@ -474,7 +366,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
     A, Bc, _ = continuous_model(ref.inertia_kg_m2)
     C = np.asarray(sensor_suite(ref.sensor_suite).C)
     K = pd_gains(ref.inertia_kg_m2, ref.natural_frequency_rad_s, ref.damping_ratio)
-    L = observer_gain(A, C, ref.observer_poles)
+    L = diagonal_observer_gain(A, C, ref.observer_poles)
     T = ref.link_period_s
     n_sub = ref.n_substeps
     x0 = np.tile(ref.x0(), (B, 1))
@@ -494,7 +386,7 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
     attacker = StealthyAttacker(attack_params, A, Bc, C, K, n_substeps=1)
     attacker.start_time_s = np.array([np.inf if c.attack is None else c.attack.start_time_s
                                       for c in configs])
-    detector = ResidualDetector(ref.detector, ref.encoding_start_s, (B,))
+    detector = Detector.calibrated(ref.detector, B, ref.encoding_start_s)
 
     N = ref.n_samples
     keep = np.arange(0, N + 1, ref.record_every)
@@ -527,7 +419,8 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         xi_hat = slave.xi_hat.copy()
         slave.receive(xi_rx)
         u_tx = encoder.encode(t, u_cmd, xi_hat)
-        alarm = detector.update(t, r)
+        detector.update(t, r)
+        alarm = detector.latched
         u_rx = decoder.decode(t, u_tx + u_a, xi)
         plant.hold(u_rx)
         if j < n_rec and keep[j] == n:
@@ -555,8 +448,8 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         slave.advance(t, T, n_sub)
         attacker.advance(t, T)
 
-    return LoopResult(
-        t=keep * T, **rec, mu=detector.mu, alarm_time_s=detector.alarm_time_s,
+    return ContinuousLoopResult(
+        t=keep * T, **rec, mu=detector.thresholds, alarm_time_s=detector.alarm_time_s,
         encoder_guard_count=encoder.guard_count, decoder_guard_count=decoder.guard_count,
         attack_start_s=np.array([np.nan if c.attack is None else c.attack.start_time_s
                                  for c in configs]),
@@ -564,6 +457,6 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> LoopResult:
         K=K, L=L, configs=configs, batched=True)
 
 
-def simulate_continuous_loop(config: ContinuousLoopConfig = ContinuousLoopConfig()) -> LoopResult:
+def simulate_continuous_loop(config: ContinuousLoopConfig = ContinuousLoopConfig()) -> ContinuousLoopResult:
     """Simulate one run of the continuous-time encoding layer (see the module docstring)."""
     return simulate_batch([config]).member(0)

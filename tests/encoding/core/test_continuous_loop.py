@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 
 from spacecraft_nodes.encoding.core.chua import ChuaError
+from spacecraft_nodes.core.detector import CalibratedThreshold
 from spacecraft_nodes.encoding.core.continuous_loop import (
-    DEFAULT_OBSERVER_POLES, AttitudePlant, ContinuousLoopConfig, DetectorParameters,
-    LoopConfigError, ObserverPD, ResidualDetector, observer_gain, simulate_batch,
+    AttitudePlant, ContinuousLoopConfig,
+    LoopConfigError, ObserverPD, simulate_batch,
     simulate_continuous_loop)
-from spacecraft_nodes.core.control import pd_gains
+from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
 from spacecraft_nodes.encoding.core.metrics import (
     detection_delay_s, relative_trajectory_difference, residual_floor, residual_jump_decades)
 from spacecraft_nodes.core.integrators import IntegratorError, rk4_advance, rk4_step
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
-from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttackParameters
 
 T_ATTACK = 1.8
@@ -25,7 +25,7 @@ ROLL = 3
 def short_config(**kw) -> ContinuousLoopConfig:
     """Encoding from 1.5 s (sync is exact by ~1.4 s), detector armed at 1.7 s, 2.2 s horizon."""
     base = dict(duration_s=2.2, encoding_start_s=1.5,
-                detector=DetectorParameters(calibration_window_s=0.2))
+                detector=CalibratedThreshold(calibration_window_s=0.2))
     base.update(kw)
     return ContinuousLoopConfig(**base)
 
@@ -121,39 +121,12 @@ def test_tampering_with_the_sync_signal_is_detected(runs):
     assert r.alarm.any() and r.alarm_time_s <= 1.9 + 0.05
 
 
-def test_residual_detector_calibrates_latches_and_fixed_mu():
-    det = ResidualDetector(DetectorParameters(calibration_window_s=0.5), 1.0)
-    for t, r in ((0.5, 1.0), (1.0, 1e-15), (1.2, 2e-15)):      # before/inside calibration
-        assert not det.update(t, r)
-    assert not det.update(1.5, 1e-11)                           # mu = max(1e3 * 2e-15, 1e-10)
-    assert det.mu == pytest.approx(1e-10)
-    assert det.update(1.6, 1e-9) and det.alarm_time_s == pytest.approx(1.6)
-    assert det.update(1.7, 0.0) and det.alarm_time_s == pytest.approx(1.6)   # latched
-    det = ResidualDetector(DetectorParameters(calibration_window_s=0.5), 1.0)
-    det.update(1.0, 1e-6)
-    det.update(1.5, 0.0)
-    assert det.mu == pytest.approx(1e-3)                        # factor 1e3 above the floor
-    fixed = ResidualDetector(DetectorParameters(mu=0.1), 0.0)
-    fixed.update(0.6, 0.2)
-    assert fixed.alarm and fixed.mu == 0.1
-
-
-def test_observer_gain_places_the_poles_exactly():
-    A, B, _ = continuous_model()
-    for suite in ('six', 'nine'):
-        C = np.asarray(sensor_suite(suite).C)
-        L = observer_gain(A, C)
-        assert np.allclose(A - L @ C, np.diag(DEFAULT_OBSERVER_POLES), atol=1e-12)
-    with pytest.raises(LoopConfigError):
-        observer_gain(A, np.eye(6), poles=(1.0,) * 6)
-    with pytest.raises(LoopConfigError):
-        observer_gain(A, np.eye(6)[:3])
 
 
 def test_observer_at_truth_is_an_exact_fixed_point_and_converges_otherwise():
     A, B, C = continuous_model()
     K = pd_gains(NOMINAL_INERTIA_KG_M2)
-    L = observer_gain(A, C)
+    L = diagonal_observer_gain(A, C)
     x0 = np.array([0.01, 0.0, -0.02, 0.1, -0.05, 0.03])
     plant = AttitudePlant(A, B, C, x0, 4)
     exact = ObserverPD(A, B, C, K, L, x0, 4)
@@ -182,10 +155,10 @@ def test_config_validation():
     pitch = StealthyAttackParameters(start_time_s=1.6)
     with pytest.raises(LoopConfigError, match='before the detector'):
         short_config(attack=pitch)
-    short_config(attack=pitch, detector=DetectorParameters(mu=1e-8))    # fixed mu: allowed
-    with pytest.raises(ChuaError):
+    short_config(attack=pitch, detector=CalibratedThreshold(mu=1e-8))    # fixed mu: allowed
+    with pytest.raises(ChuaError, match='does not resolve the Chua circuit'):
         short_config(n_substeps=1)
-    with pytest.raises(LoopConfigError):
+    with pytest.raises(LoopConfigError, match='link rate must be finite and > 0'):
         short_config(link_rate_hz=0.0)
     with pytest.raises(LoopConfigError, match='differs'):
         simulate_batch([short_config(), short_config(lc=10.0)])
@@ -202,5 +175,5 @@ def test_rk4_is_fourth_order_and_exact_for_the_double_integrator():
     assert np.allclose(x1[3:], 0.5 * (B[:3] @ u) * 9.0, rtol=1e-14)
     batch = rk4_step(lambda t, x: -x, 0.0, np.ones((4, 2)), 0.1)
     assert batch.shape == (4, 2)
-    with pytest.raises(IntegratorError):
+    with pytest.raises(IntegratorError, match='n_substeps must be a positive integer'):
         rk4_advance(f, 0.0, 1.0, 1.0, 0)
