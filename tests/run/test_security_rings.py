@@ -111,7 +111,7 @@ def test_a_bad_key_file_is_one_line_and_exit_2(tmp_path):
 def test_a_rogue_participant_cannot_change_an_exposed_run(tmp_path):
     """Every forgery of the security review (torque, measurements, reference, relayed commands,
     clock, acks, frames, roster) from a stranger on the run's domain is ignored: the bag equals a
-    private run's, message for message."""
+    private run's, message for message, but for the recorded refusals of its relayed commands."""
     clean = _run(tmp_path, 'clean', overrides=['duration_s=30', 'link.security.enabled=true'])
     rogue = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.run.rogue', '--at-s', '5',
                               '--duration-s', '300'], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -129,7 +129,11 @@ def test_a_rogue_participant_cannot_change_an_exposed_run(tmp_path):
     forged = int(summary.split('forged ')[1].split()[0])
     last_clock_s = float(summary.split('last /clock seen ')[1].split()[0])
     assert forged > 100 and last_clock_s >= 10.0, summary   # it struck during the run
-    assert _raw(tmp_path / 'exposed') == _raw(clean.bag_dir)
+    exposed = _raw(tmp_path / 'exposed')
+    # the bag equals the private run's, but for the nodes' answers to the stranger's commands
+    answers = [m for m in exposed if m[0] == '/sim/command_status']
+    assert answers and all(b"not relayed by this run's driver" in raw for _, _, raw in answers)
+    assert [m for m in exposed if m[0] != '/sim/command_status'] == _raw(clean.bag_dir)
     logs = ''.join(p.read_text() for p in (tmp_path / 'exposed' / 'logs').glob('*.log'))
     assert 'ignored a message from a publisher that is not part of this run' in logs
 
