@@ -1,5 +1,4 @@
 """A private graph per run: a network namespace of its own, or a domain id no other run holds."""
-import os
 import socket
 import subprocess
 import sys

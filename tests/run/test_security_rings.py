@@ -8,7 +8,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.run.orchestrator import run_scenario
