@@ -27,7 +27,7 @@ class _Run:
     """``spacecraft run`` in a subprocess, its stderr collected by a thread."""
 
     def __init__(self, bag: Path, *args: str):
-        self.proc = subprocess.Popen(CLI + ['run', 'step_response', '--bag', str(bag), *args],
+        self.proc = subprocess.Popen(CLI + ['run', 'step_response', '--expose', '--bag', str(bag), *args],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         self.lines: list[str] = []
         self._reader = threading.Thread(target=lambda: self.lines.extend(iter(self.proc.stderr.readline, '')),
