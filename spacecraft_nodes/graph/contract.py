@@ -112,6 +112,7 @@ class Contract:
     schema_version: int
     roles: dict   # name -> RoleSpec
     topics: dict  # name -> TopicSpec
+    hooks: dict = field(default_factory=dict)  # layer (schema file stem) -> {host role: what the hook does}
     # scenario flag (dotted path) -> {topic: {'publishers': (...), 'subscribers': (...)}}: a layer
     # that reroutes existing topics when its flag is on (see resolved())
     overrides: dict = field(default_factory=dict, compare=False, hash=False)
@@ -128,7 +129,7 @@ class Contract:
         for flag in flags:
             for name, change in self.overrides[flag].items():
                 topics[name] = dataclasses.replace(topics[name], **change)
-        return Contract(self.schema_version, self.roles, topics, self.overrides)
+        return Contract(self.schema_version, self.roles, topics, self.hooks, self.overrides)
 
     def flags(self) -> list[str]:
         """The scenario flags that some layer's ``overrides`` depend on."""
@@ -177,6 +178,7 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
     try:
         profiles = {k: QosSpec(**v) for k, v in raw['qos_profiles'].items()}
         roles = {}
+        hooks = {}
         topic_items = list(raw['topics'].items())
         for src, doc in [(source, raw), *extra]:
             for name, spec in (doc.get('roles') or {}).items():
@@ -188,6 +190,7 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                                        spec.get('class'), spec.get('enabled_by'))
             if doc is not raw:
                 topic_items += list((doc.get('topics') or {}).items())
+                hooks[Path(src).stem] = dict(doc.get('hooks') or {})
         topics = {}
         for name, spec in topic_items:
             if name in topics:
@@ -222,7 +225,11 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                         if role not in roles:
                             raise ContractError(f'{src}: overrides.{flag}.{name}: unknown role {role!r}')
                     overrides.setdefault(flag, {})[name] = change
-        return Contract(int(raw['schema_version']), roles, topics, overrides)
+        for layer, hooked in hooks.items():
+            for role in hooked:
+                if role not in roles:
+                    raise ContractError(f'{layer}: hooks: unknown role {role!r}')
+        return Contract(int(raw['schema_version']), roles, topics, hooks, overrides)
     except (KeyError, TypeError) as exc:
         raise ContractError(f'{source}: malformed contract ({exc})') from None
 

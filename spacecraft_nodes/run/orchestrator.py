@@ -37,6 +37,7 @@ from pathlib import Path
 import yaml
 
 from spacecraft_nodes import __version__
+from spacecraft_nodes.errors import BagDirError
 from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
@@ -190,10 +191,6 @@ def _role_parameters(scenario: Scenario, roles: list[str], secrets=None) -> dict
     return {role: {**params.get(role, {}), **common,
                    **({k: v for k, v in link.items() if k in params.get(role, {})})}
             for role in roles}
-
-
-class BagDirError(ValueError):
-    """The bag directory cannot be created (exists already, unwritable, under a file)."""
 
 
 class _RunFailure(RuntimeError):
