@@ -160,6 +160,23 @@ topics:
         cumulative message counts, sent after every lockstep callback; the driver advances the
         clock once every published message has been received by every subscriber.
 
+  /sim/roster:
+    type: std_msgs/msg/String
+    publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]
+    subscribers: []
+    # transient local, so that late joiners get every identity; deep, because all writers share the
+    # one instance of a keyless topic and a reader of depth 1 would keep only the newest of them
+    qos: {reliability: reliable, durability: transient_local, history: keep_last, depth: 200}
+    record: false
+    lockstep: false
+    infrastructure: true
+    fields:
+      data: >-
+        JSON hello {"kind": "hello", "roles", "nonce", "tag"} or identity {"kind": "identity",
+        "roles", "prefix", "tag"}, tag = HMAC-SHA256 with the run secret (graph/trust.py): the run's
+        participants prove that they belong to the run; every node then admits messages only from
+        the participants proven for the topic's publisher roles
+
   /rosout:
     type: rcl_interfaces/msg/Log
     publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]

@@ -1,6 +1,6 @@
 """The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
-    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X]
+    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft bag recover BAG
     spacecraft scenarios
@@ -59,8 +59,16 @@ def cmd_run(args) -> int:
     from spacecraft_nodes.run.pacing import check_realtime
     from spacecraft_nodes.scenario import ScenarioError, load_scenario
 
+    from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
+    from spacecraft_nodes.run.isolation import IsolationError, private_graph
+
     try:
         scenario = load_scenario(args.scenario, args.set, args.seed)
+        if scenario.link.security.enabled and scenario.link.security.key_file:
+            try:
+                load_key_file(scenario.link.security.key_file)
+            except KeyFileError as exc:
+                raise ScenarioError(f'scenario error: link.security.key_file: {exc}') from None
         check_realtime(args.realtime)
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
@@ -70,8 +78,14 @@ def cmd_run(args) -> int:
     except ValueError as exc:
         return _err(f'error: {exc}')
     try:
+        isolation = private_graph(expose=args.expose)
+    except IsolationError as exc:
+        print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
+        return 1
+    print(f'[spacecraft] {isolation.describe()}', file=sys.stderr)
+    try:
         result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
-                              stall_timeout_s=args.stall_timeout)
+                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns')
     except BagDirError as exc:
         return _err(f'error: {exc}')
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
@@ -168,7 +182,7 @@ def cmd_config(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.layers import layers
-    from spacecraft_nodes.run import inject, replay
+    from spacecraft_nodes.run import attack_matrix, inject, replay
 
     known = sweeps()
     parser = argparse.ArgumentParser(prog='spacecraft', description=__doc__.split('\n\n')[0])
@@ -183,6 +197,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--in-process', action='store_true', help='run every node in this process (one executor)')
     run.add_argument('--realtime', type=float, metavar='X',
                      help='pace simulation time at X times wall time (1.0 = real time; 0.001..10000)')
+    run.add_argument('--expose', action='store_true',
+                     help='run on the shared ROS_DOMAIN_ID of the host network (for `spacecraft inject`, '
+                          'ros2 topic echo, Foxglove); default: a private graph (own network namespace, '
+                          'or a ROS domain claimed for this run)')
     run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                      help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
     run.set_defaults(func=cmd_run)
@@ -217,6 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     inject.register(sub)
     replay.register(sub)
+    attack_matrix.register(sub)
     for layer in layers():
         if layer.register_cli is not None:
             layer.register_cli(sub)

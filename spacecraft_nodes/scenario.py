@@ -29,6 +29,7 @@ from pydantic import Field, ValidationError, create_model, model_validator
 
 from spacecraft_nodes.scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
                             ScenarioError, Strict, Vec3, one_line_error)
+from spacecraft_nodes.core.sdls import DEFAULT_REPLAY_WINDOW
 from spacecraft_nodes.layers import layers
 
 __all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'MAX_TICKS', 'MAX_DURATION_S',
@@ -86,9 +87,24 @@ class LinkDirectionSpec(Strict):
         return self
 
 
+class LinkSecuritySpec(Strict):
+    """SDLS-style authentication of what crosses the link (core/sdls.py, graph/secure_link.py).
+
+    When ``enabled``, sensor samples (uplink) and torque commands (downlink) travel as frames sealed
+    with AES-256-GCM, one key and SPI per direction from ``key_file`` (a JSON key file of mode 0600;
+    empty: the run creates a fresh one), and a receiver accepts a frame only if its MAC verifies and
+    its sequence number lies in (last accepted, last accepted + ``replay_window``].
+    """
+
+    enabled: bool = False
+    key_file: str = ''
+    replay_window: Annotated[int, Field(ge=1, le=2**32)] = DEFAULT_REPLAY_WINDOW
+
+
 class LinkSpec(Strict):
     uplink: LinkDirectionSpec = LinkDirectionSpec()
     downlink: LinkDirectionSpec = LinkDirectionSpec()
+    security: LinkSecuritySpec = LinkSecuritySpec()
 
 
 class ReferenceEvent(Strict):
@@ -279,6 +295,15 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
         raise ScenarioError(f'scenario error: {source}: nested too deeply') from None
 
 
+def _link_security_parameters(s: Scenario) -> dict:
+    """The ``link.security.*`` parameters of the link's two ends (the orchestrator sets the run's
+    key file, if it creates one, and the run nonce)."""
+    return {'link.security.enabled': s.link.security.enabled,
+            'link.security.key_file': s.link.security.key_file,
+            'link.security.replay_window': s.link.security.replay_window,
+            'link.security.run_nonce': ''}
+
+
 def _plant_parameters(s: Scenario) -> dict:
     return {
         'sample_time_s': float(s.sample_time_s),
@@ -292,6 +317,7 @@ def _plant_parameters(s: Scenario) -> dict:
         'noise.enabled': s.noise.enabled,
         'noise.gyro_sigma_rad_s': s.noise.gyro_sigma_deg_s * DEG,
         'noise.angle_sigma_rad': s.noise.angle_sigma_deg * DEG,
+        **_link_security_parameters(s),
     }
 
 
@@ -312,6 +338,8 @@ def _network_parameters(s: Scenario) -> dict:
     for name in ('uplink', 'downlink'):
         for k, v in _link_parameters(getattr(s.link, name), s.sample_time_s).items():
             out[f'link.{name}.{k}'] = v
+    out['link.security.enabled'] = s.link.security.enabled   # frames instead of samples
+    out['plant.sensors'] = s.plant.sensors                    # the channels of a sensor frame
     return out
 
 
@@ -322,6 +350,7 @@ def _controller_parameters(s: Scenario) -> dict:
         'controller.damping_ratio': float(s.controller.damping_ratio),
         'controller.state_source': s.controller.state_source,
         'plant.sensors': s.plant.sensors,
+        **_link_security_parameters(s),
     }
 
 

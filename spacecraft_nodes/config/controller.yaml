@@ -14,6 +14,12 @@ controller:
       state_source: measurement
     plant:
       sensors: six
+    link:
+      security:
+        enabled: false
+        key_file: ''
+        replay_window: 65536
+        run_nonce: ''
     sample_time_s: 0.1
     observer:
       enabled: false

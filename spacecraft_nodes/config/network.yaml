@@ -23,6 +23,8 @@ network:
         p_bad_to_good: 1.0
         loss_bad: 1.0
         duplicate_probability: 0.0
+      security:
+        enabled: false
     plant:
       sensors: six
     sensor_attacks:

@@ -26,6 +26,12 @@ plant:
       enabled: true
       gyro_sigma_rad_s: 0.0008726646259971648
       angle_sigma_rad: 0.00017453292519943296
+    link:
+      security:
+        enabled: false
+        key_file: ''
+        replay_window: 65536
+        run_nonce: ''
     observer:
       enabled: false
       substeps: 4

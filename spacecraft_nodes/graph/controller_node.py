@@ -13,6 +13,12 @@ regulates to the origin (the attitude reference is not used in that mode).
 Defended mode (``state_source: secure_estimate``): the PD law acts on the secure estimator's
 ``/secure_estimator/state`` x_hat(k) (paired by stamp) instead of the measurement, so an attack the
 estimator rejects does not steer the craft either.
+
+Authenticated link (``link.security.enabled``, :mod:`spacecraft_nodes.graph.secure_link`): samples
+arrive as frames on ``/controller/sensor_frame``; an accepted one is published on
+``/controller/measurement``, which the controller's own subscription (and the secure estimator)
+takes as above.  Every torque command is also sealed onto ``/controller/command_frame``.  Refused
+frames are reported on ``/controller/link_security``.
 """
 from __future__ import annotations
 
@@ -24,7 +30,8 @@ from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import joint_values, stamp_ns, vector3_values, wrench
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, vector3_values, wrench, wrench_torque
+from spacecraft_nodes.graph.secure_link import SealingPublisher, SecureLinkEnd, frame_slot_time_ns
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
 
@@ -54,9 +61,26 @@ class ControllerNode(Node):
             self.io.subscription('/secure_estimator/state', self.on_secure_estimate)
         elif self.state_source == 'secure_estimate':
             raise ValueError('state_source secure_estimate needs the secure_estimator role running')
+        # the authenticated link: open each sensor frame, seal each command
+        self.link = SecureLinkEnd(self, self.io, p, send='downlink', receive='uplink',
+                                  frame_topic='/controller/command_frame',
+                                  status_topic='/controller/link_security', receive_values=self.suite.size,
+                                  receive_topic='/controller/sensor_frame', on_opened=self.on_sensor_frame)
+        self._newest_opened_ns = 0
+        if self.link.enabled:
+            self.pub_cmd = SealingPublisher(self.pub_cmd, self.link, wrench_torque)
+            self.pub_opened = self.io.publisher('/controller/measurement')
         host = Host(self, self.io, p, suite=self.suite, K=self.K,
                     publish_command=lambda t_ns, u: self.pub_cmd.publish(wrench(t_ns, u)))
         self.hooks = [make(host) for make in hooks_for(role)]
+
+    def on_sensor_frame(self, msg) -> None:
+        # a refusal is reported at the frame's (clear, here unverified) sample time, if it has one
+        opened = self.link.open(msg, max(self._newest_opened_ns, frame_slot_time_ns(msg) or 0))
+        if opened is not None:
+            t_ns, y = opened
+            self._newest_opened_ns = max(self._newest_opened_ns, t_ns)
+            self.pub_opened.publish(joint_state(t_ns, self.suite.channel_names, y, self.suite.name))
 
     def on_reference(self, msg) -> None:
         ref = vector3_values(msg)

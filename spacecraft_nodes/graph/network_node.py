@@ -11,19 +11,31 @@ the previous interval.  Messages are forwarded unchanged (same stamp).
 The layers' hooks (:mod:`spacecraft_nodes.graph.hooks`) see every plant sample before the uplink
 and every torque command before the downlink (e.g. the secure-estimation layer's sensor attacks
 ``y_i(k) = C_i x(k) + a_i(k)``; the encoding layer's sync-scalar link and Lemma-1 attacker).
+
+Authenticated link (``link.security.enabled``, :mod:`spacecraft_nodes.graph.secure_link`): the
+network carries sealed frames instead (``/plant/sensor_frame -> /controller/sensor_frame``,
+``/controller/command_frame -> /plant/command_frame``), slotted by the sample time in their clear
+header, through the same link model.  It holds no key, so the hooks see a *probe* in place of each
+sample (every channel carries the sample time in s) or command (zero torque): where a hook changes
+the probe, the attacker can only damage the frame (:func:`~spacecraft_nodes.graph.secure_link.tamper`);
+where it puts an earlier sample's values back (a replay), the network resends that sample's
+frame.  The receiver refuses both; the hooks' ground truth still records what they meant to add.
 """
 from __future__ import annotations
 
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
 from spacecraft_nodes.core.rng import stream
+from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.graph.command_port import CommandPort
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import stamp_ns
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, to_time, wrench, wrench_torque
+from spacecraft_nodes.graph.secure_link import frame_slot_time_ns, tamper
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
 
@@ -34,6 +46,7 @@ LINK_STATS_NAMES = [f'{d}_{k}' for d in ('uplink', 'downlink')
                               'in_flight', 'mean_latency_ticks', 'bad_state')]
 
 _LINK_FIELDS = tuple(LinkParameters().as_dict())
+_CAPTURE_LIMIT = 200_000   # sensor frames the network keeps for replays (the newest)
 
 
 class NetworkNode(Node):
@@ -50,11 +63,23 @@ class NetworkNode(Node):
         self.slot = -1
 
         self.io = LockstepIO(self, role)
-        self.pub_to_controller = self.io.publisher('/controller/measurement')
-        self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
+        # frames (link.security) or samples; the frame topics exist in both modes (unsecured, no
+        # frame flows), the sample topics only unsecured (the contract's link.security override)
+        self.frames = bool(p['link.security.enabled'])
+        self.suite = sensor_suite(p['plant.sensors'])
+        self._captured: dict[int, object] = {}   # sample time (ns) -> its frame, for replays
+        frame_pubs = (self.io.publisher('/controller/sensor_frame'), self.io.publisher('/plant/command_frame'))
+        if self.frames:
+            self.pub_to_controller, self.pub_to_plant = frame_pubs
+        else:
+            self.pub_to_controller = self.io.publisher('/controller/measurement')
+            self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.pub_link_stats = self.io.publisher('/network/link_stats')
-        self.io.subscription('/plant/measurement', self.on_plant_measurement)
-        self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
+        self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)
+        self.io.subscription('/controller/command_frame', self.on_command_frame)
+        if not self.frames:
+            self.io.subscription('/plant/measurement', self.on_plant_measurement)
+            self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
         self.commands = CommandPort(self, self.io, '/network/command')
         self.commands.register('link', self.on_link_command)
         self._scenario_link = {'uplink': self.uplink.params, 'downlink': self.downlink.params}
@@ -100,6 +125,55 @@ class NetworkNode(Node):
         for m in self.uplink.release(self.slot):
             self.pub_to_controller.publish(m)
         self.publish_link_stats(msg.header.stamp)
+
+    # -- frames (link.security) ------------------------------------------------------------------
+    def _attack_sensor_frame(self, t_ns: int, frame):
+        """The frame the link's attackers let through in place of the sensor frame of ``t_ns``
+        (module docstring)."""
+        t_s = t_ns * 1e-9
+        probe = joint_state(t_ns, self.suite.channel_names, [t_s] * self.suite.size, self.suite.name)
+        out = probe
+        for hook in self.hooks:
+            out = hook.forward_sample(self.slot, out)
+        self._captured[t_ns] = frame
+        if len(self._captured) > _CAPTURE_LIMIT:
+            del self._captured[next(iter(self._captured))]
+        v = joint_values(out)
+        changed = ~np.isclose(v, t_s, rtol=0.0, atol=1e-12)
+        if out is probe or not changed.any():
+            return frame
+        earlier = {int(round(x * 1e9)) for x in v[changed]}
+        if len(earlier) == 1 and (old := earlier.pop()) in self._captured and old < t_ns:
+            return self._captured[old]          # a replay: the earlier sample's own frame
+        return tamper(frame)
+
+    def on_sensor_frame(self, msg) -> None:
+        if not self.frames:
+            return
+        t_ns = frame_slot_time_ns(msg)
+        if t_ns is None:
+            self.get_logger().warning('dropped a sensor frame without a time header', throttle_duration_sec=5.0)
+            return
+        self.slot = max(self.slot, int(round(t_ns / (self.sample_time_s * 1e9))))
+        for m in self.downlink.release(self.slot):
+            self.pub_to_plant.publish(m)
+        self.uplink.offer(self.slot, self._attack_sensor_frame(t_ns, msg))
+        for m in self.uplink.release(self.slot):
+            self.pub_to_controller.publish(m)
+        self.publish_link_stats(to_time(t_ns))
+
+    def on_command_frame(self, msg) -> None:
+        if not self.frames:
+            return
+        probe = wrench(frame_slot_time_ns(msg) or 0, [0.0, 0.0, 0.0])
+        out = probe
+        for hook in self.hooks:
+            out = hook.forward_command(self.slot, out)
+        if out is not probe and np.any(wrench_torque(out) != 0.0):
+            msg = tamper(msg)
+        self.downlink.offer(self.slot, msg)
+        for m in self.downlink.release(self.slot):
+            self.pub_to_plant.publish(m)
 
     def on_torque_cmd(self, msg) -> None:
         for hook in self.hooks:

@@ -9,6 +9,11 @@ The layers' hooks (:mod:`spacecraft_nodes.graph.hooks`) may provide the plant mo
 command, advance with the plant, corrupt the sample before it is published and publish after it
 (e.g. the encoding layer's RK4 plant, decoder and master circuit; the fault layer's sensor
 faults ``y(k) = C x(k) + n(k) + D_f a(k)``).
+
+Authenticated link (``link.security.enabled``, :mod:`spacecraft_nodes.graph.secure_link`): each
+sample is also sealed onto ``/plant/sensor_frame``; torque commands arrive as frames on
+``/plant/command_frame``, and an accepted one is published on ``/plant/torque_cmd``, which the
+plant's own subscription takes as above.  Refused frames are reported on ``/plant/link_security``.
 """
 from __future__ import annotations
 
@@ -24,7 +29,8 @@ from spacecraft_nodes.graph.command_port import CommandPort
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import joint_state, stamp_ns, tick_time_ns, wrench, wrench_torque
+from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns, wrench, wrench_torque
+from spacecraft_nodes.graph.secure_link import SealingPublisher, SecureLinkEnd
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
 
@@ -51,6 +57,14 @@ class PlantNode(Node):
         self.io.subscription('/plant/torque_cmd', self.on_torque)
         self.io.subscription('/clock', self.on_clock)
         self.commands = CommandPort(self, self.io, '/plant/command')
+        # the authenticated link: seal each sample, open each command frame
+        self.link = SecureLinkEnd(self, self.io, p, send='uplink', receive='downlink',
+                                  frame_topic='/plant/sensor_frame', status_topic='/plant/link_security',
+                                  receive_values=3, receive_topic='/plant/command_frame',
+                                  on_opened=self.on_command_frame)
+        if self.link.enabled:
+            self.pub_meas = SealingPublisher(self.pub_meas, self.link, joint_values)
+            self.pub_opened_cmd = self.io.publisher('/plant/torque_cmd')
         host = Host(self, self.io, p, self.commands, suite=self.suite)
         self.hooks = [make(host) for make in hooks_for(role)]
         provided = [m for m in (h.plant_model() for h in self.hooks) if m is not None]
@@ -73,6 +87,11 @@ class PlantNode(Node):
                 return
         self.u_held = u
         self._u_stamp_ns = t_ns
+
+    def on_command_frame(self, msg) -> None:
+        opened = self.link.open(msg, tick_time_ns(max(self._tick, 0), self.sample_time_s))
+        if opened is not None:
+            self.pub_opened_cmd.publish(wrench(*opened))
 
     def on_clock(self, msg) -> None:
         t_ns = stamp_ns(msg.clock)

@@ -8,7 +8,7 @@ publishers have published — then the tick is over and the next may start
 """
 from __future__ import annotations
 
-import json
+from spacecraft_nodes.graph.ack import AckError, parse_ack
 
 __all__ = ['Barrier']
 
@@ -42,17 +42,19 @@ class Barrier:
                 self.plan.append((t.name, pubs, subs))
 
     # -- acknowledgements ---------------------------------------------------------------------
-    def on_ack(self, text: str) -> str | None:
-        """Take one ``/sim/ack`` payload; return an error line if it is malformed."""
+    def on_ack(self, text, admits=None) -> str | None:
+        """Take one ``/sim/ack`` payload (parsed strictly, :func:`~spacecraft_nodes.graph.ack.parse_ack`);
+        ``admits(role)``: may its publisher speak for that role?  Returns an error line, or None."""
         try:
-            ack = json.loads(text)
-            role = ack['role']
-            ack['pub'], ack['sub']
-        except (ValueError, KeyError, TypeError, RecursionError):
-            return f'ignored malformed ack {text[:80]!r}'
-        self.acks[role] = ack
-        if ack.get('ready'):
-            self.ready_roles.add(role)
+            ack = parse_ack(text, self.roles)
+        except AckError as exc:
+            return f'ignored ack: {exc}'
+        if admits is not None and not admits(ack.role):
+            return (f'ignored ack for role {ack.role!r} from a participant that is not that role '
+                    'of this run')
+        self.acks[ack.role] = {'pub': ack.pub, 'sub': ack.sub}
+        if ack.ready:
+            self.ready_roles.add(ack.role)
         return None
 
     # -- readiness ----------------------------------------------------------------------------

@@ -4,7 +4,7 @@ Multi-process mode (default) starts each graph node as its own process
 (``python -m spacecraft_nodes.graph.<role>_node --ros-args --params-file ...``) with the scenario's
 parameters; ``in_process=True`` builds the same node classes in this process's executor.  In both
 modes this process runs the lockstep :class:`~spacecraft_nodes.run.sim_driver.SimDriver` and the
-:class:`~spacecraft_nodes.run.recorder.Recorder` in an ``EventsExecutor``, and:
+:class:`~spacecraft_nodes.run.recorder.Recorder` in one executor, and:
 
 1. waits until every node reports its endpoints matched (deadline ``ready_timeout_s``);
 2. runs the scenario tick by tick to its duration;
@@ -38,7 +38,10 @@ import yaml
 
 from spacecraft_nodes import __version__
 from spacecraft_nodes.errors import BagDirError
+from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import load_contract
+from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
+from spacecraft_nodes.run.run_secrets import prepare_run_secrets
 from spacecraft_nodes.scenario import Scenario, node_parameters
 
 __all__ = ['RunResult', 'run_scenario', 'BagDirError', 'prepare_bag_dir', 'EXIT_INTERRUPTED', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
@@ -171,10 +174,22 @@ def scenario_topics(scenario: Scenario) -> list[str]:
     return [t.name for t in load_contract().active_topics(scenario_enables(scenario))]
 
 
-def _role_parameters(scenario: Scenario, roles: list[str]) -> dict:
-    """Per-role ROS parameters: the scenario's, plus sim time and the list of running roles."""
+def scenario_flags(scenario: Scenario) -> list[str]:
+    """The contract flags (the layers' topic overrides) that are on for ``scenario``."""
+    enabled = scenario_enables(scenario)
+    return [f for f in load_contract().flags() if enabled(f)]
+
+
+def _role_parameters(scenario: Scenario, roles: list[str], secrets=None) -> dict:
+    """Per-role ROS parameters: the scenario's, plus sim time, the list of running roles, the
+    contract flags and (``secrets``, :class:`~spacecraft_nodes.run.run_secrets.RunSecrets`) the
+    link's key file and run nonce for the roles that take them."""
     params = node_parameters(scenario)
-    return {role: {**params.get(role, {}), 'use_sim_time': True, 'graph_roles': list(roles)}
+    common = {'use_sim_time': True, 'graph_roles': list(roles),
+              'contract_flags': ','.join(scenario_flags(scenario))}
+    link = secrets.link_parameters() if secrets is not None else {}
+    return {role: {**params.get(role, {}), **common,
+                   **({k: v for k, v in link.items() if k in params.get(role, {})})}
             for role in roles}
 
 
@@ -239,8 +254,9 @@ class _GraphRun:
     :meth:`run_to_end` drive it, :meth:`stop` takes down whatever :meth:`start` built."""
 
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
-                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom):
+                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False):
         self.scenario = scenario
+        self.admit_only_run = admit_only_run
         self.bag_dir = bag_dir
         self.in_process = in_process
         self.realtime = realtime
@@ -260,6 +276,8 @@ class _GraphRun:
         self.topics = scenario_topics(scenario)
         self.result = RunResult(1, bag_dir, 0, scenario.n_ticks, 0.0, mode=self.mode)
         self.context = self.executor = self.recorder = self.driver = self.procs = self.workdir = None
+        self.secrets = None
+        self._saved_secret_env = None
         self.nodes = []
         self.t_start = time.monotonic()
         self._killed_at = None
@@ -268,25 +286,36 @@ class _GraphRun:
     # -- start ----------------------------------------------------------------------------------
     def start(self) -> None:
         import rclpy
-        from rclpy.experimental import EventsExecutor
+        from rclpy.parameter import Parameter
 
         from spacecraft_nodes.run.recorder import Recorder
         from spacecraft_nodes.run.sim_driver import SimDriver
 
+        security = self.scenario.link.security
+        # the run's secrets: link keys (link.security) and, when the graph shares its domain, the
+        # run secret by which its participants prove they belong (graph/trust.py)
+        self.secrets = prepare_run_secrets(security.enabled, security.key_file or None)
         env = graph_environment()
+        env.pop(RUN_SECRET_ENV, None)
+        if self.admit_only_run:
+            env.update(self.secrets.environment())
         for key in ('FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION'):
             os.environ.setdefault(key, env[key])
-        params = _role_parameters(self.scenario, self.roles)
+        self._saved_secret_env = os.environ.pop(RUN_SECRET_ENV, None)
+        if self.admit_only_run:   # the driver, the recorder and in-process nodes read it here
+            os.environ[RUN_SECRET_ENV] = env[RUN_SECRET_ENV]
+        params = _role_parameters(self.scenario, self.roles, self.secrets)
+        flags = [Parameter('contract_flags', value=','.join(scenario_flags(self.scenario)))]
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.executor = EventsExecutor(context=self.context)
+        self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
         try:
             self.recorder = Recorder(self.bag_dir, self.custom, topics=self.topics, roles=self.roles,
-                                     context=self.context)
+                                     context=self.context, parameter_overrides=flags)
         except OSError as exc:
             raise BagDirError(f'bag directory {self.bag_dir}: cannot write it ({exc.strerror or exc})') from None
         self.driver = SimDriver(self.scenario, self.recorder, self.realtime, self.roles, topics=self.topics,
-                                replay=self.replay, context=self.context)
+                                replay=self.replay, context=self.context, parameter_overrides=flags)
         self.executor.add_node(self.driver)
         self.executor.add_node(self.recorder)
         if self.in_process:
@@ -398,13 +427,25 @@ class _GraphRun:
         if self.workdir is not None:
             self.workdir, workdir = None, self.workdir
             workdir.cleanup()
+        if self.secrets is not None:
+            self.secrets, secrets = None, self.secrets
+            secrets.remove()
+            os.environ.pop(RUN_SECRET_ENV, None)
+            if self._saved_secret_env is not None:
+                os.environ[RUN_SECRET_ENV] = self._saved_secret_env
 
 
 def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = False,
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
-                 roles: list[str] | None = None, replay=None, extra_custom: dict | None = None) -> RunResult:
+                 roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
+                 admit_only_run: bool = False) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
+
+    ``admit_only_run``: the graph shares its ROS domain with participants it did not start (the
+    run is exposed, or no private network namespace could be had): every node then admits only
+    messages from the run's own participants (:mod:`spacecraft_nodes.graph.trust`), at the cost of
+    the slower executor (:func:`~spacecraft_nodes.graph.common.graph_executor`).
 
     ``kill_after_ticks`` (``{role: tick}``, multi-process only) kills a node with SIGKILL once the
     run has reached that tick: the fault-injection hook of the failure tests.  ``roles`` and
@@ -416,7 +457,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     bag_dir = prepare_bag_dir(bag_dir)
     run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
-                    kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom)
+                    kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
+                    admit_only_run=admit_only_run)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):
@@ -444,7 +486,10 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
 
 
 def _other_graph(driver) -> str:
-    """Another lockstep driver on this ROS domain would interleave its /clock with ours."""
+    """Another lockstep driver on this ROS domain would interleave its /clock with ours -- unless
+    the run's roster keeps strangers out (``admit_only_run``)."""
+    if driver.io.roster.enabled:
+        return ''
     if driver.count_publishers('/clock') > 1:
         return (f'another spacecraft graph (a second /clock publisher) is running on '
                 f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}; give this run its own domain, '

@@ -73,7 +73,7 @@ class SimDriver(Node):
                      ('/guidance/attitude_reference', '/plant/command', '/network/command')
                      if self._has_running_subscriber(t)
                      or (recorder is not None and (topics is None or t in topics))}
-        self.barrier = Barrier(self.contract, self.roles, self.io,
+        self.barrier = Barrier(self.io.contract, self.roles, self.io,
                                recorder.io if recorder is not None else None, topics, set(self.replay_pubs))
         self.pacer = Pacer(self.sample_time_s, realtime)
         # scheduled events and live commands
@@ -86,7 +86,10 @@ class SimDriver(Node):
         self.pub_status = self.create_publisher(String, status.name, status.qos.profile())
         self.sub_command = self.create_subscription(String, '/sim/command', self._on_command,
                                                     self.contract.topic('/sim/command').qos.profile())
-        self.sub_ack = self.create_subscription(String, '/sim/ack', self._on_ack,
+        # acks with their publisher's GID when the run admits only its own participants (the
+        # EventsExecutor cannot call a callback with message info)
+        self.sub_ack = self.create_subscription(String, '/sim/ack', self._on_ack if self.io.roster.enabled
+                                                else (lambda msg: self._on_ack(msg, {})),
                                                 self.contract.topic('/sim/ack').qos.profile())
         if recorder is not None:
             recorder.io.on_received = self.poll
@@ -139,10 +142,12 @@ class SimDriver(Node):
                       't_s': tick_time_ns(tick, self.sample_time_s) * 1e-9})
 
     # -- readiness and balance (the barrier) ----------------------------------------------------
-    def _on_ack(self, msg: String) -> None:
-        error = self.barrier.on_ack(msg.data)
+    def _on_ack(self, msg: String, info: dict) -> None:
+        """Take an ack; a malformed one, or one from a participant that has not proven the role
+        it claims (:mod:`spacecraft_nodes.graph.trust`), is ignored with a log line."""
+        error = self.barrier.on_ack(msg.data, lambda role: self.io.roster.admits({role}, info))
         if error:
-            self.get_logger().error(error)
+            self.get_logger().error(error, throttle_duration_sec=2.0)
             return
         self.poll()
 

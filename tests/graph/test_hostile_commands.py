@@ -90,7 +90,7 @@ ANSWER_WITHIN_SIM_S = 30.0   # a command is answered within a tick or two; 300 t
 @pytest.fixture(scope='module')
 def graph(tmp_path_factory):
     bag = tmp_path_factory.mktemp('hostile') / 'bag'
-    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', *sum((['--set', o] for o in OVERRIDES), []),
+    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--expose', *sum((['--set', o] for o in OVERRIDES), []),
                              '--bag', str(bag), '--realtime', '20'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)

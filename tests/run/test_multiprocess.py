@@ -49,7 +49,7 @@ def test_a_killed_node_is_reported_and_the_bag_keeps_what_was_recorded(tmp_path)
 def test_ctrl_c_closes_the_bag(tmp_path):
     """Ctrl-C once the graph's clock has passed 5 s: exit 130, a bag with every sample up to then."""
     bag = tmp_path / 'bag'
-    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response',
+    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--expose',
                              '--set', 'duration_s=100000', '--bag', str(bag), '--realtime', '50'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
@@ -77,7 +77,7 @@ def test_ctrl_c_closes_the_bag(tmp_path):
 def test_a_second_graph_on_the_same_domain_is_refused(tmp_path):
     """The first graph, paced at 5x, is older than the yield window once its own clock has passed
     5 x (window + 0.5 s); only then does the second one start."""
-    first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process',
+    first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process', '--expose',
                               '--set', 'duration_s=100000', '--bag', str(tmp_path / 'first'), '--realtime', '5'],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     lines = []
