@@ -10,18 +10,29 @@
 #
 # Environment: MUTATION_OUT (default out/mutation) keeps one folder per module with mutmut's
 # state, survivors.txt (the surviving mutants, as diffs) and stats.json; MUTATION_CHILDREN
-# (default 2) is the number of mutants run in parallel.  The last lines printed are the score
+# (default 2) is the number of mutants run in parallel; MUTATION_EVERY (1, 2, 5 or 10; default 1)
+# runs a deterministic sample: only the mutants whose number within their function is a multiple
+# of it (mutmut numbers each function's mutants 1, 2, ...; the sample is the glob
+# '*__mutmut_*0' for 10, '*__mutmut_*[05]' for 5, '*__mutmut_*[02468]' for 2).  The last lines printed are the score
 # per module: killed / (killed + survived), timeouts counted as killed.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 py="$here/.venv/bin/python"
 out="${MUTATION_OUT:-$here/out/mutation}"
 children="${MUTATION_CHILDREN:-2}"
+every="${MUTATION_EVERY:-1}"
+case "$every" in
+  1) sample=() ;;
+  2) sample=('*__mutmut_*[02468]') ;;
+  5) sample=('*__mutmut_*[05]') ;;
+  10) sample=('*__mutmut_*0') ;;
+  *) echo "MUTATION_EVERY must be 1, 2, 5 or 10, got '$every'" >&2; exit 2 ;;
+esac
 
 # name | module to mutate | its fast unit tests | tests left out (pytest -k), the slow closed loops
 modules=(
   "model|spacecraft_nodes/core/model.py|tests/core/test_model.py tests/core/test_plant_loop.py"
-  "control|spacecraft_nodes/core/control.py|tests/core/test_model.py tests/core/test_plant_loop.py"
+  "control|spacecraft_nodes/core/control.py|tests/core/test_control.py tests/core/test_model.py tests/core/test_plant_loop.py tests/core/test_loop.py"
   "detector|spacecraft_nodes/core/detector.py|tests/core/test_detector.py"
   "uio|spacecraft_nodes/fault_diagnosis/core/uio.py|tests/fault_diagnosis/core/test_uio.py tests/fault_diagnosis/core/test_stream.py|not ten_fault_free_minutes and not partial_hypothesis_leaves and not known_initial_state"
   "secure_estimator|spacecraft_nodes/secure_estimation/core/secure_estimator.py|tests/secure_estimation/core/test_secure_estimator.py tests/secure_estimation/core/test_stream.py"
@@ -58,8 +69,8 @@ for entry in "${modules[@]}"; do
     echo "pytest_add_cli_args_test_selection ="
     for t in $tests; do echo "    $t"; done
   } >>"$work/setup.cfg"
-  echo "== $name: mutating $path against $tests${deselect:+ (-k '$deselect')}" >&2
-  (cd "$work" && "$py" -m mutmut run --max-children "$children" >"$work/run.log" 2>&1) || true
+  echo "== $name: mutating $path against $tests${deselect:+ (-k '$deselect')}${sample:+, every $every-th mutant}" >&2
+  (cd "$work" && "$py" -m mutmut run --max-children "$children" "${sample[@]}" >"$work/run.log" 2>&1) || true
   (cd "$work" && "$py" -m mutmut export-cicd-stats >/dev/null 2>&1 && cp mutants/mutmut-cicd-stats.json stats.json) || true
   (cd "$work" && "$py" -m mutmut results >"$work/survivors_names.txt" 2>&1) || true
   : >"$work/survivors.txt"
@@ -75,7 +86,7 @@ try:
 except OSError:
     print(f'{sys.argv[2]:18s} no result (see run.log)')
     sys.exit()
-killed = s.get('killed', 0) + s.get('timeout', 0)
+killed = s.get('killed', 0) + s.get('timeout', 0) + s.get('segfault', 0)
 survived = s.get('survived', 0)
 total = killed + survived
 score = 100.0 * killed / total if total else float('nan')

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from spacecraft_nodes.core.control import (
-    DEFAULT_OBSERVER_POLES, current_estimator_gain, dare, dare_doubling, diagonal_observer_gain,
+    DEFAULT_OBSERVER_POLES, _matrix, current_estimator_gain, dare, dare_doubling, diagonal_observer_gain,
     pd_gains, place)
 from spacecraft_nodes.core.model import AttitudeModel, continuous_model
 from spacecraft_nodes.core.sensors import sensor_suite
@@ -80,3 +80,50 @@ def test_diagonal_observer_gain_places_the_poles_exactly():
 def test_every_gain_error_is_a_project_error():
     assert issubclass(GainDesignError, SpacecraftNodesError)
     assert issubclass(GainDesignError, ValueError)
+
+
+def test_shape_and_finiteness_errors_name_the_argument_and_the_expected_shape():
+    with pytest.raises(GainDesignError, match=r'^C must have shape \(n, 6\), got \(5, 5\)$'):
+        current_estimator_gain(MODEL.A_d, np.eye(5))
+    with pytest.raises(GainDesignError, match=r'^A must have shape \(6, m\), got \(5, 5\)$'):
+        _matrix('A', np.eye(5), rows=6)
+    with pytest.raises(GainDesignError, match=r'^A has non-finite entries$'):
+        current_estimator_gain(np.full((6, 6), np.nan), np.eye(6))
+    with pytest.raises(GainDesignError, match=r'^C must have shape \(n, 6\), got \(3, 5\)$'):
+        diagonal_observer_gain(continuous_model()[0], np.ones((3, 5)))
+
+
+def test_bad_radius_and_weights_are_refused_with_their_names():
+    with pytest.raises(GainDesignError,
+                       match=r'decay_radius must lie in \(0, 1\] \(a Schur error bound\), got 0.0'):
+        current_estimator_gain(MODEL.A_d, np.eye(6), 0.0)
+    with pytest.raises(GainDesignError, match='^measurement_weight must be finite and > 0, got 0'):
+        current_estimator_gain(MODEL.A_d, np.eye(6), measurement_weight=0.0)
+    with pytest.raises(GainDesignError, match='^process_weight must be finite and > 0, got -1'):
+        current_estimator_gain(MODEL.A_d, np.eye(6), process_weight=-1.0)
+    with pytest.raises(GainDesignError, match='^diagonal_observer_gain needs C with full column rank$'):
+        diagonal_observer_gain(continuous_model()[0], np.eye(6)[:5])
+
+
+def test_doubling_solves_the_dare_without_scipy(monkeypatch):
+    import spacecraft_nodes.core.control as control
+
+    def no_scipy(*_args, **_kwargs):
+        raise AssertionError('the doubling solver should not fall back to scipy here')
+
+    a, b = MODEL.A_d.T / 0.9, sensor_suite('six').C.T
+    q, r = np.eye(6), np.eye(6)
+    X_ref = dare(a, b, q, r, 'scipy')
+    monkeypatch.setattr(control, 'solve_discrete_are', no_scipy)
+    X = dare(a, b, q, r)
+    np.testing.assert_allclose(X, X_ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(dare_doubling(a, b, q, r), X_ref, rtol=1e-9, atol=1e-12)
+
+
+def test_a_gain_whose_error_poles_leave_the_radius_is_refused(monkeypatch):
+    import spacecraft_nodes.core.control as control
+    # a zero Riccati solution gives L = 0, so the error matrix is A_d itself (spectral radius 1)
+    monkeypatch.setattr(control, 'dare', lambda *args: np.zeros((6, 6)))
+    with pytest.raises(GainDesignError, match=r'error pole at \|z\| = 1.0000, outside the '
+                                              r'requested radius 0.6'):
+        current_estimator_gain(MODEL.A_d, np.eye(6), 0.6)
