@@ -204,6 +204,26 @@ def test_mu_rule_parameters_are_checked():
         CalibratedThreshold(mu=0.0)
 
 
+def test_mu_rule_window_and_start_are_checked():
+    with pytest.raises(DetectorError, match='mu_min must be finite and > 0, got 0.0'):
+        CalibratedThreshold(mu_min=0.0)
+    with pytest.raises(DetectorError, match='calibration start must be >= 0 s, got -1.0'):
+        CalibratedThreshold(calibration_start_s=-1.0)
+    for window in (0.0, -0.5, math.inf):
+        with pytest.raises(DetectorError, match='calibration window must be > 0 s'):
+            CalibratedThreshold(calibration_window_s=window)
+    det = Detector.calibrated(CalibratedThreshold(calibration_start_s=2.0), 1, 0.0)
+    assert det.calibration_start_s == 2.0 and det.armed_from_s == pytest.approx(2.5)
+
+
+def test_mu_rule_alarm_latches_through_any_quiet_time():
+    det = Detector.calibrated(CalibratedThreshold(mu=0.1, calibration_window_s=0.5), 1, 0.0)
+    assert [e.kind for e in det.update(1.0, [1.0])] == ['alarm']
+    events = [e for k in range(1, 2001) for e in det.update(1.0 + 0.5 * k, [0.0])]
+    assert events == []                                         # 1000 s quiet: still no 'cleared'
+    assert [e.kind for e in det.update(1002.0, [1.0])] == []    # and no second alarm either
+
+
 @pytest.mark.parametrize('kwargs, message', [
     (dict(k_sigma=-1.0), 'k_sigma must be finite and > 0'),
     (dict(k_sigma=0.0), 'k_sigma must be finite and > 0'),
