@@ -110,3 +110,26 @@ def test_bad_encoding_parameters_raise(kwargs, message):
 def test_bad_start_time_raises():
     with pytest.raises(EncodingError, match='start time must be finite and >= 0'):
         Encoder(EncodingParameters(), start_time_s=-1.0)
+
+
+def test_the_guard_free_boundary_and_a_small_attractor_bound_are_accepted():
+    # eps = guard / xi_bound exactly keeps eps |xi| <= guard on the whole attractor: allowed
+    edge = EncodingParameters(eps=GUARD / XI_BOUND)
+    assert edge.eps == edge.eps_guard_free and edge.xi_limit == pytest.approx(XI_BOUND)
+    # any positive bound below 1 is a valid attractor bound (its guard-free eps is guard / 0.8)
+    small = EncodingParameters(eps=0.15, xi_bound=0.8)
+    assert small.eps_guard_free == pytest.approx(0.625)
+
+
+@pytest.mark.parametrize('params', [[], [EncodingParameters(), 0.15]])
+def test_a_coder_needs_encoding_parameters(params):
+    with pytest.raises(EncodingError,
+                       match='^expected EncodingParameters or a non-empty sequence of them$'):
+        Encoder(params)
+
+
+def test_guard_counts_are_integers():
+    enc = Encoder([EncodingParameters(), EncodingParameters()], start_time_s=0.0)
+    for t in (0.0, 0.001, 0.002):
+        enc.encode(t, np.tile(U, (2, 1)), np.array([10.0, 0.0]))
+    assert enc.guard_count.tolist() == [3, 0] and enc.guard_count.dtype.kind == 'i'
