@@ -35,7 +35,7 @@ modules=(
   "control|spacecraft_nodes/core/control.py|tests/core/test_control.py tests/core/test_model.py tests/core/test_plant_loop.py tests/core/test_loop.py"
   "detector|spacecraft_nodes/core/detector.py|tests/core/test_detector.py"
   "uio|spacecraft_nodes/fault_diagnosis/core/uio.py|tests/fault_diagnosis/core/test_uio.py tests/fault_diagnosis/core/test_stream.py|not ten_fault_free_minutes and not partial_hypothesis_leaves and not known_initial_state"
-  "secure_estimator|spacecraft_nodes/secure_estimation/core/secure_estimator.py|tests/secure_estimation/core/test_secure_estimator.py tests/secure_estimation/core/test_stream.py"
+  "secure_estimator|spacecraft_nodes/secure_estimation/core/secure_estimator.py|tests/secure_estimation/core/test_secure_estimator.py tests/secure_estimation/core/test_secure_estimator_generic.py tests/secure_estimation/core/test_stream.py"
   "chua|spacecraft_nodes/encoding/core/chua.py|tests/encoding/core/test_chua.py"
   "encoding|spacecraft_nodes/encoding/core/encoding.py|tests/encoding/core/test_encoding.py"
   "link|spacecraft_nodes/core/link.py|tests/core/test_link.py tests/core/test_plant_loop.py"

@@ -111,7 +111,8 @@ def test_the_chain_off_never_enters_bad_and_needs_a_way_out_of_bad():
                          rng=stream(6, 'ge'))
     lost, bad = _drive_with_state(link, 2000)
     assert not bad.any() and not lost.any()
-    with pytest.raises(ValueError, match='p_bad_to_good must be > 0'):
+    with pytest.raises(ValueError, match=r'p_bad_to_good must be > 0 when p_good_to_bad > 0 '
+                                         r'\(the Bad state would never end\)'):
         LinkParameters(p_good_to_bad=0.1, p_bad_to_good=0.0)
 
 
@@ -120,3 +121,19 @@ def test_stationary_loss_rate_formula():
     p = LinkParameters(drop_probability=0.1, p_good_to_bad=1.0, p_bad_to_good=0.5, loss_bad=0.7)
     assert p.mean_loss_rate() == pytest.approx((0.5 * 0.1 + 1.0 * 0.7) / 1.5, rel=1e-12)
     assert LinkParameters(drop_probability=0.2, p_bad_to_good=0.0).mean_loss_rate() == 0.2
+
+
+def test_a_duplicate_carries_the_same_message():
+    link = LinkDirection(params=LinkParameters(duplicate_probability=1.0), rng=stream(7, 'dup'))
+    for k in range(5):
+        assert link.offer(k, {'sample': k})
+        assert link.release(k) == [{'sample': k}, {'sample': k}]
+    assert link.stats.duplicated == 5 and link.stats.delivered == 10
+
+
+def test_the_loss_draws_come_from_the_given_generator():
+    """I.i.d. loss with the chain off draws one uniform per message: lost iff u < p."""
+    link = LinkDirection(0, 0.5, np.random.default_rng(1234))
+    lost = _drive(link, 500)
+    expected = np.random.default_rng(1234).random(500) < 0.5
+    assert np.array_equal(lost, expected)
