@@ -312,3 +312,68 @@ def test_effectiveness_prior_puts_the_worst_inertia_error_at_two_sigma():
     for bad in (1.0, -0.1, 1.5):
         with pytest.raises(UIOError, match=r'^inertia uncertainty must be in \[0, 1\), got '):
             effectiveness_sigma_for(bad)
+
+
+def test_design_checks_name_the_matrix_and_the_channel_range():
+    with pytest.raises(UIOError, match=r'^faulty channels must be in 0\.\.5, got \[6\]$'):
+        sensor_fault_matrices(6, 6, [6])
+    B_f, D_f = sensor_fault_matrices(6, 6, [1])
+    with pytest.raises(UIOError, match='^B_f has non-finite entries$'):
+        design_uio(A, C, np.full_like(B_f, np.nan), D_f, B)
+    from spacecraft_nodes.fault_diagnosis.core.uio import UIOParameters
+    with pytest.raises(UIOError, match='^outlier_gate_sigma must be finite and > 0, got 0.0$'):
+        UIOParameters(outlier_gate_sigma=0.0)
+
+
+def test_minimal_delay_searches_up_to_and_including_max_delay():
+    # the actuator fault needs L = 1: found with max_delay = 1, impossible with max_delay = 0
+    assert minimal_delay(A, B[:, [1]], C, np.zeros((6, 1)), max_delay=1) == 1
+    with pytest.raises(UIOError, match=r'window L <= 0'):
+        minimal_delay(A, B[:, [1]], C, np.zeros((6, 1)), max_delay=0)
+
+
+def test_x0_sigma_sets_the_first_innovation_spread():
+    """With x0 known to sigma_0, the first innovation has std sqrt(diag(C sigma_0^2 C^T) + R)."""
+    sigma0 = 0.1
+    kf = KnownInputKalman(MODEL, C, SIGMA, x0=np.zeros(6), x0_sigma=sigma0)
+    _, s = kf.innovation(np.zeros(6))
+    np.testing.assert_allclose(s, np.sqrt(np.diag(C @ C.T) * sigma0**2 + SIGMA**2), rtol=1e-12)
+
+
+def test_the_observer_runs_on_its_own_clock_and_reports_the_effectiveness_estimate():
+    uio = UnknownInputObserver()
+    first = uio.step(np.zeros(6), np.zeros(3))             # no t_s: sample k at k * Ts
+    assert np.asarray(first.eta_hat).shape == (3,) and not np.any(first.eta_hat)
+    uio.step(np.zeros(6), np.zeros(3))
+    assert uio.k == 2
+
+
+def test_a_channel_under_a_fault_hypothesis_does_not_enter_the_update():
+    """Once the detector holds channel 1 faulty, y_1 no longer moves the estimate."""
+    def observer():
+        return UnknownInputObserver(x0=np.zeros(6), x0_sigma=1e-6)
+
+    a, b = observer(), observer()
+    y_fault = np.zeros(6)
+    y_fault[1] = 1.0                                       # far beyond mu and the outlier gate
+    for k in range(5):
+        a.step(y_fault, np.zeros(3), k * MODEL.sample_time_s)
+        b.step(y_fault, np.zeros(3), k * MODEL.sample_time_s)
+    assert a.detector.active.tolist() == [False, True, False, False, False, False]
+    y_a, y_b = np.zeros(6), np.zeros(6)
+    y_b[1] = 2 * SIGMA[1]                                  # inside the gate: used if not excluded
+    a.step(y_a, np.zeros(3), 5 * MODEL.sample_time_s)
+    b.step(y_b, np.zeros(3), 5 * MODEL.sample_time_s)
+    np.testing.assert_allclose(a.robust.x_hat, b.robust.x_hat, rtol=0, atol=1e-18)
+    np.testing.assert_allclose(a.nominal.x_hat, b.nominal.x_hat, rtol=0, atol=1e-18)
+
+
+def test_offline_evaluation_uses_the_given_noise_sigma():
+    from spacecraft_nodes.core.detector import thresholds_from_noise
+    from spacecraft_nodes.fault_diagnosis.core.uio import UIOParameters
+    sigma = 3.0 * SIGMA
+    p = UIOParameters().detector
+    run = run_uio(np.arange(3) * MODEL.sample_time_s, np.zeros((3, 6)), np.zeros((3, 3)),
+                  noise_sigma=sigma)
+    np.testing.assert_allclose(run.thresholds, thresholds_from_noise(sigma, p.k_sigma, p.floor))
+    assert run.eta_hat.shape == (3, 3)
