@@ -296,3 +296,77 @@ def test_bank_size_matches_the_binomial_count():
         est = SecureStateEstimator(A, B, C, M)
         assert len(est.subsets) == len(list(combinations(range(N), N - M)))
         assert len(est.level2_subsets) == len(list(combinations(range(N), N - 2 * M)))
+
+
+def test_construction_errors_name_the_argument():
+    from spacecraft_nodes.secure_estimation.core.secure_estimator import ObserverDesignError
+    rng = np.random.default_rng(1)
+    A, B, C = random_system(rng, 4, 5)
+    with pytest.raises(SecureEstimatorError, match=r'^B must be a 2-D matrix, got shape \(4,\)$'):
+        SecureStateEstimator(A, B[:, 0], C, 1)
+    with pytest.raises(SecureEstimatorError, match='^C contains NaN or Inf$'):
+        SecureStateEstimator(A, B, np.full_like(C, np.nan), 1)
+    with pytest.raises(SecureEstimatorError, match=r'each finite and >= 0, got \[1, 2\]$'):
+        SecureStateEstimator(A, B, C, 1, noise_bound=[1, 2])
+    with pytest.raises(ObserverDesignError, match='^process_weight must be finite and > 0, got 0'):
+        ObserverDesign(process_weight=0.0)
+
+
+def test_a_zero_initial_error_bound_and_the_suite_name_are_kept():
+    rng = np.random.default_rng(1)
+    A, B, C = random_system(rng, 4, 5)
+    est = SecureStateEstimator(A, B, C, 1, initial_error_bound=0.0, suite_name='generic')
+    assert est.initial_error_bound == 0.0 and est.report.suite == 'generic'
+
+
+def test_suspects_can_be_named_once_the_level_two_observers_see_the_state():
+    """A generic (A, C) with 3 of n = 4 rows observes the state in ceil(4 / 3) = 2 samples."""
+    rng = np.random.default_rng(1)
+    A, B, C = random_system(rng, 4, 5)
+    est = SecureStateEstimator(A, B, C, 1)
+    assert {len(P) for P in est.level2_subsets} == {3} and est.identifiable_after == 2
+
+
+def test_noise_term_is_the_whole_geometric_series():
+    """Scalar observer F = 0.5, L = 0.2, eta = 0.01: gamma eta = sum_j 0.5^j 0.2 0.01 = 0.004,
+    the table kappa(k) = 0.5^k stopping at the first value below the cutoff 1e-13."""
+    from spacecraft_nodes.secure_estimation.core.secure_estimator import (KAPPA_CUTOFF,
+                                                                          convergence_bounds)
+    kappa, rho, gamma_eta = convergence_bounds(np.array([[[0.5]]]), np.array([[[1.0]]]),
+                                               np.array([[[0.2]]]), np.array([0.01]))
+    assert rho == 0.5 and gamma_eta == pytest.approx(0.2 * 0.01 / (1 - 0.5), rel=1e-12)
+    K = int(np.ceil(np.log(KAPPA_CUTOFF) / np.log(0.5))) + 1
+    np.testing.assert_allclose(kappa, 0.5 ** np.arange(K), rtol=1e-12)
+
+
+def test_window_mode_error_bound_keeps_a_positive_round_off_floor():
+    rng = np.random.default_rng(1)
+    A, B, C = random_system(rng, 4, 5)
+    est = WindowSecureEstimator(A, B, C, 1, relative_tolerance=0.0)
+    X, Y, U = simulate(rng, A, B, C, (), steps=4)
+    e = est.decide(Y, U)
+    # noise-free, no relative tolerance: only the least-squares round-off floor remains, which is
+    # a few hundred eps of the estimate's size
+    scale = np.linalg.norm(e.x_hat_window_start)
+    assert 0.0 < e.error_bound < 1e3 * np.finfo(float).eps * scale
+    assert e.tolerance == pytest.approx(est.ambiguity_tolerance + e.error_bound, rel=1e-12)
+
+
+def test_run_is_step_over_the_rows_and_estimates_serialise():
+    rng = np.random.default_rng(2)
+    A, B, C = random_system(rng, 4, 5)
+    X, Y, U = simulate(rng, A, B, C, (2,), steps=60, attack_start=10)
+    by_run = SecureStateEstimator(A, B, C, 1).run(Y, U)
+    stepper = SecureStateEstimator(A, B, C, 1)
+    by_step = [stepper.step(y, u) for y, u in zip(Y, U)]
+    assert len(by_run) == 60
+    for a, b in zip(by_run, by_step):
+        np.testing.assert_allclose(a.x_hat, b.x_hat, rtol=1e-12, atol=1e-12)
+        assert a.suspected_sensors == b.suspected_sensors
+    d = by_run[-1].to_dict()
+    assert d['suspected_sensors'] == [2] and d['k'] == 59 and len(d['x_hat']) == 4
+    assert d['sigma_subset'] == list(by_run[-1].sigma_subset) and 2 not in d['sigma_subset']
+    with pytest.raises(SecureEstimatorError, match=r'^Y must be \(samples, 5\), got shape \(5,\)$'):
+        stepper.run(Y[0])
+    with pytest.raises(SecureEstimatorError, match=r'^U must be \(60, 2\), got shape \(60, 3\)$'):
+        stepper.run(Y, np.zeros((60, 3)))
