@@ -244,3 +244,27 @@ def test_slave_rhs_innovation_enters_x_and_y_only():
     slave.receive(0.3 + 0.01)
     d = slave_rhs(0.0, s, slave.e_held, slave.coupling_vector, P) - chua_rhs(0.0, s, P)
     assert np.allclose(d, P.time_scale * np.array([8.0 * 0.01, 0.01, 0.0]))
+
+
+def test_a_non_finite_slope_is_named():
+    with pytest.raises(ChuaError, match='^Chua slope m0 must be finite, got nan$'):
+        ChuaParameters(m0=np.nan)
+    with pytest.raises(ChuaError, match='^Chua slope m1 must be finite, got inf$'):
+        ChuaParameters(m1=np.inf)
+
+
+def test_conditional_lyapunov_exponent_is_in_circuit_time_whatever_the_time_scale():
+    """lambda(0) = -alpha (1 + <g'(x)>) with the time average taken along the master in circuit
+    units; the reference average comes from an independent scipy integration of the textbook
+    equations over 300 units (time averages on the attractor agree to a few hundredths)."""
+    from scipy.integrate import solve_ivp
+
+    def textbook(_t, s):
+        x, y, z = s
+        return [P.alpha * (y - x - float(chua_diode(x, P))), x - y + z, -P.beta * y]
+
+    sol = solve_ivp(textbook, (0.0, 300.0), attractor_state(P), t_eval=np.arange(0.0, 300.0, 0.01),
+                    rtol=1e-8, atol=1e-10)
+    reference = -P.alpha * (1.0 + np.mean(chua_diode_slope(sol.y[0], P)))
+    lam = conditional_lyapunov_exponent(np.array([0.0]), P, duration_units=100.0)
+    assert lam[0] == pytest.approx(reference, abs=0.25)
