@@ -329,7 +329,8 @@ def test_suspects_can_be_named_once_the_level_two_observers_see_the_state():
 
 def test_noise_term_is_the_whole_geometric_series():
     """Scalar observer F = 0.5, L = 0.2, eta = 0.01: gamma eta = sum_j 0.5^j 0.2 0.01 = 0.004,
-    the table kappa(k) = 0.5^k stopping at the first value below the cutoff 1e-13."""
+    the table kappa(k) = 0.5^k stopping at the first value below the cutoff 1e-13.  Cut after 3
+    terms (0.0035), the geometric remainder 0.0005 * 0.5 / (1 - 0.5) restores the whole sum."""
     from spacecraft_nodes.secure_estimation.core.secure_estimator import (KAPPA_CUTOFF,
                                                                           convergence_bounds)
     kappa, rho, gamma_eta = convergence_bounds(np.array([[[0.5]]]), np.array([[[1.0]]]),
@@ -337,6 +338,9 @@ def test_noise_term_is_the_whole_geometric_series():
     assert rho == 0.5 and gamma_eta == pytest.approx(0.2 * 0.01 / (1 - 0.5), rel=1e-12)
     K = int(np.ceil(np.log(KAPPA_CUTOFF) / np.log(0.5))) + 1
     np.testing.assert_allclose(kappa, 0.5 ** np.arange(K), rtol=1e-12)
+    kappa, _, gamma_eta = convergence_bounds(np.array([[[0.5]]]), np.array([[[1.0]]]),
+                                             np.array([[[0.2]]]), np.array([0.01]), max_steps=3)
+    assert kappa.tolist() == [1.0, 0.5, 0.25] and gamma_eta == pytest.approx(0.004, rel=1e-12)
 
 
 def test_window_mode_error_bound_keeps_a_positive_round_off_floor():
@@ -366,6 +370,11 @@ def test_run_is_step_over_the_rows_and_estimates_serialise():
     d = by_run[-1].to_dict()
     assert d['suspected_sensors'] == [2] and d['k'] == 59 and len(d['x_hat']) == 4
     assert d['sigma_subset'] == list(by_run[-1].sigma_subset) and 2 not in d['sigma_subset']
+    assert d['tolerance'] == by_run[-1].tolerance and d['margin'] == by_run[-1].margin
+    # without U the inputs are zero
+    free = SecureStateEstimator(A, B, C, 1).run(Y[:5])
+    zero = SecureStateEstimator(A, B, C, 1).run(Y[:5], np.zeros((5, 2)))
+    np.testing.assert_allclose([e.x_hat for e in free], [e.x_hat for e in zero], rtol=0, atol=0)
     with pytest.raises(SecureEstimatorError, match=r'^Y must be \(samples, 5\), got shape \(5,\)$'):
         stepper.run(Y[0])
     with pytest.raises(SecureEstimatorError, match=r'^U must be \(60, 2\), got shape \(60, 3\)$'):
