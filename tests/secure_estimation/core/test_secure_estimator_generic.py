@@ -379,3 +379,22 @@ def test_run_is_step_over_the_rows_and_estimates_serialise():
         stepper.run(Y[0])
     with pytest.raises(SecureEstimatorError, match=r'^U must be \(60, 2\), got shape \(60, 3\)$'):
         stepper.run(Y, np.zeros((60, 3)))
+
+
+def test_kappa_beyond_its_table_continues_the_geometric_decay(monkeypatch):
+    """With the kappa(k) table cut short (5 entries, the last still above the cutoff), the tie
+    tolerance tau(k) = 2 kappa(k) e0 (no noise, no round-off, no floor) is extrapolated from the
+    table's end by the largest error-pole modulus rho per sample: tau(5) = rho tau(4),
+    tau(6) = rho tau(5), with one rho for both steps."""
+    import spacecraft_nodes.secure_estimation.core.secure_estimator as se
+    full = se.convergence_bounds
+    monkeypatch.setattr(se, 'convergence_bounds', lambda *args: full(*args, max_steps=5))
+    rng = np.random.default_rng(3)
+    A, B, C = random_system(rng, 4, 5)
+    est = SecureStateEstimator(A, B, C, 1, ambiguity_tolerance=0.0, relative_tolerance=0.0,
+                               initial_error_bound=1.0)
+    X, Y, U = simulate(rng, A, B, C, (), steps=8)
+    tau = np.array([e.tolerance for e in est.run(Y, U)])
+    rho = max(np.max(np.abs(np.linalg.eigvals(F))) for F in est._F)     # slowest error pole
+    assert 0.0 < rho < 1.0 and tau[4] > 0.0
+    np.testing.assert_allclose(tau[5:] / tau[4], rho ** np.arange(1, 4), rtol=1e-9)
