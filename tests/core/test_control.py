@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from spacecraft_nodes.core.control import (
-    DEFAULT_OBSERVER_POLES, _matrix, current_estimator_gain, dare, dare_doubling, diagonal_observer_gain,
-    pd_gains, place)
+    DEFAULT_OBSERVER_POLES, _matrix, current_estimator_gain, dare, dare_doubling,
+    diagonal_observer_gain, pd_gains, place)
 from spacecraft_nodes.core.model import AttitudeModel, continuous_model
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.errors import GainDesignError, ModelError, SpacecraftNodesError
@@ -101,7 +101,8 @@ def test_bad_radius_and_weights_are_refused_with_their_names():
         current_estimator_gain(MODEL.A_d, np.eye(6), measurement_weight=0.0)
     with pytest.raises(GainDesignError, match='^process_weight must be finite and > 0, got -1'):
         current_estimator_gain(MODEL.A_d, np.eye(6), process_weight=-1.0)
-    with pytest.raises(GainDesignError, match='^diagonal_observer_gain needs C with full column rank$'):
+    with pytest.raises(GainDesignError,
+                       match='^diagonal_observer_gain needs C with full column rank$'):
         diagonal_observer_gain(continuous_model()[0], np.eye(6)[:5])
 
 

@@ -31,7 +31,7 @@ def test_diode_is_piecewise_linear_with_the_two_slopes():
 
 def test_rhs_matches_the_textbook_equations_and_time_scale():
     from spacecraft_nodes.encoding.core.chua import _rhs_constants
-    _rhs_constants.cache_clear()        # build the constants from the code, not a cached earlier run
+    _rhs_constants.cache_clear()        # build the constants now, not from an earlier cache
     s = np.array([[1.3, -0.2, 0.7], [-0.4, 0.1, -2.0]])
     x, y, z = s.T
     want = P.time_scale * np.stack([P.alpha * (y - x - chua_diode(x)), x - y + z,
