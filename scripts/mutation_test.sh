@@ -13,8 +13,9 @@
 # (default 2) is the number of mutants run in parallel; MUTATION_EVERY (1, 2, 5 or 10; default 1)
 # runs a deterministic sample: only the mutants whose number within their function is a multiple
 # of it (mutmut numbers each function's mutants 1, 2, ...; the sample is the glob
-# '*__mutmut_*0' for 10, '*__mutmut_*[05]' for 5, '*__mutmut_*[02468]' for 2).  The last lines printed are the score
-# per module: killed / (killed + survived), timeouts counted as killed.
+# '*__mutmut_*0' for 10, '*__mutmut_*[05]' for 5, '*__mutmut_*[02468]' for 2).  survivors.txt
+# also shows the mutants no fast test reaches ("no tests").  The last lines printed are the
+# score per module: killed / (killed + survived), timeouts and crashes counted as killed.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 py="$here/.venv/bin/python"
@@ -78,7 +79,7 @@ for entry in "${modules[@]}"; do
     mutant="${mutant%:}"
     [ -n "$mutant" ] || continue
     (cd "$work" && "$py" -m mutmut show "$mutant" >>"$work/survivors.txt" 2>&1) || true
-  done < <(grep -E ': survived$' "$work/survivors_names.txt" | sed 's/^ *//')
+  done < <(grep -E ': (survived|no tests)$' "$work/survivors_names.txt" | sed 's/^ *//')
   line=$("$py" - "$work/stats.json" "$name" <<'EOF'
 import json, sys
 try:
