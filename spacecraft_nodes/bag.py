@@ -116,6 +116,8 @@ def needs_recovery(path: str | Path) -> bool:
 
 def _salvaged_records(mcap: Path):
     """(schemas, channels, messages) of every complete record of ``mcap``, in file order."""
+    import struct
+
     from mcap.exceptions import McapError
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
@@ -130,7 +132,7 @@ def _salvaged_records(mcap: Path):
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     messages.append(record)
-        except (McapError, ValueError, EOFError, MemoryError):
+        except (McapError, ValueError, EOFError, MemoryError, struct.error):
             pass  # the first incomplete or damaged record: everything before it is kept
     return schemas, channels, messages
 

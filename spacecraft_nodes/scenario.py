@@ -273,9 +273,9 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
             raw = yaml.safe_load(fh)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
-        where = f' line {mark.line + 1}' if mark else ''
-        raise ScenarioError(f'scenario error: {source}:{where}: not valid YAML '
-                            f'({getattr(exc, "problem", exc)})') from None
+        where = f': line {mark.line + 1}' if mark else ''
+        problem = ' '.join(str(getattr(exc, 'problem', None) or exc).split())  # one line
+        raise ScenarioError(f'scenario error: {source}{where}: not valid YAML ({problem})') from None
     except UnicodeDecodeError as exc:
         raise ScenarioError(f'scenario error: {source}: not UTF-8 text (byte {exc.start})') from None
     except RecursionError:

@@ -63,9 +63,9 @@ def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, 
     try:
         node = rclpy.create_node('commander', context=ctx, enable_rosout=False)
         pub = node.create_publisher(String, '/sim/command', contract.topic('/sim/command').qos.profile())
-        node.create_subscription(String, '/sim/command_status',
-                                 lambda m: answers.append(m.data),
-                                 contract.topic('/sim/command_status').qos.profile())
+        status_sub = node.create_subscription(String, '/sim/command_status',
+                                              lambda m: answers.append(m.data),
+                                              contract.topic('/sim/command_status').qos.profile())
         ex = EventsExecutor(context=ctx)
         ex.add_node(node)
         deadline = time.monotonic() + timeout_s
@@ -75,7 +75,23 @@ def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, 
             log(f'error: no running graph heard on ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")} '
                 f'within {timeout_s:.0f} s (start one with `spacecraft run ... --realtime 1.0`)', file=sys.stderr)
             return 3
-        time.sleep(0.2)  # let the status subscription match too
+        # the answers are volatile: wait until the status subscription has matched the driver's
+        # and the target node's publishers, or an answer sent before the match would be lost
+        from spacecraft_nodes.graph.commands import KINDS
+
+        kind = KINDS.get(json.loads(text).get('kind'))
+        answering = {'sim_driver'} | ({kind.target} if kind is not None else set())
+        while time.monotonic() < deadline:
+            infos = node.get_publishers_info_by_topic('/sim/command_status')
+            readers = node.get_subscriptions_info_by_topic('/sim/command')
+            # (counts, not names, for the match: a participant that died may linger in the
+            # discovered list until its lease expires, so the lists may name more than match)
+            if (answering <= {i.node_name for i in infos}
+                    and status_sub.get_publisher_count() >= len(answering)
+                    and 'sim_driver' in {i.node_name for i in readers}
+                    and pub.get_subscription_count() >= 1):
+                break
+            ex.spin_once(timeout_sec=0.05)
         pub.publish(String(data=text))
         final = {'applied': 0, 'failed': 1, 'rejected': 1}
         while time.monotonic() < deadline:
