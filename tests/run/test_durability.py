@@ -79,8 +79,12 @@ def test_sigterm_and_sighup_close_the_bag_like_ctrl_c(tmp_path, sig, code):
     assert f'interrupted ({signal.Signals(sig).name})' in run.stderr
     assert not needs_recovery(bag) and not (bag / PENDING_CUSTOM_DATA).exists()
     data = read_bag(bag)
-    n = len(data.get('/plant/state_truth'))
-    assert n > 10 and data.counts['/plant/state_truth'] == n
+    truth = data.get('/plant/state_truth')
+    n = len(truth)
+    # every tick recorded before the signal is in the closed bag: samples 0..n-1, none missing
+    # (how many depends on the machine's speed, so only the first flushed chunk's worth is known)
+    assert n >= 1 and data.counts['/plant/state_truth'] == n
+    np.testing.assert_array_equal(np.rint(truth.stamp_s / 0.1).astype(int), np.arange(n))
     # the nodes ended on the orchestrator's SIGINT without aborting
     for log in (bag / 'logs').glob('*.log'):
         text = log.read_text()
