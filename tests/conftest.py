@@ -1,8 +1,18 @@
-"""Test-run isolation: every pytest run gets a ROS_DOMAIN_ID of its own and localhost discovery.
+"""Test-run isolation: every pytest run, and every test module in it, gets a ROS_DOMAIN_ID of its
+own, with localhost discovery.
 
-The id is chosen by locking ``/tmp/spacecraft_nodes_domain_<id>.lock`` (flock, held for the
-whole session), so concurrent test runs on one machine never share a domain.  Set
-``SPACECRAFT_TEST_DOMAIN_ID`` to force one.
+An id is chosen by locking ``/tmp/spacecraft_nodes_domain_<id>.lock`` (flock), so concurrent test
+runs on one machine never share a domain.  The session holds one id for its whole life; each test
+module then claims another for its own tests and releases it at the module's end, so a graph that a
+failed test of one module left behind can never reach the exposed graphs of another.  Every graph a
+test starts with :class:`tests.graph_process.GraphProcess` is ended when its test (or, for a
+module-scoped fixture, its module) ends, whatever the outcome.  Set ``SPACECRAFT_TEST_DOMAIN_ID`` to
+force one id for everything.
+
+The test process itself never enters a network namespace: a test that calls ``cli.main(['run',
+...])`` in-process would otherwise move pytest into a namespace of its own (``private_graph``),
+after which Fast DDS in this process, which keeps the network it first saw, can no longer discover
+any node process it starts.  In the test process the module's own domain is the private graph.
 """
 from __future__ import annotations
 
@@ -12,16 +22,15 @@ import random
 
 import pytest
 
-_LOCK = None
+TEST_DOMAIN_IDS = range(1, 101)   # below the orchestrator's own fallback ids (run.isolation)
+_SESSION_LOCK = None
+_rng = random.Random(os.getpid())
 
 
-def _claim_domain() -> int:
-    global _LOCK
-    forced = os.environ.get('SPACECRAFT_TEST_DOMAIN_ID')
-    if forced:
-        return int(forced)
-    ids = list(range(1, 101))
-    random.Random(os.getpid()).shuffle(ids)
+def _claim_domain():
+    """Lock a free domain id of :data:`TEST_DOMAIN_IDS`; return ``(id, open lock file)``."""
+    ids = list(TEST_DOMAIN_IDS)
+    _rng.shuffle(ids)
     for i in ids:
         fh = open(f'/tmp/spacecraft_nodes_domain_{i}.lock', 'w')
         try:
@@ -29,14 +38,55 @@ def _claim_domain() -> int:
         except OSError:
             fh.close()
             continue
-        _LOCK = fh
-        return i
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100 for this test run')
+        return i, fh
+    raise RuntimeError(f'no free ROS_DOMAIN_ID in {TEST_DOMAIN_IDS.start}..{TEST_DOMAIN_IDS.stop - 1} '
+                       'for this test run')
 
 
 def pytest_configure(config):
-    os.environ['ROS_DOMAIN_ID'] = str(_claim_domain())
+    global _SESSION_LOCK
+    forced = os.environ.get('SPACECRAFT_TEST_DOMAIN_ID')
+    if forced:
+        os.environ['ROS_DOMAIN_ID'] = forced
+    else:
+        domain, _SESSION_LOCK = _claim_domain()
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    from spacecraft_nodes.run import isolation
+
+    isolation.enter_private_network = _stay_in_the_host_network
+
+
+def _stay_in_the_host_network() -> None:
+    """``enter_private_network`` for the test process (module docstring): a no-op."""
+
+
+@pytest.fixture(scope='module', autouse=True)
+def module_domain():
+    """A ROS domain of the test module's own (see the module docstring)."""
+    if os.environ.get('SPACECRAFT_TEST_DOMAIN_ID'):
+        yield int(os.environ['ROS_DOMAIN_ID'])
+        return
+    from tests.graph_process import end_all
+
+    session = os.environ['ROS_DOMAIN_ID']
+    domain, lock = _claim_domain()
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    try:
+        yield domain
+    finally:
+        end_all()
+        os.environ['ROS_DOMAIN_ID'] = session
+        lock.close()
+
+
+@pytest.fixture(autouse=True)
+def _graphs_end_with_their_test():
+    from tests.graph_process import end_all, started
+
+    before = started()
+    yield
+    end_all(keep=before)     # those of a module-scoped fixture end with the module
 
 
 def pytest_report_header(config):

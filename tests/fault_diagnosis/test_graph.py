@@ -308,40 +308,28 @@ def test_spacecraft_inject_fault_into_a_running_multi_process_graph(tmp_path):
     fault has been applied and 10 s of simulation time have passed after it, however slowly a
     loaded machine starts the inject process or discovers the graph; then Ctrl-C ends the run.
     """
-    import signal
-    import threading
-
+    from tests.graph_process import GraphProcess
     from tests.probe import GraphProbe
 
     bag = tmp_path / 'bag'
-    env = dict(os.environ)
-    run = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'uio_fault_free', '--expose',
-                            '--set', 'duration_s=100000', '--bag', str(bag), '--realtime', '8'],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    lines = []
-    threading.Thread(target=lambda: lines.extend(iter(run.stderr.readline, '')), daemon=True).start()
+    run = GraphProcess('run', 'uio_fault_free', '--expose', '--set', 'duration_s=100000', '--bag', str(bag),
+                       '--realtime', '8')
     probe = GraphProbe()
     try:
-        assert probe.wait_sim_time(1.0, alive=lambda: run.poll() is None), ''.join(lines)
+        assert probe.wait_sim_time(1.0, alive=run.alive), run.stderr
         inject = subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'inject', 'fault',
                                  'start', 'pitch-bias', '--set', 'type=bias', '--set', 'sensor=2',
                                  '--set', 'bias_deg_s=0.3', '--timeout', '300'],
-                                capture_output=True, text=True, timeout=600, env=env)
+                                capture_output=True, text=True, timeout=600)
         assert inject.returncode == 0, inject.stdout + inject.stderr
         answers = [json.loads(line) for line in inject.stdout.splitlines() if line.startswith('{')]
         assert [a['status'] for a in answers] == ['accepted', 'applied'] and answers[1]['role'] == 'plant'
         tick = answers[1]['tick']
-        assert probe.wait_sim_time(tick * 0.1 + 10.0, alive=lambda: run.poll() is None), ''.join(lines)
+        assert probe.wait_sim_time(tick * 0.1 + 10.0, alive=run.alive), run.stderr
     finally:
         probe.close()
-        if run.poll() is None:
-            run.send_signal(signal.SIGINT)
-        try:
-            run.communicate(timeout=120)
-        except subprocess.TimeoutExpired:
-            run.kill()
-            run.communicate()
-    assert run.returncode == 130, ''.join(lines)[-2000:]
+        run.end(timeout_s=120)
+    assert run.proc.returncode == 130, run.stderr[-2000:]
     truth = read_bag(bag).get('/plant/fault_truth')
     k = np.rint(truth.stamp_s / 0.1).astype(int)
     assert k.max() >= tick + 100

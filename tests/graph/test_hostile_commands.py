@@ -11,9 +11,6 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
-import sys
-import threading
 
 import numpy as np
 import pytest
@@ -25,6 +22,7 @@ from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.graph.commands import KINDS, MAX_COMMAND_BYTES, CommandError, parse_command
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.scenario import load_scenario
+from tests.graph_process import GraphProcess
 from tests.probe import GraphProbe
 
 OVERRIDES = ['noise.enabled=true', 'duration_s=100000', 'seed=4']
@@ -90,27 +88,23 @@ ANSWER_WITHIN_SIM_S = 30.0   # a command is answered within a tick or two; 300 t
 @pytest.fixture(scope='module')
 def graph(tmp_path_factory):
     bag = tmp_path_factory.mktemp('hostile') / 'bag'
-    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--expose', *sum((['--set', o] for o in OVERRIDES), []),
-                             '--bag', str(bag), '--realtime', '20'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines = []
-    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
-    reader.start()
+    run = GraphProcess('run', 'step_response', '--expose', *sum((['--set', o] for o in OVERRIDES), []),
+                       '--bag', str(bag), '--realtime', '20')
+    lines = run.lines
     attacker = GraphProbe('commander', ('/sim/command', '/plant/command', '/network/command'))
-    # every peer matched, both ways (volatile topics lose what is sent before the match):
-    # /sim/command -> driver + recorder, /plant|network/command -> the node + recorder,
-    # and the answers <- driver, plant, network; and the graph's clock is running
-    ok = attacker.wait(lambda: any('running' in ln for ln in lines)
-                       and all(p.get_subscription_count() >= 2 for p in attacker.pubs.values())
-                       and attacker.status_sub.get_publisher_count() >= 3
-                       and attacker.sim_time_s is not None, alive=lambda: proc.poll() is None)
-    assert ok, ''.join(lines)
-    yield proc, attacker, bag, lines
-    attacker.close()
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)       # stderr belongs to the reader thread until the run closes it
-    reader.join(timeout=60)
-    proc.stdout.close()
+    try:
+        # every peer matched, both ways (volatile topics lose what is sent before the match):
+        # /sim/command -> driver + recorder, /plant|network/command -> the node + recorder,
+        # and the answers <- driver, plant, network; and the graph's clock is running
+        ok = attacker.wait(lambda: any('running' in ln for ln in lines)
+                           and all(p.get_subscription_count() >= 2 for p in attacker.pubs.values())
+                           and attacker.status_sub.get_publisher_count() >= 3
+                           and attacker.sim_time_s is not None, alive=run.alive)
+        assert ok, run.stderr
+        yield run.proc, attacker, bag, lines
+    finally:
+        attacker.close()
+        run.end()   # Ctrl-C; the run closes its bag
 
 
 @pytest.fixture(scope='module')
@@ -169,7 +163,7 @@ def test_the_graph_survived_and_its_samples_are_unaffected(graph, campaign, tmp_
     assert len(campaign) >= 1000
     assert proc.poll() is None, ''.join(lines[-20:])
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=60)
+    proc.wait(timeout=60)
     assert proc.returncode == 130
     hostile_run = read_bag(bag)
     n = len(hostile_run.get('/plant/state_truth'))

@@ -5,8 +5,6 @@ from __future__ import annotations
 import os
 import shutil
 import signal
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -19,41 +17,12 @@ from spacecraft_nodes.bag import BagError, needs_recovery, read_bag, recover_bag
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.run.recorder import PENDING_CUSTOM_DATA
 from spacecraft_nodes.scenario import load_scenario
+from tests.graph_process import GraphProcess
 
-CLI = [sys.executable, '-m', 'spacecraft_nodes.cli']
 
-
-class _Run:
-    """``spacecraft run`` in a subprocess, its stderr collected by a thread."""
-
-    def __init__(self, bag: Path, *args: str):
-        self.proc = subprocess.Popen(CLI + ['run', 'step_response', '--expose', '--bag', str(bag), *args],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        self.lines: list[str] = []
-        self._reader = threading.Thread(target=lambda: self.lines.extend(iter(self.proc.stderr.readline, '')),
-                                        daemon=True)
-        self._reader.start()
-
-    def wait_for(self, text: str, timeout_s: float = 90.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline and not any(text in ln for ln in self.lines):
-            if self.proc.poll() is not None:
-                break
-            time.sleep(0.05)
-        assert any(text in ln for ln in self.lines), self.stderr
-
-    def finish(self, timeout_s: float = 90.0) -> int:
-        self.proc.wait(timeout=timeout_s)
-        self._reader.join(timeout=10)
-        return self.proc.returncode
-
-    @property
-    def stderr(self) -> str:
-        return ''.join(self.lines)
-
-    def child(self, module: str) -> int:
-        out = subprocess.run(['pgrep', '-P', str(self.proc.pid), '-f', module], capture_output=True, text=True)
-        return int(out.stdout.split()[0])
+def _Run(bag: Path, *args: str) -> GraphProcess:
+    """``spacecraft run step_response`` in a subprocess, its stderr collected by a thread."""
+    return GraphProcess('run', 'step_response', '--expose', '--bag', str(bag), *args)
 
 
 def _wait_for_bag_data(bag: Path, timeout_s: float = 60.0) -> None:

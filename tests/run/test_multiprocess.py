@@ -2,10 +2,8 @@
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
@@ -14,6 +12,7 @@ from spacecraft_nodes.analysis import analyze
 from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.run.orchestrator import OTHER_GRAPH_WINDOW_S, run_scenario
 from spacecraft_nodes.scenario import load_scenario
+from tests.graph_process import GraphProcess
 from tests.probe import GraphProbe
 
 
@@ -49,54 +48,45 @@ def test_a_killed_node_is_reported_and_the_bag_keeps_what_was_recorded(tmp_path)
 def test_ctrl_c_closes_the_bag(tmp_path):
     """Ctrl-C once the graph's clock has passed 5 s: exit 130, a bag with every sample up to then."""
     bag = tmp_path / 'bag'
-    proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--expose',
-                             '--set', 'duration_s=100000', '--bag', str(bag), '--realtime', '50'],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines = []
-    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
-    reader.start()
+    run = GraphProcess('run', 'step_response', '--expose', '--set', 'duration_s=100000', '--bag', str(bag),
+                       '--realtime', '50')
     probe = GraphProbe()
     try:
-        assert probe.wait_sim_time(5.0, alive=lambda: proc.poll() is None), ''.join(lines)
+        assert probe.wait_sim_time(5.0, alive=run.alive), run.stderr
     finally:
         probe.close()
-    assert any('running' in ln for ln in lines), ''.join(lines)
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=60)
-    reader.join(timeout=10)
-    err = ''.join(lines)
-    assert proc.returncode == 130, err
+    assert any('running' in ln for ln in run.lines), run.stderr
+    run.interrupt()
+    run.finish(timeout_s=60)
+    err = run.stderr
+    assert run.proc.returncode == 130, err
     assert 'Traceback' not in err
-    run = read_bag(bag)
-    assert len(run.get('/plant/state_truth')) >= 51
+    recorded = read_bag(bag)
+    assert len(recorded.get('/plant/state_truth')) >= 51
     doc = json.loads(subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'analyze', str(bag), '--json'],
                                     capture_output=True, text=True, timeout=60, check=True).stdout)
-    assert doc['samples'] == len(run.get('/plant/state_truth'))
+    assert doc['samples'] == len(recorded.get('/plant/state_truth'))
 
 
 def test_a_second_graph_on_the_same_domain_is_refused(tmp_path):
     """The first graph, paced at 5x, is older than the yield window once its own clock has passed
     5 x (window + 0.5 s); only then does the second one start."""
-    first = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response', '--in-process', '--expose',
-                              '--set', 'duration_s=100000', '--bag', str(tmp_path / 'first'), '--realtime', '5'],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    lines = []
-    threading.Thread(target=lambda: lines.extend(iter(first.stderr.readline, '')), daemon=True).start()
+    first = GraphProcess('run', 'step_response', '--in-process', '--expose', '--set', 'duration_s=100000',
+                         '--bag', str(tmp_path / 'first'), '--realtime', '5')
     probe = GraphProbe()
     try:
         # the first graph must be older than the window in which a graph yields to another: at
         # most 5x real time, its clock at 5 x (window + 0.5) s means that much wall time at least
-        assert probe.wait_sim_time(5.0 * (OTHER_GRAPH_WINDOW_S + 0.5), alive=lambda: first.poll() is None), \
-            ''.join(lines)
+        assert probe.wait_sim_time(5.0 * (OTHER_GRAPH_WINDOW_S + 0.5), alive=first.alive), first.stderr
         probe.close()
         # paced so that it is still running when discovery reveals the first graph
         res = run_scenario(load_scenario('step_response', ['duration_s=10000']), tmp_path / 'second',
                            in_process=True, realtime=100.0, log=lambda m: None, ready_timeout_s=120)
-        assert res.exit_code == 1, ''.join(lines)
+        assert res.exit_code == 1, first.stderr
         assert 'another spacecraft graph' in res.error and 'ROS_DOMAIN_ID' in res.error
-        assert first.poll() is None, 'the older graph must keep running'
+        assert first.alive(), 'the older graph must keep running'
     finally:
         probe.close()
-        first.send_signal(signal.SIGINT)
-        first.communicate(timeout=60)
-    assert first.returncode == 130
+        first.interrupt()
+    first.finish(timeout_s=60)
+    assert first.proc.returncode == 130
