@@ -10,7 +10,9 @@ modes this process runs the lockstep :class:`~spacecraft_nodes.run.sim_driver.Si
 2. runs the scenario tick by tick to its duration;
 3. watches health: a node process that exits is noticed within ``HEALTH_PERIOD_S``, a graph
    that stops making progress for ``stall_timeout_s`` is reported with its unbalanced topics;
-4. on normal end, failure, Ctrl-C, SIGTERM or SIGHUP stops every process (SIGINT, then SIGTERM,
+4. on Ctrl-C, SIGTERM or SIGHUP lets the tick in progress complete first (its samples reach the
+   bag; at most ``TICK_DRAIN_S``), starting no new one;
+5. on normal end, failure, Ctrl-C, SIGTERM or SIGHUP stops every process (SIGINT, then SIGTERM,
    then SIGKILL), closes the bag (which keeps everything recorded so far) and returns a
    :class:`RunResult` whose ``exit_code`` is 0 (completed), 1 (node failure, stall or no
    readiness), 130 (Ctrl-C), 143 (SIGTERM) or 129 (SIGHUP).
@@ -53,6 +55,9 @@ DISCOVERY_SETTLE_S = 0.5
 # third of cold starts, measured here); an older graph keeps running.  A run shorter than that
 # can finish before it notices: give concurrent runs their own ROS_DOMAIN_ID.
 OTHER_GRAPH_WINDOW_S = 5.0
+# On a stop signal, how long the tick whose /clock is out may take to complete (a tick takes
+# milliseconds; a node that has stopped answering must not hold the bag open).
+TICK_DRAIN_S = 2.0
 
 
 @dataclass
@@ -373,7 +378,20 @@ class _GraphRun:
 
     def _check_signals(self) -> None:
         if self.signals:
+            self._complete_tick_in_progress()
             raise _StopSignal(self.signals[0])
+
+    def _complete_tick_in_progress(self) -> None:
+        """Stop advancing, and spin until the graph is quiescent (the tick's samples recorded), a
+        node has died, or ``TICK_DRAIN_S`` has passed: a bag closed on a signal then ends on a
+        whole tick, with no sample of its last published /clock still in flight."""
+        driver = self.driver
+        if driver is None or self.executor is None or driver.tick < 0 or driver.finished:
+            return
+        driver.stop()
+        deadline = time.monotonic() + TICK_DRAIN_S
+        while not driver.quiescent() and time.monotonic() < deadline and not self._failed():
+            self.executor.spin_once(timeout_sec=0.02)
 
     def _check_health(self, now: float) -> None:
         driver = self.driver

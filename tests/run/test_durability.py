@@ -54,6 +54,13 @@ def test_sigterm_and_sighup_close_the_bag_like_ctrl_c(tmp_path, sig, code):
     # (how many depends on the machine's speed, so only the first flushed chunk's worth is known)
     assert n >= 1 and data.counts['/plant/state_truth'] == n
     np.testing.assert_array_equal(np.rint(truth.stamp_s / 0.1).astype(int), np.arange(n))
+    # and the bag ends on a whole tick: every sample of the last /clock was let through before it
+    # closed.  Each of step_response's per-tick topics carries one message per tick, but the torque
+    # applied over [t_k, t_k+1), published when tick k+1 starts, which the last tick has not.
+    counts = {t: c for t, c in data.counts.items() if c and t != '/guidance/attitude_reference'}
+    whole = {t: n for t in ('/clock', '/plant/state_truth', '/plant/measurement', '/controller/measurement',
+                            '/network/link_stats', '/controller/torque_cmd', '/plant/torque_cmd')}
+    assert counts == {**whole, '/plant/torque_applied': n - 1}, counts
     # the nodes ended on the orchestrator's SIGINT without aborting
     for log in (bag / 'logs').glob('*.log'):
         text = log.read_text()
