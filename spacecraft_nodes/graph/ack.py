@@ -10,17 +10,25 @@ exception, whatever the payload.
 """
 from __future__ import annotations
 
+import functools
 import json
 import re
 from dataclasses import dataclass
 
-__all__ = ['MAX_ACK_OCTETS', 'MAX_TOPICS', 'MAX_COUNT', 'AckError', 'Ack', 'encode_ack', 'parse_ack']
+__all__ = ['MAX_ACK_OCTETS', 'MAX_TOPICS', 'MAX_COUNT', 'AckError', 'Ack', 'encode_ack', 'AckEncoder',
+           'parse_ack']
 
 MAX_ACK_OCTETS = 16384
 MAX_TOPICS = 128
 MAX_COUNT = 2 ** 53
 _TOPIC = re.compile(r'/[A-Za-z0-9_/]{1,200}')
 _FIELDS = {'role', 'ready', 'pub', 'sub'}
+
+
+@functools.lru_cache(maxsize=1024)
+def _is_topic(name: str) -> bool:
+    """Is ``name`` a ROS topic name (cached: a graph's acks repeat the same few names)."""
+    return _TOPIC.fullmatch(name) is not None
 
 
 class AckError(ValueError):
@@ -39,13 +47,37 @@ def encode_ack(role: str, ready: bool, pub: dict, sub: dict) -> str:
     return json.dumps({'role': role, 'ready': ready, 'pub': pub, 'sub': sub}, separators=(',', ':'))
 
 
+class AckEncoder:
+    """:func:`encode_ack` for one node, sent after every callback: the same text, filled into a
+    template of the node's topic names (a node's count dicts only ever gain topics, at set-up; a
+    change of their sizes rebuilds the template)."""
+
+    def __init__(self, role: str):
+        self.role = role
+        self._shape = None
+        self._templates = {}
+
+    def __call__(self, ready: bool, pub: dict, sub: dict) -> str:
+        shape = (len(pub), len(sub))
+        if shape != self._shape:
+            self._shape = shape
+            self._templates = {r: self._template(r, pub, sub) for r in (True, False)}
+        return self._templates[ready] % (*pub.values(), *sub.values())
+
+    def _template(self, ready: bool, pub: dict, sub: dict) -> str:
+        def counts(d):
+            return ','.join(json.dumps(k).replace('%', '%%') + ':%d' for k in d)
+        head = json.dumps({'role': self.role, 'ready': ready}, separators=(',', ':'))[:-1].replace('%', '%%')
+        return head + ',"pub":{' + counts(pub) + '},"sub":{' + counts(sub) + '}}'
+
+
 def _counts(name: str, value) -> dict:
     if not isinstance(value, dict):
         raise AckError(f'"{name}" must be an object of topic counts, got {type(value).__name__}')
     if len(value) > MAX_TOPICS:
         raise AckError(f'"{name}" lists {len(value)} topics (at most {MAX_TOPICS})')
     for topic, count in value.items():
-        if not _TOPIC.fullmatch(topic):
+        if not _is_topic(topic):
             raise AckError(f'"{name}" has a key that is not a topic name: {topic[:40]!r}')
         if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count < MAX_COUNT:
             raise AckError(f'"{name}"[{topic!r}] must be an integer count in 0..2**53, got {str(count)[:40]}')

@@ -105,7 +105,7 @@ class ControllerNode(Node):
         v = joint_values(msg)
         if t_ns <= self._last_stamp_ns:
             return
-        if v.shape != (size,) or not np.all(np.isfinite(v)):
+        if v.shape != (size,) or not np.isfinite(v).all():
             self.get_logger().error(f'rejected {what} at t={t_ns * 1e-9:.3f} s: expected '
                                     f'{size} finite values, got {v.tolist()}')
             return

@@ -23,7 +23,7 @@ from __future__ import annotations
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
-from spacecraft_nodes.graph.ack import encode_ack
+from spacecraft_nodes.graph.ack import AckEncoder
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.roster_io import RosterIO
 
@@ -91,6 +91,7 @@ class LockstepIO:
             ack = self.contract.topic('/sim/ack')
             self._ack_pub = node.create_publisher(String, ack.name, ack.qos.profile())
             self._ack_msg = String()
+            self._encode_ack = AckEncoder(role)
             self._ready_timer = node.create_timer(READY_PERIOD_S, self._ready_tick,
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -185,7 +186,7 @@ class LockstepIO:
         return out
 
     def ack(self, ready: bool = True) -> None:
-        self._ack_msg.data = encode_ack(self.role, ready, self.pub_counts, self.sub_counts)
+        self._ack_msg.data = self._encode_ack(ready, self.pub_counts, self.sub_counts)
         self._ack_pub.publish(self._ack_msg)
 
     def _ready_tick(self) -> None:

@@ -78,7 +78,7 @@ class PlantNode(Node):
         u = wrench_torque(msg)
         if t_ns < self._u_stamp_ns:
             return  # stale (reordered) command: keep the newer one
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             self.get_logger().error(f'rejected torque command with non-finite value {u.tolist()}')
             return
         for hook in self.hooks:

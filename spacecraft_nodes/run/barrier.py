@@ -31,6 +31,12 @@ class Barrier:
         self.recorder_io = recorder_io
         self.acks: dict[str, dict] = {}
         self.ready_roles: set[str] = set()
+        # each role's newest (pub, sub) count dicts; the driver's and recorder's are their live ones
+        self._pub: dict[str, dict] = {r: {} for r in self.roles}
+        self._sub: dict[str, dict] = {r: {} for r in self.roles}
+        self._pub['sim_driver'], self._sub['sim_driver'] = driver_io.pub_counts, driver_io.sub_counts
+        self._pub['recorder'] = {}
+        self._sub['recorder'] = recorder_io.sub_counts if recorder_io is not None else {}
         active = set(self.roles) | {'sim_driver'} | ({'recorder'} if recorder_io is not None else set())
         self.plan = []  # (topic, publisher roles, subscriber roles) of every lockstep topic here
         for t in contract.lockstep_topics():
@@ -53,6 +59,7 @@ class Barrier:
             return (f'ignored ack for role {ack.role!r} from a participant that is not that role '
                     'of this run')
         self.acks[ack.role] = {'pub': ack.pub, 'sub': ack.sub}
+        self._pub[ack.role], self._sub[ack.role] = ack.pub, ack.sub
         if ack.ready:
             self.ready_roles.add(ack.role)
         return None
@@ -88,8 +95,17 @@ class Barrier:
                     yield name, r, got, published
 
     def quiescent(self) -> bool:
-        """Every message published on a lockstep topic has reached every subscriber."""
-        return next(self._unbalanced(), None) is None
+        """Every message published on a lockstep topic has reached every subscriber (the test of
+        :meth:`_unbalanced`, written out: it runs after every ack and recorded message)."""
+        pub, sub = self._pub, self._sub
+        for name, pubs, subs in self.plan:
+            published = 0
+            for r in pubs:
+                published += pub[r].get(name, 0)
+            for r in subs:
+                if sub[r].get(name, 0) < published:
+                    return False
+        return True
 
     def imbalances(self) -> list[str]:
         """Lockstep topics whose published and received counts differ (for diagnostics)."""
