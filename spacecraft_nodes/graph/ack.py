@@ -49,8 +49,7 @@ def encode_ack(role: str, ready: bool, pub: dict, sub: dict) -> str:
 
 class AckEncoder:
     """:func:`encode_ack` for one node, sent after every callback: the same text, filled into a
-    template of the node's topic names (a node's count dicts only ever gain topics, at set-up; a
-    change of their sizes rebuilds the template)."""
+    template of the node's topic names, rebuilt whenever those names change."""
 
     def __init__(self, role: str):
         self.role = role
@@ -58,7 +57,7 @@ class AckEncoder:
         self._templates = {}
 
     def __call__(self, ready: bool, pub: dict, sub: dict) -> str:
-        shape = (len(pub), len(sub))
+        shape = (tuple(pub), tuple(sub))
         if shape != self._shape:
             self._shape = shape
             self._templates = {r: self._template(r, pub, sub) for r in (True, False)}
