@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import solve_discrete_are
-from scipy.signal import place_poles
 
 from spacecraft_nodes.core.model import _inertia_vector
 from spacecraft_nodes.errors import GainDesignError
@@ -32,6 +30,16 @@ from spacecraft_nodes.errors import GainDesignError
 __all__ = ['NATURAL_FREQUENCY_RAD_S', 'DAMPING_RATIO', 'DEFAULT_OBSERVER_POLES', 'GainDesignError',
            'pd_gains', 'closed_loop_matrix', 'pd_torque', 'place', 'dare', 'dare_doubling',
            'current_estimator_gain', 'diagonal_observer_gain', 'RICCATI_SOLVERS']
+
+
+def solve_discrete_are(a, b, q, r):
+    """:func:`scipy.linalg.solve_discrete_are`, imported on first use: importing scipy.linalg (and
+    scipy.signal, for :func:`place_poles`) at module level cost every graph node process seconds of
+    start-up, and most never call either."""
+    from scipy.linalg import solve_discrete_are as solve
+
+    return solve(a, b, q, r)
+
 
 NATURAL_FREQUENCY_RAD_S = 0.1
 DAMPING_RATIO = 0.8
@@ -160,6 +168,8 @@ def place(A: ArrayLike, B: ArrayLike, poles: ArrayLike) -> NDArray[np.float64]:
     poles = np.atleast_1d(np.asarray(poles))
     if poles.shape != (n,) or not np.all(np.isfinite(poles)):
         raise GainDesignError(f'poles must be {n} finite numbers, got {poles.tolist()}')
+    from scipy.signal import place_poles   # on first use (see solve_discrete_are)
+
     try:
         return place_poles(A, B, poles).gain_matrix
     except ValueError as err:
