@@ -8,6 +8,10 @@ the graph is then quiescent, whatever the link dropped, delayed or duplicated.  
 acks only after its callback's own publications, a message still in flight always shows as an
 unmatched count, so the rule never advances early.
 
+When the driver runs in the node's own process (an in-process graph), the orchestrator sets
+:attr:`LockstepIO.ack_sink` and the acks are handed to the driver by a call instead of over DDS
+(the same counts at the same point; the driver's strict parsing is for acks from other processes).
+
 Before the first tick each node repeats a readiness ack (wall-clock timer) once all its
 publishers and subscriptions have matched the peers the contract promises.
 
@@ -23,7 +27,7 @@ from __future__ import annotations
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
-from spacecraft_nodes.graph.ack import AckEncoder
+from spacecraft_nodes.graph.ack import Ack, AckEncoder
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.roster_io import RosterIO
 
@@ -84,6 +88,8 @@ class LockstepIO:
         self.started = False
         self.on_received = None  # optional hook called after each counted callback
         self._acks = acks
+        # ack_sink(ack): the driver's, when it runs in this process (module docstring)
+        self.ack_sink = None
         self._waited = 0
         self.roster = RosterIO(node, [role], self.contract, secret)
         self.strangers: dict[str, int] = {}   # messages refused per topic (publisher not of this run)
@@ -186,6 +192,9 @@ class LockstepIO:
         return out
 
     def ack(self, ready: bool = True) -> None:
+        if self.ack_sink is not None:
+            self.ack_sink(Ack(self.role, ready, dict(self.pub_counts), dict(self.sub_counts)))
+            return
         self._ack_msg.data = self._encode_ack(ready, self.pub_counts, self.sub_counts)
         self._ack_pub.publish(self._ack_msg)
 

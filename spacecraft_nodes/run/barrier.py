@@ -58,11 +58,16 @@ class Barrier:
         if admits is not None and not admits(ack.role):
             return (f'ignored ack for role {ack.role!r} from a participant that is not that role '
                     'of this run')
+        self.take(ack)
+        return None
+
+    def take(self, ack) -> None:
+        """Take one :class:`~spacecraft_nodes.graph.ack.Ack` of a running role, already checked
+        (parsed by :meth:`on_ack`, or handed over by a node of this process)."""
         self.acks[ack.role] = {'pub': ack.pub, 'sub': ack.sub}
         self._pub[ack.role], self._sub[ack.role] = ack.pub, ack.sub
         if ack.ready:
             self.ready_roles.add(ack.role)
-        return None
 
     # -- readiness ----------------------------------------------------------------------------
     def ready(self) -> bool:

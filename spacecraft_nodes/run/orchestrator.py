@@ -321,6 +321,7 @@ class _GraphRun:
         if self.in_process:
             self.nodes = _in_process_nodes(params, self.roles, self.context)
             for n in self.nodes:
+                n.io.ack_sink = self.driver.take_local_ack   # acks by call, not over DDS
                 self.executor.add_node(n)
         else:
             self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')

@@ -151,6 +151,15 @@ class SimDriver(Node):
             return
         self.poll()
 
+    def take_local_ack(self, ack) -> None:
+        """An ack handed over by a node of this process (``LockstepIO.ack_sink``, in-process graphs)."""
+        if ack.role not in self.barrier.roles:
+            self.get_logger().error(f'ignored local ack from a role not running: {ack.role!r}',
+                                    throttle_duration_sec=2.0)
+            return
+        self.barrier.take(ack)
+        self.poll()
+
     def graph_ready(self) -> bool:
         return self.barrier.ready()
 
