@@ -22,6 +22,8 @@ import random
 
 import pytest
 
+from tests.graph_process import end_all, started
+
 TEST_DOMAIN_IDS = range(1, 101)   # below the orchestrator's own fallback ids (run.isolation)
 _SESSION_LOCK = None
 _rng = random.Random(os.getpid())
@@ -67,8 +69,6 @@ def module_domain():
     if os.environ.get('SPACECRAFT_TEST_DOMAIN_ID'):
         yield int(os.environ['ROS_DOMAIN_ID'])
         return
-    from tests.graph_process import end_all
-
     session = os.environ['ROS_DOMAIN_ID']
     domain, lock = _claim_domain()
     os.environ['ROS_DOMAIN_ID'] = str(domain)
@@ -82,8 +82,6 @@ def module_domain():
 
 @pytest.fixture(autouse=True)
 def _graphs_end_with_their_test():
-    from tests.graph_process import end_all, started
-
     before = started()
     yield
     end_all(keep=before)     # those of a module-scoped fixture end with the module

@@ -74,9 +74,10 @@ class GraphProcess:
                 self.proc.kill()
                 self.proc.wait(timeout=30)
         self._reader.join(timeout=10)
-        for stream in (self.proc.stdout, self.proc.stderr):
-            if stream is not None and self._reader is not None and not self._reader.is_alive():
-                stream.close()
+        if not self._reader.is_alive():     # the reader owns stderr until it has read it all
+            for stream in (self.proc.stdout, self.proc.stderr):
+                if stream is not None:
+                    stream.close()
 
     def child(self, module: str) -> int:
         """The pid of the orchestrator's child process running ``module``."""

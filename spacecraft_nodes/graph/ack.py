@@ -15,8 +15,7 @@ import json
 import re
 from dataclasses import dataclass
 
-__all__ = ['MAX_ACK_OCTETS', 'MAX_TOPICS', 'MAX_COUNT', 'AckError', 'Ack', 'encode_ack', 'AckEncoder',
-           'parse_ack']
+__all__ = ['MAX_ACK_OCTETS', 'MAX_TOPICS', 'MAX_COUNT', 'AckError', 'Ack', 'encode_ack', 'parse_ack']
 
 MAX_ACK_OCTETS = 16384
 MAX_TOPICS = 128
@@ -45,29 +44,6 @@ class Ack:
 
 def encode_ack(role: str, ready: bool, pub: dict, sub: dict) -> str:
     return json.dumps({'role': role, 'ready': ready, 'pub': pub, 'sub': sub}, separators=(',', ':'))
-
-
-class AckEncoder:
-    """:func:`encode_ack` for one node, sent after every callback: the same text, filled into a
-    template of the node's topic names, rebuilt whenever those names change."""
-
-    def __init__(self, role: str):
-        self.role = role
-        self._shape = None
-        self._templates = {}
-
-    def __call__(self, ready: bool, pub: dict, sub: dict) -> str:
-        shape = (tuple(pub), tuple(sub))
-        if shape != self._shape:
-            self._shape = shape
-            self._templates = {r: self._template(r, pub, sub) for r in (True, False)}
-        return self._templates[ready] % (*pub.values(), *sub.values())
-
-    def _template(self, ready: bool, pub: dict, sub: dict) -> str:
-        def counts(d):
-            return ','.join(json.dumps(k).replace('%', '%%') + ':%d' for k in d)
-        head = json.dumps({'role': self.role, 'ready': ready}, separators=(',', ':'))[:-1].replace('%', '%%')
-        return head + ',"pub":{' + counts(pub) + '},"sub":{' + counts(sub) + '}}'
 
 
 def _counts(name: str, value) -> dict:

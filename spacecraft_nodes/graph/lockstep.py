@@ -27,7 +27,7 @@ from __future__ import annotations
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
-from spacecraft_nodes.graph.ack import Ack, AckEncoder
+from spacecraft_nodes.graph.ack import Ack, encode_ack
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.roster_io import RosterIO
 
@@ -97,7 +97,6 @@ class LockstepIO:
             ack = self.contract.topic('/sim/ack')
             self._ack_pub = node.create_publisher(String, ack.name, ack.qos.profile())
             self._ack_msg = String()
-            self._encode_ack = AckEncoder(role)
             self._ready_timer = node.create_timer(READY_PERIOD_S, self._ready_tick,
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -195,7 +194,7 @@ class LockstepIO:
         if self.ack_sink is not None:
             self.ack_sink(Ack(self.role, ready, dict(self.pub_counts), dict(self.sub_counts)))
             return
-        self._ack_msg.data = self._encode_ack(ready, self.pub_counts, self.sub_counts)
+        self._ack_msg.data = encode_ack(self.role, ready, self.pub_counts, self.sub_counts)
         self._ack_pub.publish(self._ack_msg)
 
     def _ready_tick(self) -> None:

@@ -29,9 +29,9 @@ class Barrier:
         self.roles = list(roles)
         self.driver_io = driver_io
         self.recorder_io = recorder_io
-        self.acks: dict[str, dict] = {}
         self.ready_roles: set[str] = set()
-        # each role's newest (pub, sub) count dicts; the driver's and recorder's are their live ones
+        # each role's (pub, sub) counts: its newest ack's; the driver's and the recorder's own
+        # (live) dicts
         self._pub: dict[str, dict] = {r: {} for r in self.roles}
         self._sub: dict[str, dict] = {r: {} for r in self.roles}
         self._pub['sim_driver'], self._sub['sim_driver'] = driver_io.pub_counts, driver_io.sub_counts
@@ -64,7 +64,6 @@ class Barrier:
     def take(self, ack) -> None:
         """Take one :class:`~spacecraft_nodes.graph.ack.Ack` of a running role, already checked
         (parsed by :meth:`on_ack`, or handed over by a node of this process)."""
-        self.acks[ack.role] = {'pub': ack.pub, 'sub': ack.sub}
         self._pub[ack.role], self._sub[ack.role] = ack.pub, ack.sub
         if ack.ready:
             self.ready_roles.add(ack.role)
@@ -82,20 +81,12 @@ class Barrier:
         return out
 
     # -- balance ------------------------------------------------------------------------------
-    def _counts(self, role: str):
-        if role == 'sim_driver':
-            return self.driver_io.pub_counts, self.driver_io.sub_counts
-        if role == 'recorder':
-            return {}, (self.recorder_io.sub_counts if self.recorder_io is not None else {})
-        ack = self.acks.get(role)
-        return (ack['pub'], ack['sub']) if ack else ({}, {})
-
     def _unbalanced(self):
         """Yield (topic, subscriber, received, published) for every unbalanced pair."""
         for name, pubs, subs in self.plan:
-            published = sum(self._counts(r)[0].get(name, 0) for r in pubs)
+            published = sum(self._pub[r].get(name, 0) for r in pubs)
             for r in subs:
-                got = self._counts(r)[1].get(name, 0)
+                got = self._sub[r].get(name, 0)
                 if got < published:  # '>' only if an outsider published on our topic: no stall
                     yield name, r, got, published
 

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spacecraft_nodes.graph.ack import MAX_ACK_OCTETS, Ack, AckEncoder, AckError, encode_ack, parse_ack
+from spacecraft_nodes.graph.ack import MAX_ACK_OCTETS, Ack, AckError, encode_ack, parse_ack
 
 ROLES = {'plant', 'network', 'controller'}
 
@@ -71,28 +71,3 @@ def test_parser_only_ever_raises_ack_error(text):
     assert ack.role in ROLES and isinstance(ack.ready, bool)
     assert all(isinstance(v, int) and v >= 0 for v in (*ack.pub.values(), *ack.sub.values()))
 
-
-_TOPICS = st.from_regex(r'/[A-Za-z0-9_/]{1,30}', fullmatch=True)
-_COUNTS = st.dictionaries(_TOPICS, st.integers(0, 2 ** 53 - 1), max_size=6)
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(st.booleans(), _COUNTS, _COUNTS), min_size=1, max_size=4))
-def test_node_encoder_writes_the_same_text_as_encode_ack(acks):
-    # one node's encoder over a sequence of acks whose topics change (its template is rebuilt)
-    encoder = AckEncoder('network')
-    for ready, pub, sub in acks:
-        text = encoder(ready, pub, sub)
-        assert text == encode_ack('network', ready, pub, sub)
-        assert parse_ack(text, ROLES) == Ack('network', ready, pub, sub)
-
-
-def test_node_encoder_follows_counts_that_grow_in_place():
-    encoder = AckEncoder('plant')
-    pub, sub = {'/plant/measurement': 0}, {'/clock': 0}
-    for k in range(3):
-        pub['/plant/measurement'] += 1
-        sub['/clock'] += 1
-        if k == 1:
-            pub['/plant/state_truth'] = 5   # a topic added after the first acks
-        assert encoder(True, pub, sub) == encode_ack('plant', True, pub, sub)

@@ -20,7 +20,7 @@ from spacecraft_nodes.scenario import load_scenario
 from tests.graph_process import GraphProcess
 
 
-def _Run(bag: Path, *args: str) -> GraphProcess:
+def _start_run(bag: Path, *args: str) -> GraphProcess:
     """``spacecraft run step_response`` in a subprocess, its stderr collected by a thread."""
     return GraphProcess('run', 'step_response', '--expose', '--bag', str(bag), *args)
 
@@ -39,7 +39,7 @@ def _wait_for_bag_data(bag: Path, timeout_s: float = 60.0) -> None:
 @pytest.mark.parametrize('sig, code', [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_sigterm_and_sighup_close_the_bag_like_ctrl_c(tmp_path, sig, code):
     bag = tmp_path / 'bag'
-    run = _Run(bag, '--set', 'duration_s=100000', '--realtime', '50')
+    run = _start_run(bag, '--set', 'duration_s=100000', '--realtime', '50')
     run.wait_for('running')
     _wait_for_bag_data(bag)
     run.proc.send_signal(sig)
@@ -112,7 +112,7 @@ def test_after_sigkill_of_the_orchestrator_the_recovered_bag_holds_every_tick_bu
     bag = tmp_path / 'bag'
     watcher = _ClockWatcher()
     try:
-        run = _Run(bag, '--set', 'duration_s=100000', '--set', 'noise.enabled=false', '--realtime', '20')
+        run = _start_run(bag, '--set', 'duration_s=100000', '--set', 'noise.enabled=false', '--realtime', '20')
         run.wait_for('running')
         _wait_for_bag_data(bag)
         deadline = time.monotonic() + 60
@@ -153,7 +153,7 @@ def _alive(pid: int) -> bool:
 @pytest.mark.parametrize('realtime', [None, '2'])
 def test_a_stopped_node_is_reported_by_name_within_the_stall_timeout(tmp_path, realtime):
     bag = tmp_path / 'bag'
-    run = _Run(bag, '--set', 'duration_s=100000', '--stall-timeout', '3',
+    run = _start_run(bag, '--set', 'duration_s=100000', '--stall-timeout', '3',
                *(('--realtime', realtime) if realtime else ()))
     run.wait_for('running')
     _wait_for_bag_data(bag) if realtime is None else run.wait_for('t=0.000 s: reference')

@@ -57,10 +57,8 @@ def test_ctrl_c_closes_the_bag(tmp_path):
         probe.close()
     assert any('running' in ln for ln in run.lines), run.stderr
     run.interrupt()
-    run.finish(timeout_s=60)
-    err = run.stderr
-    assert run.proc.returncode == 130, err
-    assert 'Traceback' not in err
+    assert run.finish(timeout_s=60) == 130, run.stderr
+    assert 'Traceback' not in run.stderr
     recorded = read_bag(bag)
     assert len(recorded.get('/plant/state_truth')) >= 51
     doc = json.loads(subprocess.run([sys.executable, '-m', 'spacecraft_nodes.cli', 'analyze', str(bag), '--json'],
@@ -88,5 +86,4 @@ def test_a_second_graph_on_the_same_domain_is_refused(tmp_path):
     finally:
         probe.close()
         first.interrupt()
-    first.finish(timeout_s=60)
-    assert first.proc.returncode == 130
+    assert first.finish(timeout_s=60) == 130, first.stderr
