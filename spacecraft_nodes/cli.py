@@ -6,6 +6,7 @@
     spacecraft scenarios
     spacecraft config [--write]                    (the shipped parameter files)
     spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
+    spacecraft campaign FILE_OR_NAME [--out DIR] [--jobs N] [--scheduler tcp://H:P] [--rerun 17,42]
     spacecraft inject KIND ACTION NAME [--set field=value ...]   (a running graph)
     spacecraft replay BAG [--roles ...] [--set key=value ...]
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
@@ -181,6 +182,7 @@ def cmd_config(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from spacecraft_nodes.campaign import cli as campaign_cli
     from spacecraft_nodes.layers import layers
     from spacecraft_nodes.run import attack_matrix, inject, replay
 
@@ -233,6 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument('--json', action='store_true', help='print the sweep result as JSON instead of a table')
     sw.set_defaults(func=cmd_sweep)
 
+    campaign_cli.register(sub)
     inject.register(sub)
     replay.register(sub)
     attack_matrix.register(sub)

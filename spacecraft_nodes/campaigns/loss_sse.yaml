@@ -1,0 +1,26 @@
+# Secure state estimation (the estimator listens after the link) as the uplink loses sensor samples: i.i.d. loss at 0.1 .. 0.5, then bursty loss
+# (Gilbert-Elliott, loss only in Bad, mean burst of 5 samples) with the same mean rates; the first
+# set is the ideal link.  Each point is a full in-process run of the node graph (`spacecraft sweep
+# loss` runs this campaign and its twin).
+name: loss_sse
+description: uplink loss (i.i.d. and bursty) against the secure estimator
+base: sse_rate_gyro_attack
+runner: in-process
+seeds: [4]
+vary:
+  list:
+  - {}
+  - {link.uplink.drop_probability: 0.1}
+  - {link.uplink.drop_probability: 0.2}
+  - {link.uplink.drop_probability: 0.3}
+  - {link.uplink.drop_probability: 0.5}
+  - {link.uplink.drop_probability: 0.0, link.uplink.p_good_to_bad: 0.022222222222222227, link.uplink.p_bad_to_good: 0.2,
+    link.uplink.loss_bad: 1.0}
+  - {link.uplink.drop_probability: 0.0, link.uplink.p_good_to_bad: 0.05000000000000001, link.uplink.p_bad_to_good: 0.2,
+    link.uplink.loss_bad: 1.0}
+  - {link.uplink.drop_probability: 0.0, link.uplink.p_good_to_bad: 0.08571428571428572, link.uplink.p_bad_to_good: 0.2,
+    link.uplink.loss_bad: 1.0}
+  - {link.uplink.drop_probability: 0.0, link.uplink.p_good_to_bad: 0.2, link.uplink.p_bad_to_good: 0.2, link.uplink.loss_bad: 1.0}
+metrics: [secure_estimation.decoded_correct_fraction, secure_estimation.isolation_delay_s, secure_estimation.state_error_rms.angles_deg,
+  messages./plant/measurement, messages./controller/measurement]
+retention: {bags: drop}
