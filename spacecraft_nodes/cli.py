@@ -233,6 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument('name', choices=sorted(known) or ['(none)'], help='which sweep')
     sw.add_argument('--out', default='sweeps', metavar='DIR', help='directory for the figure and JSON (default sweeps/)')
     sw.add_argument('--json', action='store_true', help='print the sweep result as JSON instead of a table')
+    sw.add_argument('--jobs', type=int, metavar='N',
+                    help='worker processes of the sweeps that run as campaigns (sse-bias, loss)')
     sw.set_defaults(func=cmd_sweep)
 
     campaign_cli.register(sub)

@@ -13,6 +13,6 @@ vary:
   - {suite: nine, channel: angle_phi}
   - {suite: nine, channel: sum_phi_theta}
   - {suite: compact, channel: lead_phi}
-metrics: [decoded_correct_fraction, decoded_correctly, angle_error_rms_deg, rate_error_rms_deg_s, channel_error_rms,
+metrics: [sensor, unit, decoded_correct_fraction, decoded_correctly, angle_error_rms_deg, rate_error_rms_deg_s, channel_error_rms,
   predicted_isolable]
 retention: {bags: drop}

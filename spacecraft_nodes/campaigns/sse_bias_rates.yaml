@@ -12,6 +12,6 @@ vary:
   - {suite: six, channel: gyro_p}
   - {suite: six, channel: gyro_q}
   - {suite: six, channel: gyro_r}
-metrics: [decoded_correct_fraction, decoded_correctly, angle_error_rms_deg, rate_error_rms_deg_s, channel_error_rms,
+metrics: [sensor, unit, decoded_correct_fraction, decoded_correctly, angle_error_rms_deg, rate_error_rms_deg_s, channel_error_rms,
   predicted_isolable]
 retention: {bags: drop}

@@ -11,16 +11,19 @@ same mean loss rate), scored by ``spacecraft analyze`` on the bag:
   reconstruction RMSE over the noise floor, false alarms — the control loop degrades through the
   lossy link, the onboard diagnosis should not.
 
-Prints a table (or JSON with ``--json``), a progress bar on stderr, and writes ``loss_sweep.png``,
-``loss_sweep.json`` and the nodes' console output ``loss_sweep.log`` into ``--out``.
+The points are the shipped campaigns ``loss_sse`` and ``loss_uio`` (run in parallel, each run
+archived in ``--out/<campaign>/runs/<i>/`` with its console output in ``log.txt``).  Prints a table
+(or JSON with ``--json``), a progress bar on stderr, and writes ``loss_sweep.png`` and
+``loss_sweep.json`` into ``--out``.
 """
 from __future__ import annotations
 
 import json
-import tempfile
+import sys
 from pathlib import Path
 
-__all__ = ['LOSS_RATES', 'BURST_MEAN_SAMPLES', 'link_overrides', 'run_loss_sweep', 'loss']
+__all__ = ['LOSS_RATES', 'BURST_MEAN_SAMPLES', 'CAMPAIGNS', 'link_overrides', 'point_of', 'row_of',
+           'run_loss_sweep', 'loss']
 
 LOSS_RATES = (0.0, 0.1, 0.2, 0.3, 0.5)
 BURST_MEAN_SAMPLES = 5.0
@@ -54,26 +57,51 @@ def _metrics(name: str, doc: dict) -> dict:
             'false_alarms': fd.get('false_alarms')}
 
 
-def run_loss_sweep(rates=LOSS_RATES, scenarios=SCENARIOS, progress=None) -> list[dict]:
-    from spacecraft_nodes.analysis import analyze
-    from spacecraft_nodes.run.orchestrator import run_scenario
-    from spacecraft_nodes.scenario import load_scenario
+#: the shipped campaign of each scenario of the sweep
+CAMPAIGNS = {'sse_rate_gyro_attack': 'loss_sse', 'uio_pitch_gyro_bias': 'loss_uio'}
+
+
+def point_of(overrides: dict) -> tuple[float, bool]:
+    """``(mean loss rate, bursty)`` of a point's uplink overrides (inverse of :func:`link_overrides`)."""
+    p_gb = float(overrides.get('link.uplink.p_good_to_bad', 0.0))
+    if p_gb > 0:
+        p_bg = float(overrides['link.uplink.p_bad_to_good'])
+        return round(p_gb / (p_gb + p_bg), 9), True
+    return float(overrides.get('link.uplink.drop_probability', 0.0)), False
+
+
+def row_of(name: str, campaign_row: dict) -> dict:
+    """The sweep's row (scenario, loss, bursty, delivered fraction, the layer's metrics) of one
+    campaign row."""
+    keys = [k for k in campaign_row if k.startswith('link.uplink.')]
+    loss, bursty = point_of({k: campaign_row[k] for k in keys if campaign_row[k] is not None})
+    sent = campaign_row.get('messages./plant/measurement') or 0
+    got = campaign_row.get('messages./controller/measurement') or 0
+    doc = {'messages': {}}
+    for path, value in campaign_row.items():        # the metric columns back into a document
+        node = doc
+        parts = path.split('.')
+        if parts[0] in ('secure_estimation', 'fault_diagnosis'):
+            for part in parts[:-1]:
+                node = node.setdefault(part, {})
+            node[parts[-1]] = value
+    return {'scenario': name, 'loss': loss, 'bursty': bursty,
+            'delivered_fraction': got / max(sent, 1), **_metrics(name, doc)}
+
+
+def run_loss_sweep(out_dir, scenarios=SCENARIOS, jobs=None, progress: bool = True) -> list[dict]:
+    """Run the campaign of each scenario (:data:`CAMPAIGNS`) into ``out_dir/<campaign>/`` and
+    return the sweep's rows; a failed run raises RuntimeError naming it."""
+    from spacecraft_nodes.campaign import run_campaign
 
     rows = []
-    points = [(s, p, b) for s in scenarios for b in (False, True) for p in rates if not (b and p == 0.0)]
-    with tempfile.TemporaryDirectory(prefix='loss_sweep_') as tmp:
-        for i, (name, p, bursty) in enumerate(points):
-            scenario = load_scenario(name, link_overrides(p, bursty))
-            res = run_scenario(scenario, Path(tmp) / f'{i}', in_process=True, log=lambda m: None)
-            if not res.ok:
-                raise RuntimeError(f'{name} at loss {p}: {res.error}')
-            doc = analyze(res.bag_dir)
-            stats = doc.get('messages', {})
-            delivered = stats.get('/controller/measurement', 0) / max(stats.get('/plant/measurement', 1), 1)
-            rows.append({'scenario': name, 'loss': p, 'bursty': bursty,
-                         'delivered_fraction': delivered, **_metrics(name, doc)})
-            if progress:
-                progress(i + 1, len(points), rows[-1])
+    for name in scenarios:
+        result = run_campaign(CAMPAIGNS[name], Path(out_dir) / CAMPAIGNS[name], jobs=jobs,
+                              progress=progress, figures=False)
+        if result.failures:
+            r = result.failures[0]
+            raise RuntimeError(f"{name}: run {r['run']} failed: {r['error']}")
+        rows.extend(row_of(name, r) for r in result.rows)
     return rows
 
 
@@ -120,15 +148,19 @@ def _figure(rows, path: Path) -> None:
 
 
 def loss(args) -> int:
-    """CLI entry (``spacecraft sweep loss``)."""
-    from spacecraft_nodes.progress import SweepProgress
+    """CLI entry (``spacecraft sweep loss``): the campaigns ``loss_sse`` and ``loss_uio``."""
+    from spacecraft_nodes.campaign.spec import CampaignError
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    # the nodes' console lines go to loss_sweep.log, not into the bar
-    with SweepProgress('loss', log_path=out / 'loss_sweep.log') as progress:
-        rows = run_loss_sweep(progress=lambda i, n, row: progress(
-            i, n, f"{row['scenario']} loss={row['loss']:.2f}{' bursty' if row['bursty'] else ''}"))
+    try:
+        rows = run_loss_sweep(out, jobs=getattr(args, 'jobs', None))
+    except CampaignError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
     (out / 'loss_sweep.json').write_text(json.dumps(rows, indent=2))
     _figure(rows, out / 'loss_sweep.png')
     if args.json:

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ['register', 'cmd_observability', 'cmd_sweep_sse_bias', 'SUITE_ALIASES']
+__all__ = ['register', 'cmd_observability', 'cmd_sweep_sse_bias', 'sweep_result_from_rows',
+           'SUITE_ALIASES', 'SSE_BIAS_CAMPAIGNS']
 
 SUITE_ALIASES = {'6': 'six', 'six': 'six', '9': 'nine', 'nine': 'nine', 'compact': 'compact'}
 
@@ -100,24 +101,54 @@ def cmd_observability(args) -> int:
     return 0
 
 
+#: the shipped campaigns whose runs make ``spacecraft sweep sse-bias`` (rate gyros, angle channels)
+SSE_BIAS_CAMPAIGNS = ('sse_bias_rates', 'sse_bias_angles')
+
+
+def sweep_result_from_rows(rows: list[dict]):
+    """The :class:`SSESweepResult` of campaign rows of ``secure_estimation.sse_bias`` (ok rows),
+    its cases in order of first appearance, each case's magnitudes in campaign order."""
+    from spacecraft_nodes.secure_estimation.core.sweep import SSEBiasSweepConfig, SweepCase, SweepRow
+
+    cases: dict[tuple, list] = {}
+    for r in rows:
+        cases.setdefault((r['suite'], r['channel']), []).append(r)
+    fields = ('sensor', 'unit', 'decoded_correct_fraction', 'decoded_correctly', 'angle_error_rms_deg',
+              'rate_error_rms_deg_s', 'channel_error_rms', 'predicted_isolable')
+    sweep_rows = tuple(SweepRow(suite=r['suite'], channel=r['channel'], magnitude=float(r['magnitude']),
+                                **{k: r[k] for k in fields})
+                       for group in cases.values() for r in group)
+    config = SSEBiasSweepConfig(cases=tuple(SweepCase(s, c, tuple(float(r['magnitude']) for r in group))
+                                            for (s, c), group in cases.items()))
+    from spacecraft_nodes.secure_estimation.core.sweep import SSESweepResult
+
+    return SSESweepResult(sweep_rows, config)
+
+
 def cmd_sweep_sse_bias(args) -> int:
-    """``spacecraft sweep sse-bias``: the deterministic bias sweep, table + figure + JSON."""
-    from spacecraft_nodes.secure_estimation.core.sweep import SSEBiasSweepConfig, default_sweep_cases, sweep_sse_bias
-    from spacecraft_nodes.progress import SweepProgress
+    """``spacecraft sweep sse-bias``: the campaigns :data:`SSE_BIAS_CAMPAIGNS` (archived in
+    ``--out/<campaign>/``), then the table, the figure and the JSON of the deterministic sweep."""
+    from spacecraft_nodes.campaign import run_campaign
+    from spacecraft_nodes.campaign.spec import CampaignError
     from spacecraft_nodes.secure_estimation.plots import plot_sweep_result
 
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
+        results = [run_campaign(name, out / name, jobs=getattr(args, 'jobs', None), figures=False)
+                   for name in SSE_BIAS_CAMPAIGNS]
     except OSError as exc:
         return _err(f'error: --out {out}: cannot create the directory ({exc.strerror})')
-    cases = default_sweep_cases()
-    with SweepProgress('sse-bias', sum(len(c.magnitudes) for c in cases)) as progress:
-        result = sweep_sse_bias(SSEBiasSweepConfig(cases=cases), progress=lambda done, total, row:
-                                progress(done, total, f'{row.suite} sensor {row.sensor} '
-                                         f'({row.channel}) {row.magnitude:g} {row.unit}'))
+    except CampaignError as exc:
+        return _err(str(exc))
+    failures = [f"{res.spec.name} run {r['run']}: {r['error']}" for res in results for r in res.failures]
+    if failures:
+        print('\n'.join(f'FAILED {f}' for f in failures), file=sys.stderr)
+        return 1
+    result = sweep_result_from_rows([r for res in results for r in res.rows])
     fig = plot_sweep_result(result, out / 'sse_bias_sweep.png')
-    doc = {**result.to_dict(), 'figure': str(fig), 'json': str(out / 'sse_bias_sweep.json')}
+    doc = {**result.to_dict(), 'figure': str(fig), 'json': str(out / 'sse_bias_sweep.json'),
+           'campaigns': [str(res.table) for res in results]}
     (out / 'sse_bias_sweep.json').write_text(json.dumps(doc, indent=2))
     if args.json:
         print(json.dumps(doc, indent=2))

@@ -158,7 +158,9 @@ def test_sweep_sse_bias_prints_the_table_and_writes_figure_and_json(capsys, tmp_
     assert 'six      sensor 2 (gyro_q): 8/8 correct for 0.05-10 deg/s -> decoded correctly' in out
     assert 'six      sensor 4 (angle_phi): 0/8 correct for 0.5-90 deg -> decoded wrongly' in out
     assert 'nine     sensor 4 (angle_phi): 8/8 correct for 0.5-90 deg -> decoded correctly' in out
-    assert '[sse-bias]' in err and '56/56' in err          # the progress bar on stderr
+    # one progress bar per campaign on stderr; every run archived
+    assert '[sse_bias_rates]' in err and '24/24' in err and '[sse_bias_angles]' in err and '32/32' in err
+    assert (tmp_path / 'sse_bias_angles' / 'runs' / '31' / 'run.json').is_file()
     doc = json.loads((tmp_path / 'sse_bias_sweep.json').read_text())
     rows = doc['rows']
     assert len(rows) == 56
