@@ -6,7 +6,7 @@ name: loss_sse
 description: uplink loss (i.i.d. and bursty) against the secure estimator
 base: sse_rate_gyro_attack
 runner: in-process
-seeds: [4]
+seeds: [4]                 # the scenario's own seed
 vary:
   list:
   - {}

@@ -6,7 +6,7 @@ name: loss_uio
 description: uplink loss (i.i.d. and bursty) against the on-board UIO
 base: uio_pitch_gyro_bias
 runner: in-process
-seeds: [1]
+seeds: [3]                 # the scenario's own seed
 vary:
   list:
   - {}

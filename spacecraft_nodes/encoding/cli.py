@@ -1,10 +1,10 @@
 """``spacecraft sweep epsilon`` and ``spacecraft sweep attack-magnitude``.
 
-Both run the pure-numpy loop of :mod:`spacecraft_nodes.encoding.core.sweep` (the node graph
-reproduces that loop bit for bit, tests/encoding/test_graph.py), vectorised over the swept
-values (``epsilon`` in batches of :data:`BATCH` to report progress; ``attack-magnitude`` in one
-batch, whose members share the un-attacked reference, with a heartbeat), show progress on stderr,
-print a table (or the JSON with ``--json``) and write the figure and the JSON into ``--out``:
+Both run a shipped campaign of core runs (``epsilon``, ``attack_magnitude``: one swept value a run,
+in parallel, archived in ``--out/<campaign>/runs/<i>/``) of the pure-numpy loop of
+:mod:`spacecraft_nodes.encoding.core.sweep` (the node graph reproduces that loop bit for bit,
+tests/encoding/test_graph.py), rebuild the layer's sweep result from the runs' documents, print a
+table (or the JSON with ``--json``) and write the figure and the JSON into ``--out``:
 
 * ``epsilon``: the Lemma-1 attack (1 N m on pitch, 0.5 s after the detector arms) against the
   encoded loop for each ``eps`` of :data:`~spacecraft_nodes.encoding.core.sweep.DEFAULT_EPS_VALUES`;
@@ -16,50 +16,52 @@ print a table (or the JSON with ``--json``) and write the figure and the JSON in
 from __future__ import annotations
 
 import json
-from dataclasses import fields
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from spacecraft_nodes.progress import SweepProgress
-from spacecraft_nodes.encoding.core.sweep import (DEFAULT_EPS_VALUES, DEFAULT_R_A_VALUES_N_M, AttackMagnitudeSweep,
-                                   EpsilonSweep, sweep_attack_magnitude, sweep_epsilon)
+from spacecraft_nodes.encoding.core.sweep import DEFAULT_EPS_VALUES, DEFAULT_R_A_VALUES_N_M
 
-__all__ = ['epsilon', 'attack_magnitude', 'run_epsilon_sweep', 'run_attack_magnitude_sweep']
+__all__ = ['epsilon', 'attack_magnitude', 'sweep_campaign']
 
-BATCH = 4
-# what the two commands sweep (module level so a test can shrink them); BASE None = the core's
-# default ContinuousLoopConfig (report values, 1 kHz link, encoding from 2 s)
+# what the two commands sweep (module level so a test can shrink them); LOOP_KNOBS: changes to the
+# core's default loop, as the experiments' parameters (``encoding_start_s``, ``calibration_window_s``)
 EPS_VALUES = DEFAULT_EPS_VALUES
 R_A_VALUES_N_M = DEFAULT_R_A_VALUES_N_M
-BASE = None
+LOOP_KNOBS: dict = {}
 EPSILON_POST_ATTACK_S = 2.0            # horizon after the injection
 ATTACK_MAGNITUDE_POST_ATTACK_S = 20.0
 
 
-def _chunks(values, n=BATCH):
-    values = list(values)
-    return [values[i:i + n] for i in range(0, len(values), n)]
+def sweep_campaign(name: str, key: str, values, post_attack_s: float, default_post_attack_s: float):
+    """The shipped campaign ``name`` with ``key`` swept over ``values`` and, when they differ from
+    the experiment's defaults, the loop knobs and horizon as one override set."""
+    from spacecraft_nodes.campaign import load_campaign
+    from spacecraft_nodes.campaign.spec import CampaignSpec
+
+    doc = load_campaign(name).model_dump(mode='json', by_alias=True)
+    extra = {**LOOP_KNOBS, **({'post_attack_s': post_attack_s} if post_attack_s != default_post_attack_s else {})}
+    doc['vary'] = {'grid': {key: [float(v) for v in values]}, **({'list': [extra]} if extra else {})}
+    return CampaignSpec.model_validate(doc)
 
 
-def run_epsilon_sweep(eps_values=DEFAULT_EPS_VALUES, progress=None, **kw) -> EpsilonSweep:
-    """:func:`sweep_epsilon` in batches of :data:`BATCH`, concatenated; ``progress(done, total,
-    what)`` after each batch."""
-    parts, done = [], 0
-    for chunk in _chunks(eps_values):
-        parts.append(sweep_epsilon(chunk, **kw))
-        done += len(chunk)
-        if progress is not None:
-            progress(done, len(eps_values), f'eps <= {max(chunk):g}')
-    arrays = {f.name: np.concatenate([getattr(p, f.name) for p in parts])
-              for f in fields(EpsilonSweep) if isinstance(getattr(parts[0], f.name), np.ndarray)}
-    scalars = {f.name: getattr(parts[0], f.name) for f in fields(EpsilonSweep) if f.name not in arrays}
-    return EpsilonSweep(**arrays, **scalars)
+def _run(spec, args):
+    """Run the campaign into ``--out/<name>``; its documents, or an exit code."""
+    from spacecraft_nodes.campaign import CampaignError, run_campaign
+    from spacecraft_nodes.campaign.experiments import run_documents
 
-
-def run_attack_magnitude_sweep(r_a_values=DEFAULT_R_A_VALUES_N_M, **kw) -> AttackMagnitudeSweep:
-    """:func:`sweep_attack_magnitude` as one vectorised batch (one shared un-attacked reference)."""
-    return sweep_attack_magnitude(r_a_values, **kw)
+    try:
+        result = run_campaign(spec, Path(args.out) / spec.name, jobs=getattr(args, 'jobs', None),
+                              figures=False)
+    except CampaignError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    if result.failures:
+        for r in result.failures:
+            print(f"FAILED run {r['run']}: {r['error']}", file=sys.stderr)
+        return 1
+    return run_documents(result)
 
 
 def _write(out: Path, stem: str, doc: dict, plot, sweep) -> tuple[Path, Path]:
@@ -76,11 +78,13 @@ def _ms(v) -> str:
 
 def epsilon(args) -> int:
     """``spacecraft sweep epsilon``."""
+    from spacecraft_nodes.campaign.experiments import epsilon_sweep_from_documents
     from spacecraft_nodes.encoding.plots import plot_epsilon_sweep
 
-    with SweepProgress('epsilon', len(EPS_VALUES), unit='value') as progress:
-        sweep = run_epsilon_sweep(EPS_VALUES, progress, base=BASE,
-                                  post_attack_s=EPSILON_POST_ATTACK_S)
+    docs = _run(sweep_campaign('epsilon', 'eps', EPS_VALUES, EPSILON_POST_ATTACK_S, 2.0), args)
+    if isinstance(docs, int):
+        return docs
+    sweep = epsilon_sweep_from_documents(docs)
     doc = {'sweep': 'epsilon', **sweep.to_dict()}
     fig, data = _write(Path(args.out), 'epsilon_sweep', doc, plot_epsilon_sweep, sweep)
     if args.json:
@@ -103,13 +107,14 @@ def epsilon(args) -> int:
 
 def attack_magnitude(args) -> int:
     """``spacecraft sweep attack-magnitude``."""
+    from spacecraft_nodes.campaign.experiments import attack_magnitude_sweep_from_documents
     from spacecraft_nodes.encoding.plots import plot_attack_magnitude_sweep
 
-    # one vectorised batch: the bar shows the elapsed time until it completes
-    with SweepProgress('attack-magnitude', 1, unit='batch', heartbeat_s=2.0) as progress:
-        sweep = run_attack_magnitude_sweep(R_A_VALUES_N_M, base=BASE,
-                                           post_attack_s=ATTACK_MAGNITUDE_POST_ATTACK_S)
-        progress(1, 1, f'{len(R_A_VALUES_N_M)} values and the un-attacked reference')
+    docs = _run(sweep_campaign('attack_magnitude', 'r_a_n_m', R_A_VALUES_N_M,
+                               ATTACK_MAGNITUDE_POST_ATTACK_S, 20.0), args)
+    if isinstance(docs, int):
+        return docs
+    sweep = attack_magnitude_sweep_from_documents(docs)
     doc = {'sweep': 'attack-magnitude', **sweep.to_dict()}
     fig, data = _write(Path(args.out), 'attack_magnitude_sweep', doc, plot_attack_magnitude_sweep,
                        sweep)

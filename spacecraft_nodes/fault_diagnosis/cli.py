@@ -12,6 +12,8 @@ loop is stable (spectral radius < 1), every axis settles (+/-2 %), and the worst
 residual - the detector's statistic ``min`` over ``confirm_samples`` consecutive ``|r|`` - stays
 below ``mu`` (ratio < 1, no alarm).
 
+The deltas run as the shipped campaign ``inertia`` (one run a delta, in parallel, archived in
+``--out/inertia/runs/<i>/``; every delta with the campaign's seed 0).
 Prints a table (or the JSON with ``--json``), shows a progress bar on stderr and writes
 ``inertia_sweep.png`` (left: pitch step responses per ``delta``; right: worst-case fault-free
 residual / ``mu`` per ``delta``, with and without noise, against the threshold line) and
@@ -23,17 +25,7 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ['inertia', 'run_inertia_sweep', 'sweep_document', 'table_text', 'CONFIG']
-
-CONFIG = None   # None: the core's InertiaSweepConfig() (module level so a test can shrink it)
-
-
-def run_inertia_sweep(config=None, progress=None):
-    """The core sweep with ``config`` (default :data:`CONFIG`, else the core's defaults)."""
-    from spacecraft_nodes.fault_diagnosis.core.robustness import InertiaSweepConfig, inertia_sweep
-
-    config = config or CONFIG or InertiaSweepConfig()
-    return inertia_sweep(config, progress=progress)
+__all__ = ['inertia', 'sweep_document', 'table_text', 'INERTIA_CAMPAIGN']
 
 
 def sweep_document(result) -> dict:
@@ -84,10 +76,16 @@ def table_text(doc: dict) -> str:
     return '\n'.join(lines)
 
 
+#: the shipped campaign whose runs make ``spacecraft sweep inertia`` (one run a delta)
+INERTIA_CAMPAIGN = 'inertia'
+
+
 def inertia(args) -> int:
-    """``spacecraft sweep inertia [--out DIR] [--json]``."""
+    """``spacecraft sweep inertia [--out DIR] [--json] [--jobs N]``: the campaign
+    :data:`INERTIA_CAMPAIGN` (archived in ``--out/inertia/``), then the table, figure and JSON."""
+    from spacecraft_nodes.campaign import CampaignError, run_campaign
+    from spacecraft_nodes.campaign.experiments import inertia_result_from_documents, run_documents
     from spacecraft_nodes.fault_diagnosis.plots import plot_inertia_sweep
-    from spacecraft_nodes.progress import SweepProgress
 
     out = Path(args.out)
     try:
@@ -95,11 +93,20 @@ def inertia(args) -> int:
     except OSError as exc:
         print(f'error: --out {out}: cannot create the directory ({exc.strerror})', file=sys.stderr)
         return 2
-    with SweepProgress('inertia', unit='delta') as progress:
-        result = run_inertia_sweep(progress=lambda done, total, delta:
-                                   progress(done, total, f'delta {100 * delta:+.0f} %'))
+    try:
+        campaign = run_campaign(INERTIA_CAMPAIGN, out / INERTIA_CAMPAIGN, jobs=getattr(args, 'jobs', None),
+                                figures=False)
+    except CampaignError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    if campaign.failures:
+        for r in campaign.failures:
+            print(f"FAILED run {r['run']}: {r['error']}", file=sys.stderr)
+        return 1
+    result = inertia_result_from_documents(run_documents(campaign))
     fig = plot_inertia_sweep(result, out / 'inertia_sweep.png')
-    doc = {**sweep_document(result), 'figure': str(fig), 'json': str(out / 'inertia_sweep.json')}
+    doc = {**sweep_document(result), 'figure': str(fig), 'json': str(out / 'inertia_sweep.json'),
+           'campaign': str(campaign.table)}
     (out / 'inertia_sweep.json').write_text(json.dumps(doc, indent=2))
     if args.json:
         print(json.dumps(doc, indent=2))

@@ -132,3 +132,18 @@ def test_every_shipped_campaign_loads_and_its_runs_are_valid():
 def test_distribution_and_seed_errors_name_the_field(tmp_path, body, match):
     with pytest.raises(CampaignError, match=match):
         load_campaign(_write(tmp_path, 'name: c\nbase: step_response\n' + body))
+
+
+def test_the_inertia_document_rebuilds_the_sweep_result_of_its_figure():
+    import json
+
+    from spacecraft_nodes.campaign.experiments import inertia_result_from_documents, run_experiment
+
+    doc = json.loads(json.dumps(run_experiment('fault_diagnosis.inertia', {'delta': 0.3}, 0)))
+    result = inertia_result_from_documents([doc])
+    (row,) = result.rows()
+    for key, value in row.items():
+        assert doc[key] == (pytest.approx(value, nan_ok=True) if isinstance(value, float) else
+                            pytest.approx(value) if isinstance(value, list) else value), key
+    assert result.cases[0].angles.shape == (len(result.cases[0].time_s), 3)
+    assert result.config.deltas == (0.3,) and result.thresholds.shape == (6,)

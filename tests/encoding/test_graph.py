@@ -21,8 +21,7 @@ from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.cli import main as cli_main
 from spacecraft_nodes.encoding.compare import compare_figures, compare_runs
 from spacecraft_nodes.graph.contract import load_contract
-from spacecraft_nodes.core.detector import CalibratedThreshold
-from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, simulate_continuous_loop
+from spacecraft_nodes.encoding.core.continuous_loop import simulate_continuous_loop
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.plots import write_plots
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, node_parameters
@@ -262,9 +261,7 @@ def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, c
     """Each sweep's figure draws the numbers of its JSON file."""
     from tests.figures import lines
 
-    base = ContinuousLoopConfig(encoding_start_s=1.5,
-                                detector=CalibratedThreshold(calibration_window_s=0.2))
-    monkeypatch.setattr(sweeps_encoding, 'BASE', base)
+    monkeypatch.setattr(sweeps_encoding, 'LOOP_KNOBS', {'encoding_start_s': 1.5, 'calibration_window_s': 0.2})
     monkeypatch.setattr(sweeps_encoding, 'EPS_VALUES', (1e-9, 0.15))
     monkeypatch.setattr(sweeps_encoding, 'R_A_VALUES_N_M', (0.5, 1.0, 2.0))
     monkeypatch.setattr(sweeps_encoding, 'EPSILON_POST_ATTACK_S', 0.3)
@@ -284,7 +281,7 @@ def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, c
     np.testing.assert_allclose(lines(ax_d)['not detected'][0], [1e-9])
     assert cli_main(['sweep', 'attack-magnitude', '--out', str(tmp_path)]) == 0
     out = capsys.readouterr()
-    assert 'R^2 = ' in out.out and '[attack-magnitude]' in out.err
+    assert 'R^2 = ' in out.out and '[attack_magnitude]' in out.err
     data = json.loads((tmp_path / 'attack_magnitude_sweep.json').read_text())
     assert data['r_squared'] > 0.999999
     assert (tmp_path / 'attack_magnitude_sweep.png').is_file()
