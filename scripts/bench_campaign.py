@@ -7,13 +7,15 @@ workers, and on a "cluster" whose scheduler and two workers are separate process
 real cluster would be.  Prints the wall time of each, the speed-up ratios, and whether the three
 result tables agree (every metric of every run, to 1e-12 relative).
 
-The default campaign is core runs of the secure-estimation bias point (CPU-bound numpy);
+The wall time is the campaign's alone, on a cluster already started (each cluster's start-up is
+printed beside it).  The default campaign is core runs of the inertia point (CPU-bound numpy);
 ``--graph`` uses in-process graph runs of a short scenario instead (a child process per run).
 Usage: .venv/bin/python scripts/bench_campaign.py [--runs 8] [--graph]
 """
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import socket
@@ -25,12 +27,11 @@ from pathlib import Path
 
 CORE = """
 name: bench_core
-base: secure_estimation.sse_bias
+base: fault_diagnosis.inertia
 runner: core
 vary:
-  grid: {{magnitude: {magnitudes}}}
-  list: [{{suite: six, channel: gyro_q}}]
-metrics: [decoded_correct_fraction, angle_error_rms_deg, channel_error_rms]
+  grid: {{delta: {deltas}}}
+metrics: [spectral_radius, overshoot_pct, settling_time_s, worst_residual_over_mu]
 """
 
 GRAPH = """
@@ -85,14 +86,24 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='bench_campaign_') as tmp:
         tmp = Path(tmp)
         text = (GRAPH.format(runs=args.runs) if args.graph else
-                CORE.format(magnitudes=[round(0.05 * (k + 1), 3) for k in range(args.runs)]))
+                CORE.format(deltas=[round(-0.6 + 1.2 * k / max(args.runs - 1, 1), 4) for k in range(args.runs)]))
         (tmp / 'bench.yaml').write_text(text)
         spec = load_campaign(tmp / 'bench.yaml')
-        walls, tables = {}, {}
-        for label, kw in (('1 worker', {'jobs': 1}), ('2 workers', {'jobs': 2})):
+        walls, tables, startup = {}, {}, {}
+        from distributed import LocalCluster
+
+        for label, n in (('1 worker', 1), ('2 workers', 2)):
+            # the cluster is started first (its start-up is printed apart), then the campaign is
+            # sent to it as run_campaign(jobs=n) would send it to its own LocalCluster
             t0 = time.perf_counter()
-            result = run_campaign(spec, tmp / label.replace(' ', '_'), progress=False, figures=False, **kw)
-            walls[label], tables[label] = time.perf_counter() - t0, result.rows
+            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                              silence_logs=logging.ERROR, memory_limit=0) as cluster:
+                startup[label] = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                result = run_campaign(spec, tmp / label.replace(' ', '_'), scheduler=cluster.scheduler_address,
+                                      progress=False, figures=False)
+                walls[label], tables[label] = time.perf_counter() - t0, result.rows
+        t_start = time.perf_counter()
         port = _free_port()
         address = f'tcp://127.0.0.1:{port}'
         procs = [subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_scheduler', '--host', '127.0.0.1',
@@ -106,6 +117,7 @@ def main() -> int:
                                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                               env={**os.environ}))
             _wait_for_workers(address, 2)
+            startup['2-worker cluster'] = time.perf_counter() - t_start
             t0 = time.perf_counter()
             result = run_campaign(spec, tmp / 'cluster', scheduler=address, progress=False, figures=False)
             walls['2-worker cluster'], tables['2-worker cluster'] = time.perf_counter() - t0, result.rows
@@ -120,10 +132,10 @@ def main() -> int:
     kind = 'graph (in-process, a child process per run)' if args.graph else 'core (numpy)'
     print(f'campaign: {len(tables["1 worker"])} {kind} runs on {os.cpu_count()} cores '
           f'(load average {os.getloadavg()[0]:.1f} at the end)')
-    print(f"{'':<18}{'wall_s':>9}{'speed-up vs 1 worker':>22}{'ok runs':>9}")
+    print(f"{'':<18}{'cluster start s':>16}{'campaign wall s':>16}{'speed-up vs 1 worker':>22}{'ok runs':>9}")
     for label, wall in walls.items():
         ok = sum(r['status'] == 'ok' for r in tables[label])
-        print(f'{label:<18}{wall:>9.1f}{walls["1 worker"] / wall:>22.2f}{ok:>9}')
+        print(f'{label:<18}{startup[label]:>16.1f}{wall:>16.1f}{walls["1 worker"] / wall:>22.2f}{ok:>9}')
     ref = tables['1 worker']
     for label in ('2 workers', '2-worker cluster'):
         diff = _same(ref, tables[label], spec.metrics)
