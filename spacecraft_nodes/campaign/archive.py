@@ -92,6 +92,17 @@ def _one_line(text: str) -> str:
     return ' '.join(str(text).split())[:500]
 
 
+def _die_with_parent() -> None:  # runs in the child between fork and exec
+    """Have the kernel send SIGTERM to the run's child if its worker dies (Linux ``PR_SET_PDEATHSIG``)."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+
+
 def _graph_run(spec: CampaignSpec, run: RunSpec, run_dir: Path) -> dict:
     scenario = resolve_scenario(spec, run)
     (run_dir / 'scenario.yaml').write_text(scenario.to_yaml(), encoding='utf-8')
@@ -100,7 +111,7 @@ def _graph_run(spec: CampaignSpec, run: RunSpec, run_dir: Path) -> dict:
     with open(run_dir / 'log.txt', 'w', encoding='utf-8') as log:
         try:
             proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                  timeout=spec.run_timeout_s)
+                                  timeout=spec.run_timeout_s, preexec_fn=_die_with_parent)
         except subprocess.TimeoutExpired:
             raise RuntimeError(f'the run took longer than run_timeout_s = {spec.run_timeout_s:g} s') from None
     outcome = read_json(run_dir / 'outcome.json') or {}

@@ -4,14 +4,35 @@ Runs a campaign (:mod:`spacecraft_nodes.campaign`) with one progress bar on stde
 where the table and figures are and lists the failed runs with their errors.  Started again with
 the same ``--out``, it resumes: complete runs are kept.  ``spacecraft campaign --list`` prints the
 shipped campaigns.  Exit codes: 0 every run succeeded, 1 some run failed, 2 bad input (one line on
-stderr), 130 interrupted (the runs completed so far stay archived).
+stderr), 130 / 143 / 129 interrupted by SIGINT / SIGTERM / SIGHUP (the runs completed so far stay
+archived; the same command resumes).
 """
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
 from pathlib import Path
 
-__all__ = ['register', 'cmd_campaign', 'print_summary']
+__all__ = ['register', 'cmd_campaign', 'print_summary', 'stop_signals']
+
+
+@contextlib.contextmanager
+def stop_signals(received: list):
+    """SIGINT, SIGTERM and SIGHUP raise KeyboardInterrupt in the main thread while the campaign
+    runs (so the cluster and its workers are shut down, never orphaned); the signal numbers
+    received are appended to ``received``."""
+
+    def stop(signum, _frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+
+    saved = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield received
+    finally:
+        for s, handler in saved.items():
+            signal.signal(s, handler)
 
 
 def register(subparsers) -> None:
@@ -60,13 +81,20 @@ def cmd_campaign(args) -> int:
     if not args.campaign:
         print('error: name a campaign (a YAML path or a shipped name; --list shows them)', file=sys.stderr)
         return 2
+    received: list[int] = []
     try:
         spec = load_campaign(args.campaign)
         rerun = parse_rerun(args.rerun)
-        result = run_campaign(spec, Path(args.out or Path('campaigns') / spec.name), jobs=args.jobs,
-                              scheduler=args.scheduler, rerun=rerun, figures=not args.no_figures)
+        with stop_signals(received):
+            result = run_campaign(spec, Path(args.out or Path('campaigns') / spec.name), jobs=args.jobs,
+                                  scheduler=args.scheduler, rerun=rerun, figures=not args.no_figures)
     except CampaignError as exc:
         print(str(exc), file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        signum = received[0] if received else signal.SIGINT
+        print(f'[campaign] interrupted ({signal.Signals(signum).name}): the complete runs stay archived; '
+              f'the same command resumes', file=sys.stderr)
+        return {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}[signum]
     print_summary(result)
     return 0 if result.ok else 1
