@@ -83,7 +83,7 @@ INERTIA_CAMPAIGN = 'inertia'
 def inertia(args) -> int:
     """``spacecraft sweep inertia [--out DIR] [--json] [--jobs N]``: the campaign
     :data:`INERTIA_CAMPAIGN` (archived in ``--out/inertia/``), then the table, figure and JSON."""
-    from spacecraft_nodes.campaign import CampaignError, run_campaign
+    from spacecraft_nodes.campaign import CampaignError, load_campaign, run_campaign
     from spacecraft_nodes.campaign.experiments import inertia_result_from_documents, run_documents
     from spacecraft_nodes.fault_diagnosis.plots import plot_inertia_sweep
 
@@ -94,8 +94,8 @@ def inertia(args) -> int:
         print(f'error: --out {out}: cannot create the directory ({exc.strerror})', file=sys.stderr)
         return 2
     try:
-        campaign = run_campaign(INERTIA_CAMPAIGN, out / INERTIA_CAMPAIGN, jobs=getattr(args, 'jobs', None),
-                                figures=False)
+        spec = load_campaign(INERTIA_CAMPAIGN)
+        campaign = run_campaign(spec, out / spec.name, jobs=getattr(args, 'jobs', None), figures=False)
     except CampaignError as exc:
         print(str(exc), file=sys.stderr)
         return 2
