@@ -13,8 +13,9 @@
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
 
 Layers add subcommands (``Layer.register_cli``) and sweeps (``Layer.sweeps``: ``run(args) -> int``
-prints a table, shows progress on stderr and writes its figure into ``args.out``) in their
-``layer.py``; :func:`sweeps` and :func:`build_parser` read them.
+runs the sweep's shipped campaign(s) (:mod:`spacecraft_nodes.campaign`) into ``args.out``, then
+prints a table and writes its figure there) in their ``layer.py``; :func:`sweeps` and
+:func:`build_parser` read them.
 
 Exit codes: 0 success, 1 a run failed (node died, stall), 2 bad input (one line on stderr naming
 the field or file), 130 interrupted by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (in all three the
