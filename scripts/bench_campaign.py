@@ -96,7 +96,8 @@ def main() -> int:
             # the cluster is started first (its start-up is printed apart), then the campaign is
             # sent to it as run_campaign(jobs=n) would send it to its own LocalCluster
             t0 = time.perf_counter()
-            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address='127.0.0.1:0',
+                              scheduler_kwargs={'dashboard': False},
                               silence_logs=logging.ERROR, memory_limit=0) as cluster:
                 startup[label] = time.perf_counter() - t0
                 t0 = time.perf_counter()

@@ -163,7 +163,8 @@ def _client(jobs: int | None, scheduler: str | None):
             client.close()
         return
     n = jobs or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address='127.0.0.1:0',
+                      scheduler_kwargs={'dashboard': False},
                       silence_logs=logging.ERROR, memory_limit=0) as cluster, Client(cluster) as client:
         yield client
 
