@@ -4,8 +4,9 @@ For every metric, :func:`seed_statistics` groups the successful runs by paramete
 the mean over the point's seeds and the two-sided 95 % confidence interval of that mean,
 ``mean +/- t_{0.975, n-1} s / sqrt(n)`` (Student's t, ``s`` the sample standard deviation over
 the ``n`` seeds; no band for ``n = 1``).  :func:`write_figures` draws one figure per metric:
-x is the first varied parameter whose values are all numbers, one line per combination of the
-other parameters (x is the point number when no parameter is numeric).
+x is the first varied parameter whose values are all numbers (log-scaled when they are positive and
+span more than two decades), one line per combination of the other parameters (x is the point
+number when no parameter is numeric).
 """
 from __future__ import annotations
 
@@ -89,6 +90,9 @@ def write_figures(spec, rows: list[dict], out_dir: str | Path) -> list[Path]:
         ax.set_title(f'{spec.name}: {metric}\nmean over {n_seeds} seed{"s" if n_seeds > 1 else ""}'
                      + (', band: 95 % confidence interval of the mean' if n_seeds > 1 else ''))
         ax.set_xlabel(x_name or 'parameter point')
+        xs_all = [float(p['point'][x_name]) for p in points] if x_name else []
+        if xs_all and min(xs_all) > 0 and max(xs_all) / min(xs_all) > 100:
+            ax.set_xscale('log')              # values over decades (eps 1e-9 .. 0.4)
         ax.set_ylabel(metric)
         if len(lines) <= 12:
             ax.legend(fontsize=7)
