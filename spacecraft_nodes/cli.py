@@ -1,6 +1,7 @@
 """The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
+                   [--hosts single|split [--discovery multicast|static|server]]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft bag recover BAG
     spacecraft scenarios
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import time
@@ -60,6 +62,8 @@ def cmd_run(args) -> int:
     from spacecraft_nodes.scenario import ScenarioError, load_scenario
 
     from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
+    from spacecraft_nodes.run import isolation
+    from spacecraft_nodes.run.hosts import HostsError, SplitHosts
     from spacecraft_nodes.run.isolation import IsolationError, private_graph
 
     try:
@@ -72,22 +76,43 @@ def cmd_run(args) -> int:
         check_realtime(args.realtime)
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
+        hosts = None
+        if args.hosts == 'split':
+            if args.expose or args.in_process:
+                raise ValueError('--hosts split runs every segment in its own network namespace: '
+                                 'it cannot be combined with --expose or --in-process')
+            hosts = SplitHosts.for_scenario(scenario, args.discovery or 'multicast')
+        elif args.discovery:
+            raise ValueError('--discovery configures the segments of --hosts split only')
         bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(scenario.name))
-    except (ScenarioError, BagDirError) as exc:
+    except (ScenarioError, BagDirError, HostsError) as exc:
         return _err(str(exc))
     except ValueError as exc:
         return _err(f'error: {exc}')
     try:
-        isolation = private_graph(expose=args.expose)
+        if hosts is not None:   # no fallback: the segments need namespaces
+            try:
+                isolation.enter_private_network()
+            except IsolationError as exc:
+                raise IsolationError(f'--hosts split needs network namespaces: {exc}') from None
+            graph = isolation.Isolation('netns', int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+            print(f'[spacecraft] separate hosts: space, link and ground segments in network namespaces '
+                  f'of their own, discovery {hosts.discovery}', file=sys.stderr)
+        else:
+            graph = private_graph(expose=args.expose)
     except IsolationError as exc:
         print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
         return 1
-    print(f'[spacecraft] {isolation.describe()}', file=sys.stderr)
+    print(f'[spacecraft] {graph.describe()}', file=sys.stderr)
     try:
         result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
-                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns')
+                              stall_timeout_s=args.stall_timeout,
+                              admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts)
     except BagDirError as exc:
         return _err(f'error: {exc}')
+    except HostsError as exc:
+        print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
+        return 1
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
           f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
     print(f'[spacecraft] bag: {bag}')
@@ -201,6 +226,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help='run on the shared ROS_DOMAIN_ID of the host network (for `spacecraft inject`, '
                           'ros2 topic echo, Foxglove); default: a private graph (own network namespace, '
                           'or a ROS domain claimed for this run)')
+    run.add_argument('--hosts', choices=('single', 'split'), default='single',
+                     help='split: space segment (plant, on-board fault diagnosis), ground segment '
+                          '(controller, estimators) and the network node each in a network namespace '
+                          'of its own, the link the only path between them (README "Separate hosts")')
+    run.add_argument('--discovery', choices=('multicast', 'static', 'server'),
+                     help='how the segments of --hosts split find each other (default multicast)')
     run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                      help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
     run.set_defaults(func=cmd_run)

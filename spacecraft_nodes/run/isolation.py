@@ -29,8 +29,8 @@ import socket
 import struct
 from dataclasses import dataclass
 
-__all__ = ['IsolationError', 'Isolation', 'enter_private_network', 'claim_private_domain',
-           'private_graph', 'FALLBACK_DOMAIN_IDS']
+__all__ = ['IsolationError', 'Isolation', 'enter_private_network', 'in_private_network',
+           'claim_private_domain', 'private_graph', 'FALLBACK_DOMAIN_IDS']
 
 CLONE_NEWNET = 0x40000000
 _SIOCGIFFLAGS, _SIOCSIFFLAGS, _IFF_UP = 0x8913, 0x8914, 0x1
@@ -38,6 +38,7 @@ _SIOCGIFFLAGS, _SIOCSIFFLAGS, _IFF_UP = 0x8913, 0x8914, 0x1
 #: Fast DDS ports stay below 65536.
 FALLBACK_DOMAIN_IDS = range(101, 233)
 _held_locks: list = []   # the claimed domain's lock stays open (held) for the process's life
+_entered: list = []      # the namespace enter_private_network created ('net:[inode]')
 
 
 class IsolationError(RuntimeError):
@@ -87,6 +88,15 @@ def enter_private_network() -> None:
         _bring_up_loopback()
     except OSError as exc:
         raise IsolationError(f'cannot bring up the loopback interface in the new namespace: {exc.strerror}') from None
+    _entered.append(os.readlink('/proc/thread-self/ns/net'))
+
+
+def in_private_network() -> bool:
+    """Is the calling thread in the namespace that :func:`enter_private_network` made?"""
+    try:
+        return bool(_entered) and os.readlink('/proc/thread-self/ns/net') == _entered[-1]
+    except OSError:
+        return False
 
 
 def claim_private_domain(ids=FALLBACK_DOMAIN_IDS, lock_dir: str = '/tmp') -> int:

@@ -101,7 +101,7 @@ def _die_with_parent():  # runs in the child between fork and exec
 class _Processes:
     """The node processes of a multi-process run."""
 
-    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict):
+    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None):
         contract = load_contract()
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
@@ -114,8 +114,9 @@ class _Processes:
                 self.procs[role] = subprocess.Popen(
                     [sys.executable, '-m', contract.roles[role].module, '--ros-args',
                      '-r', f'__node:={role}', '--params-file', str(pfile)],
-                    stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
-                    preexec_fn=_die_with_parent)
+                    stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                    env=env if hosts is None else hosts.environment(role, env),
+                    preexec_fn=_die_with_parent if hosts is None else hosts.preexec(role))
 
     def dead(self) -> list[tuple[str, int]]:
         return [(r, p.returncode) for r, p in self.procs.items() if p.poll() is not None]
@@ -185,8 +186,9 @@ def scenario_flags(scenario: Scenario) -> list[str]:
     return [f for f in load_contract().flags() if enabled(f)]
 
 
-def _role_parameters(scenario: Scenario, roles: list[str], secrets=None) -> dict:
-    """Per-role ROS parameters: the scenario's, plus sim time, the list of running roles, the
+def _role_parameters(scenario: Scenario, roles: list[str], secrets=None, hosts=None) -> dict:
+    """Per-role ROS parameters: the scenario's, plus sim time, the list of running roles (with
+    ``hosts``, a :class:`~spacecraft_nodes.run.hosts.SplitHosts`, those the role can reach), the
     contract flags and (``secrets``, :class:`~spacecraft_nodes.run.run_secrets.RunSecrets`) the
     link's key file and run nonce for the roles that take them."""
     params = node_parameters(scenario)
@@ -194,6 +196,7 @@ def _role_parameters(scenario: Scenario, roles: list[str], secrets=None) -> dict
               'contract_flags': ','.join(scenario_flags(scenario))}
     link = secrets.link_parameters() if secrets is not None else {}
     return {role: {**params.get(role, {}), **common,
+                   **({'graph_roles': hosts.graph_roles(role)} if hosts is not None else {}),
                    **({k: v for k, v in link.items() if k in params.get(role, {})})}
             for role in roles}
 
@@ -259,8 +262,10 @@ class _GraphRun:
     :meth:`run_to_end` drive it, :meth:`stop` takes down whatever :meth:`start` built."""
 
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
-                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False):
+                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False,
+                 hosts=None):
         self.scenario = scenario
+        self.hosts = hosts
         self.admit_only_run = admit_only_run
         self.bag_dir = bag_dir
         self.in_process = in_process
@@ -272,6 +277,8 @@ class _GraphRun:
         self.roles = roles if roles is not None else scenario_roles(scenario)
         self.replay = replay
         self.mode = ('replay ' if replay is not None else '') + ('in-process' if in_process else 'multi-process')
+        if hosts is not None:
+            self.mode += f', hosts split (discovery {hosts.discovery})'
         self.custom = {
             'spacecraft_nodes.version': __version__,
             'spacecraft_nodes.scenario': scenario.to_yaml(),
@@ -296,6 +303,8 @@ class _GraphRun:
         from spacecraft_nodes.run.recorder import Recorder
         from spacecraft_nodes.run.sim_driver import SimDriver
 
+        if self.hosts is not None:   # the segments' namespaces; this process is the link's
+            self.hosts.open()
         security = self.scenario.link.security
         # the run's secrets: link keys (link.security) and, when the graph shares its domain, the
         # run secret by which its participants prove they belong (graph/trust.py)
@@ -309,7 +318,7 @@ class _GraphRun:
         self._saved_secret_env = os.environ.pop(RUN_SECRET_ENV, None)
         if self.admit_only_run:   # the driver, the recorder and in-process nodes read it here
             os.environ[RUN_SECRET_ENV] = env[RUN_SECRET_ENV]
-        params = _role_parameters(self.scenario, self.roles, self.secrets)
+        params = _role_parameters(self.scenario, self.roles, self.secrets, self.hosts)
         flags = [Parameter('contract_flags', value=','.join(scenario_flags(self.scenario)))]
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -330,7 +339,10 @@ class _GraphRun:
                 self.executor.add_node(n)
         else:
             self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
-            self.procs = _Processes(self.roles, params, Path(self.workdir.name), self.bag_dir / 'logs', env)
+            if self.hosts is not None:
+                self.hosts.start_discovery(self.bag_dir / 'logs')
+            self.procs = _Processes(self.roles, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
+                                    self.hosts)
         self._check_signals()
 
     # -- run ------------------------------------------------------------------------------------
@@ -452,14 +464,21 @@ class _GraphRun:
             os.environ.pop(RUN_SECRET_ENV, None)
             if self._saved_secret_env is not None:
                 os.environ[RUN_SECRET_ENV] = self._saved_secret_env
+        if self.hosts is not None:   # after the node processes, which live in its namespaces
+            self.hosts, hosts = None, self.hosts
+            hosts.close()
 
 
 def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = False,
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
                  roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
-                 admit_only_run: bool = False) -> RunResult:
+                 admit_only_run: bool = False, hosts=None) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
+
+    ``hosts``: a :class:`~spacecraft_nodes.run.hosts.SplitHosts` puts each node process in its
+    segment's network namespace (``--hosts split``); it needs ``admit_only_run`` and
+    multi-process mode, and is opened and closed by the run.
 
     ``admit_only_run``: the graph shares its ROS domain with participants it did not start (the
     run is exposed, or no private network namespace could be had): every node then admits only
@@ -473,11 +492,13 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     :data:`EXIT_INTERRUPTED`); a bag directory that cannot be created raises :class:`BagDirError`.
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if hosts is not None and (in_process or not admit_only_run):
+        raise ValueError('a split run needs separate node processes and the roster (admit_only_run)')
     bag_dir = prepare_bag_dir(bag_dir)
     run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
-                    admit_only_run=admit_only_run)
+                    admit_only_run=admit_only_run, hosts=hosts)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):

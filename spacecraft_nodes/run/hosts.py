@@ -1,0 +1,392 @@
+"""Ground and space on separate hosts: three network namespaces, joined only through the link's.
+
+``spacecraft run SCENARIO --hosts split`` places each node process in the network namespace of its
+*segment* (:data:`SEGMENT_OF_ROLE`)::
+
+    space ns                    link ns (the orchestrator's own)             ground ns
+    plant, uio, detector  <-->  network node, sim_driver, recorder     <-->  controller,
+    10.200.1.2     veth 'link0' / 'space0' 10.200.1.1                         secure_estimator,
+                                10.200.2.1 'ground0' / veth 'link0' 10.200.2.2  encoding_detector
+
+The space and ground namespaces each have one veth pair, to the link namespace; the link namespace
+forwards no IP packets (``net.ipv4.ip_forward = 0``), so a packet from one segment can reach the
+other only if a process in the link namespace receives it and sends something itself: the network
+node at the application layer.  DDS runs over UDPv4 only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``):
+the shared-memory transport would otherwise join two participants of one machine whatever their
+network namespaces.
+
+The segment of a role follows from where its inputs are: the UIO and its detector judge the
+plant's own measurement and held torque (``/plant/measurement``, ``/plant/torque_applied``), which
+never cross the link, so they are the spacecraft's on-board fault diagnosis; the secure estimator
+and the encoding detector judge what the ground received.  :func:`placement` checks this against
+the run's contract: no topic may go from a space role to a ground role (or back) without the link
+or the orchestrator at one end.
+
+The orchestrator (lockstep driver, ``/clock``, recorder) lives in the link namespace, the one place
+that reaches every node.  That path carries no loop data: the driver publishes only the clock, the
+reference and the relayed commands, the recorder publishes nothing, and the run's roster
+(:mod:`spacecraft_nodes.graph.trust`) is on, so the recorder and the network node admit a loop
+topic only from the participant that proved a role the contract lets publish it.  Each node's
+``graph_roles`` is the part of the graph it can reach (its segment, the link's and the
+orchestrator), so it waits only for peers it can see.
+
+Discovery across the segments is set in one place, :data:`DISCOVERY_MODES` (``--discovery``):
+
+``multicast``  ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``: SPDP multicast on each veth;
+``static``     ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and ``ROS_STATIC_PEERS``: each segment
+               names the link's address on its side, the link names both segments;
+``server``     the ``fast-discovery-server`` of the Fast DDS wheel in the link namespace, and
+               ``ROS_DISCOVERY_SERVER`` in every segment (its address as the segment sees it).
+
+The namespaces are unnamed (no ``/run/netns`` entry): this process holds each by an open file
+descriptor, and the node processes by living in it, so both disappear, veth pairs included, when
+this process and its children have ended, even after a SIGKILL.  :meth:`SplitHosts.close` also
+deletes the veth pairs and closes the descriptors itself.  Nothing is ever created in the host's
+namespace: :meth:`SplitHosts.open` refuses to run there.
+"""
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import os
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import sysconfig
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from spacecraft_nodes.errors import SpacecraftNodesError
+from spacecraft_nodes.run import isolation
+
+__all__ = ['HostsError', 'SEGMENTS', 'SEGMENT_OF_ROLE', 'DISCOVERY_MODES', 'HOSTS_MODES',
+           'DISCOVERY_SERVER_PORT', 'SegmentAddresses', 'placement', 'reachable_roles',
+           'discovery_environment', 'SplitHosts']
+
+#: The segments, space to ground; ``link`` holds the network node and the orchestrator.
+SEGMENTS = ('space', 'link', 'ground')
+#: The home of every graph role (the orchestrator's ``sim_driver`` and ``recorder`` are ``link``).
+SEGMENT_OF_ROLE = {
+    'plant': 'space', 'uio': 'space', 'detector': 'space',
+    'network': 'link', 'sim_driver': 'link', 'recorder': 'link',
+    'controller': 'ground', 'secure_estimator': 'ground', 'encoding_detector': 'ground',
+}
+DISCOVERY_MODES = ('multicast', 'static', 'server')
+#: ``--hosts``: ``single`` (every node in one namespace) or ``split`` (this module).
+HOSTS_MODES = ('single', 'split')
+DISCOVERY_SERVER_PORT = 11811
+_CLONE_NEWNET = 0x40000000
+_LINK_IFACE = 'link0'           # a segment's end of its veth pair
+_SIOCGIFFLAGS, _IFF_RUNNING = 0x8913, 0x40
+
+
+class HostsError(SpacecraftNodesError):
+    """The segments cannot be placed or their namespaces cannot be built; one line saying why."""
+
+
+@dataclass(frozen=True)
+class SegmentAddresses:
+    """The IPv4 addresses of one segment's veth pair: its own end and the link's end."""
+
+    segment: str
+    subnet: int            # the third octet of 10.200.<subnet>.0/24
+
+    @property
+    def own(self) -> str:
+        return f'10.200.{self.subnet}.2'
+
+    @property
+    def link_side(self) -> str:
+        return f'10.200.{self.subnet}.1'
+
+    @property
+    def link_iface(self) -> str:
+        """The name of the link namespace's end of this segment's veth pair."""
+        return f'{self.segment}0'
+
+
+ADDRESSES = {'space': SegmentAddresses('space', 1), 'ground': SegmentAddresses('ground', 2)}
+#: How long a veth pair may take to report its carrier (the kernel's link watch delays the first
+#: event by up to a second; Fast DDS takes the interfaces it finds running at start).
+CARRIER_TIMEOUT_S = 5.0
+
+
+def placement(roles, topics) -> dict[str, str]:
+    """``{role: segment}`` for the running ``roles`` (the orchestrator's included).
+
+    ``topics``: the run's contract topics (:class:`~spacecraft_nodes.graph.contract.TopicSpec`,
+    with the scenario's flags resolved).  Raises :class:`HostsError` for a role without a segment,
+    or for a topic that one running role publishes and another subscribes to across the link
+    without passing through the link segment (it could not be delivered).
+    """
+    roles = set(roles) | {'sim_driver', 'recorder'}
+    unknown = sorted(r for r in roles if r not in SEGMENT_OF_ROLE)
+    if unknown:
+        raise HostsError(f'--hosts split: role(s) {", ".join(unknown)} have no segment; give each a '
+                         f'home in spacecraft_nodes.run.hosts.SEGMENT_OF_ROLE')
+    seg = {r: SEGMENT_OF_ROLE[r] for r in roles}
+    for t in topics:
+        for pub in (r for r in t.publishers if r in roles):
+            for sub in (r for r in t.barrier_subscribers if r in roles):
+                if {seg[pub], seg[sub]} == {'space', 'ground'}:
+                    raise HostsError(f'--hosts split: {t.name} goes from {pub} ({seg[pub]}) to {sub} '
+                                     f'({seg[sub]}) without the link; only the network node joins '
+                                     f'the segments')
+    return seg
+
+
+def reachable_roles(role: str, seg: dict[str, str]) -> list[str]:
+    """The running roles that ``role`` can reach: those of its own segment and of the link's."""
+    home = seg[role]
+    return sorted(r for r, s in seg.items() if s in (home, 'link') or home == 'link')
+
+
+def discovery_environment(mode: str, segment: str, env: dict,
+                          port: int = DISCOVERY_SERVER_PORT) -> dict:
+    """``env`` with the discovery settings of ``segment`` for ``mode`` (module docstring)."""
+    if mode not in DISCOVERY_MODES:
+        raise HostsError(f'--discovery must be one of {", ".join(DISCOVERY_MODES)}, got {mode!r}')
+    env = dict(env)
+    for key in ('ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER'):
+        env.pop(key, None)
+    env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
+    if segment == 'link':
+        peers = [a.own for a in ADDRESSES.values()]
+        server = '127.0.0.1'
+    else:
+        peers = [ADDRESSES[segment].link_side]
+        server = ADDRESSES[segment].link_side
+    if mode == 'multicast':
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
+    elif mode == 'static':
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        env['ROS_STATIC_PEERS'] = ';'.join(peers)
+    else:
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
+        env['ROS_DISCOVERY_SERVER'] = f'{server}:{port}'
+    return env
+
+
+def _libc():
+    try:
+        return ctypes.CDLL(None, use_errno=True)
+    except OSError:
+        raise HostsError('--hosts split: the C library cannot be loaded') from None
+
+
+def _wait_for_carrier(iface: str, timeout_s: float = CARRIER_TIMEOUT_S) -> None:
+    """Wait until ``iface`` (in this thread's namespace) is running (``IFF_RUNNING``: up, with
+    its carrier), or raise :class:`HostsError`."""
+    deadline = time.monotonic() + timeout_s
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        req = struct.pack('16sh14x', iface.encode(), 0)
+        while True:
+            flags = struct.unpack('16sh14x', fcntl.ioctl(s, _SIOCGIFFLAGS, req))[1]
+            if flags & _IFF_RUNNING:
+                return
+            if time.monotonic() > deadline:
+                raise HostsError(f'--hosts split: the veth {iface} has no carrier after {timeout_s:g} s')
+            time.sleep(0.01)
+
+
+def _discovery_server_command() -> tuple[list[str], dict]:
+    """The wheel's ``fast-discovery-server`` (index 42 = 'server' in its dispatcher) and the
+    library path it needs (the wheel's ``lib`` and ``ros_fastdds.libs``)."""
+    exe = Path(sys.executable).parent / 'fast-discovery-server'
+    if not exe.exists():
+        found = shutil.which('fast-discovery-server')
+        if found is None:
+            raise HostsError('--discovery server: fast-discovery-server not found (it ships in the '
+                             'ros-fastdds wheel, beside the Python executable)')
+        exe = Path(found)
+    libs = [str(Path(sys.prefix) / 'lib'), str(Path(sysconfig.get_paths()['purelib']) / 'ros_fastdds.libs')]
+    old = os.environ.get('LD_LIBRARY_PATH')
+    return [str(exe), '42', '-p', str(DISCOVERY_SERVER_PORT)], {
+        'LD_LIBRARY_PATH': ':'.join(libs + ([old] if old else []))}
+
+
+class SplitHosts:
+    """The namespaces of a split run: :meth:`open` builds them, :meth:`close` takes them down.
+
+    ``roles`` and ``topics`` are the run's (see :func:`placement`); ``discovery`` one of
+    :data:`DISCOVERY_MODES`.  Between the two, :meth:`environment` and :meth:`preexec` tell the
+    orchestrator how to start a role's process in its segment; the calling process is the link
+    segment.
+    """
+
+    def __init__(self, roles, topics, discovery: str = 'multicast'):
+        self.segment_of = placement(roles, topics)
+        if discovery not in DISCOVERY_MODES:
+            raise HostsError(f'--discovery must be one of {", ".join(DISCOVERY_MODES)}, got {discovery!r}')
+        self.discovery = discovery
+        self._fds: dict[str, int] = {}
+        self._veths: list[str] = []
+        self._server: subprocess.Popen | None = None
+        self._saved_env: dict | None = None
+
+    @classmethod
+    def for_scenario(cls, scenario, discovery: str = 'multicast') -> 'SplitHosts':
+        """The split of ``scenario``'s run: its roles, and its topics with its flags resolved."""
+        from spacecraft_nodes.graph.contract import load_contract
+        from spacecraft_nodes.run.orchestrator import scenario_enables, scenario_flags, scenario_roles
+
+        contract = load_contract().resolved(scenario_flags(scenario))
+        return cls(scenario_roles(scenario), contract.active_topics(scenario_enables(scenario)), discovery)
+
+    # -- build -----------------------------------------------------------------------------------
+    def open(self) -> None:
+        """Build the space and ground namespaces and their veth pairs; configure this process's
+        (the link's) discovery; start the discovery server if asked.  On failure everything built
+        so far is taken down again and :class:`HostsError` raised."""
+        ip = shutil.which('ip')
+        if ip is None:
+            raise HostsError('--hosts split needs the ip command (iproute2)')
+        if not isolation.in_private_network():
+            raise HostsError('--hosts split must run in a private network namespace of its own, '
+                             'never in the host\'s (spacecraft run enters one first)')
+        try:
+            self._run(ip, 'link', 'set', 'lo', 'up')
+            self._forward_nothing()
+            for name, addr in ADDRESSES.items():
+                self._fds[name] = self._new_segment(ip, addr)
+                self._veths.append(addr.link_iface)
+                self._run(ip, 'addr', 'add', f'{addr.link_side}/24', 'dev', addr.link_iface)
+                self._run(ip, 'link', 'set', addr.link_iface, 'up')
+            for addr in ADDRESSES.values():
+                _wait_for_carrier(addr.link_iface)
+            self._saved_env = {k: os.environ.get(k) for k in
+                               ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER',
+                                'FASTDDS_BUILTIN_TRANSPORTS')}
+            os.environ.update(discovery_environment(self.discovery, 'link', {}))
+        except BaseException:
+            self.close()
+            raise
+
+    @staticmethod
+    def _run(*cmd: str) -> None:
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        if out.returncode != 0:
+            raise HostsError(f'--hosts split: `{" ".join(cmd[1:] if cmd[0].endswith("ip") else cmd)}` '
+                             f'failed: {(out.stderr or out.stdout).strip().splitlines()[-1:] or ["?"]}'[:300])
+
+    @staticmethod
+    def _forward_nothing() -> None:
+        """No IP forwarding in the link namespace (a new namespace starts so; say it anyway)."""
+        for path in ('/proc/sys/net/ipv4/ip_forward', '/proc/sys/net/ipv4/conf/all/forwarding'):
+            try:
+                with open(path, 'w') as fh:
+                    fh.write('0')
+            except OSError as exc:
+                raise HostsError(f'--hosts split: cannot switch off forwarding ({path}: {exc.strerror})') from None
+
+    def _new_segment(self, ip: str, addr: SegmentAddresses) -> int:
+        """Make one segment's namespace in a thread of its own (a namespace is a thread's), with
+        its loopback and its end of the veth pair up; return a descriptor that keeps it alive."""
+        result: dict = {}
+
+        def build():
+            try:
+                libc = _libc()
+                if libc.unshare(_CLONE_NEWNET) != 0:
+                    err = ctypes.get_errno()
+                    raise HostsError(f'--hosts split: unshare(CLONE_NEWNET) failed: {os.strerror(err)}')
+                fd = os.open('/proc/thread-self/ns/net', os.O_RDONLY | os.O_CLOEXEC)
+                result['fd'] = fd
+                self._run(ip, 'link', 'set', 'lo', 'up')
+                # the peer end goes to the namespace of this process's main thread: the link's
+                self._run(ip, 'link', 'add', _LINK_IFACE, 'type', 'veth', 'peer', 'name', addr.link_iface,
+                          'netns', str(os.getpid()))
+                self._run(ip, 'addr', 'add', f'{addr.own}/24', 'dev', _LINK_IFACE)
+                self._run(ip, 'link', 'set', _LINK_IFACE, 'up')
+            except BaseException as exc:    # re-raised in the calling thread
+                result['error'] = exc
+
+        t = threading.Thread(target=build, name=f'netns-{addr.segment}')
+        t.start()
+        t.join()
+        if 'error' in result:
+            if 'fd' in result:
+                os.close(result['fd'])
+            raise result['error']
+        return result['fd']
+
+    def start_discovery(self, log_dir: Path) -> None:
+        """With ``--discovery server``, start the discovery server in the link namespace (its
+        output in ``log_dir/discovery_server.log``); the participants find it when it is up."""
+        from spacecraft_nodes.run.orchestrator import _die_with_parent
+
+        if self.discovery != 'server' or self._server is not None:
+            return
+        cmd, extra = _discovery_server_command()
+        log_dir.mkdir(parents=True, exist_ok=True)
+        with open(log_dir / 'discovery_server.log', 'wb') as log:
+            self._server = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                            env={**os.environ, **extra}, preexec_fn=_die_with_parent)
+
+    # -- use -------------------------------------------------------------------------------------
+    def segment(self, role: str) -> str:
+        return self.segment_of[role]
+
+    def graph_roles(self, role: str) -> list[str]:
+        """The ``graph_roles`` parameter of ``role``'s node: the roles it can reach, without the
+        orchestrator's (which every node adds itself)."""
+        return [r for r in reachable_roles(role, self.segment_of) if r not in ('sim_driver', 'recorder')]
+
+    def environment(self, role: str, env: dict) -> dict:
+        """The environment of ``role``'s process: ``env`` with its segment's discovery settings."""
+        return discovery_environment(self.discovery, self.segment_of[role], env)
+
+    def preexec(self, role: str):
+        """The function a ``subprocess.Popen`` of ``role`` runs before exec: enter the role's
+        namespace (none to enter for the link's), then end with this process."""
+        from spacecraft_nodes.run.orchestrator import _die_with_parent
+
+        fd = self._fds.get(self.segment_of[role])
+        setns = _libc().setns        # looked up before the fork: the child only calls
+
+        def enter():
+            if fd is not None and setns(fd, _CLONE_NEWNET) != 0:
+                raise OSError(ctypes.get_errno(), f'setns into the {self.segment_of[role]} namespace failed')
+            _die_with_parent()
+
+        return enter
+
+    def netns_path(self, segment: str) -> str:
+        """A path naming ``segment``'s namespace while this process lives (for ``nsenter --net=``)."""
+        if segment == 'link':
+            return f'/proc/{os.getpid()}/ns/net'
+        return f'/proc/{os.getpid()}/fd/{self._fds[segment]}'
+
+    # -- take down -------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Stop the discovery server, delete the veth pairs, release the namespaces and restore
+        this process's discovery settings.  Safe to call again, and after a failed :meth:`open`.
+        Call it after the node processes have ended (they hold their namespaces too)."""
+        if self._server is not None:
+            self._server, server = None, self._server
+            server.send_signal(signal.SIGINT)
+            try:
+                server.wait(3.0)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
+        ip = shutil.which('ip')
+        while self._veths:
+            iface = self._veths.pop()
+            if ip is not None:
+                subprocess.run([ip, 'link', 'del', iface], capture_output=True)
+        while self._fds:
+            _, fd = self._fds.popitem()
+            os.close(fd)
+        if self._saved_env is not None:
+            for k, v in self._saved_env.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+            self._saved_env = None
