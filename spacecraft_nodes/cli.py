@@ -1,7 +1,7 @@
 """The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
-                   [--hosts single|split [--discovery multicast|static|server]]
+                   [--hosts single|split|space|ground|link [--discovery MODE[=ADDRESSES]] [--secrets DIR]]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft bag recover BAG
     spacecraft scenarios
@@ -55,6 +55,9 @@ def _default_bag(name: str) -> Path:
     return Path('bags') / f'{safe}-{time.strftime("%Y%m%d-%H%M%S")}'
 
 
+LINK_READY_TIMEOUT_S = 600.0   # --hosts link waits this long for the other hosts' segments
+
+
 def cmd_run(args) -> int:
     from spacecraft_nodes.analysis import analyze, format_text
     from spacecraft_nodes.run.orchestrator import BagDirError, prepare_bag_dir, run_scenario
@@ -63,7 +66,8 @@ def cmd_run(args) -> int:
 
     from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
     from spacecraft_nodes.run import isolation
-    from spacecraft_nodes.run.hosts import HostsError, SplitHosts
+    from spacecraft_nodes.run import hosts as split_hosts
+    from spacecraft_nodes.run.hosts import HostsError
     from spacecraft_nodes.run.isolation import IsolationError, private_graph
 
     try:
@@ -76,21 +80,40 @@ def cmd_run(args) -> int:
         check_realtime(args.realtime)
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
-        hosts = None
-        if args.hosts == 'split':
+        hosts = secrets = None
+        if args.hosts != 'single':
             if args.expose or args.in_process:
-                raise ValueError('--hosts split runs every segment in its own network namespace: '
-                                 'it cannot be combined with --expose or --in-process')
-            hosts = SplitHosts.for_scenario(scenario, args.discovery or 'multicast')
-        elif args.discovery:
-            raise ValueError('--discovery configures the segments of --hosts split only')
-        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(scenario.name))
+                raise ValueError(f'--hosts {args.hosts} runs the segments apart: it cannot be combined '
+                                 f'with --expose or --in-process')
+            mode, addresses = split_hosts.parse_discovery(args.discovery, args.hosts)
+            if args.hosts == 'split':
+                hosts = split_hosts.SplitHosts.for_scenario(scenario, mode)
+            else:
+                if not args.secrets:
+                    raise ValueError(f'--hosts {args.hosts} needs --secrets DIR (written by --hosts link, '
+                                     f'copied to the other hosts)')
+                hosts = split_hosts.HostSegment.for_scenario(scenario, args.hosts, mode, addresses)
+        elif args.discovery or args.secrets:
+            raise ValueError('--discovery and --secrets configure the segments of --hosts only')
+        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(
+            scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')))
+        if args.hosts in ('space', 'ground'):
+            secrets = split_hosts.load_shared_secrets(args.secrets, scenario.link.security.key_file or None)
+            return split_hosts.run_segment(scenario, hosts, secrets, bag / 'logs',
+                                           lambda m: print(m, file=sys.stderr, flush=True))
+        if args.hosts == 'link':
+            split_hosts.write_shared_secrets(args.secrets)
+            secrets = split_hosts.load_shared_secrets(args.secrets, scenario.link.security.key_file or None)
+            print(f'[spacecraft] the run\'s secrets are in {args.secrets}: copy the directory to the other '
+                  f'hosts (e.g. scp -r) and start their segments; waiting for them', file=sys.stderr)
     except (ScenarioError, BagDirError, HostsError) as exc:
         return _err(str(exc))
     except ValueError as exc:
         return _err(f'error: {exc}')
     try:
-        if hosts is not None:   # no fallback: the segments need namespaces
+        if args.hosts == 'link':   # the real network: the roster admits the run's own only
+            graph = isolation.Isolation('exposed', int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+        elif hosts is not None:   # no fallback: the segments need namespaces
             try:
                 isolation.enter_private_network()
             except IsolationError as exc:
@@ -107,7 +130,9 @@ def cmd_run(args) -> int:
     try:
         result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
                               stall_timeout_s=args.stall_timeout,
-                              admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts)
+                              ready_timeout_s=LINK_READY_TIMEOUT_S if args.hosts == 'link' else 30.0,
+                              admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts,
+                              secrets=secrets)
     except BagDirError as exc:
         return _err(f'error: {exc}')
     except HostsError as exc:
@@ -226,12 +251,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help='run on the shared ROS_DOMAIN_ID of the host network (for `spacecraft inject`, '
                           'ros2 topic echo, Foxglove); default: a private graph (own network namespace, '
                           'or a ROS domain claimed for this run)')
-    run.add_argument('--hosts', choices=('single', 'split'), default='single',
+    run.add_argument('--hosts', choices=('single', 'split', 'space', 'ground', 'link'), default='single',
                      help='split: space segment (plant, on-board fault diagnosis), ground segment '
                           '(controller, estimators) and the network node each in a network namespace '
-                          'of its own, the link the only path between them (README "Separate hosts")')
-    run.add_argument('--discovery', choices=('multicast', 'static', 'server'),
-                     help='how the segments of --hosts split find each other (default multicast)')
+                          'of its own, the link the only path between them; space|ground|link: only '
+                          'that segment, on this one of several real hosts (README "Separate hosts")')
+    run.add_argument('--discovery', metavar='MODE[=ADDRESSES]',
+                     help='how the segments find each other: multicast (default), static or server; on '
+                          'real hosts static=IP[,IP...] (the other hosts) or server=HOST[:PORT] '
+                          '(--hosts link with plain "server" runs the discovery server)')
+    run.add_argument('--secrets', metavar='DIR',
+                     help='real hosts: the run\'s shared secrets; --hosts link writes DIR (which must not '
+                          'exist), the other hosts read a copy of it')
     run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                      help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
     run.set_defaults(func=cmd_run)

@@ -146,21 +146,26 @@ def reachable_roles(role: str, seg: dict[str, str]) -> list[str]:
     return sorted(r for r, s in seg.items() if s in (home, 'link') or home == 'link')
 
 
-def discovery_environment(mode: str, segment: str, env: dict,
-                          port: int = DISCOVERY_SERVER_PORT) -> dict:
-    """``env`` with the discovery settings of ``segment`` for ``mode`` (module docstring)."""
+def discovery_environment(mode: str, segment: str, env: dict, addresses: tuple[str, ...] = ()) -> dict:
+    """``env`` with the discovery settings of ``segment`` for ``mode`` (module docstring).
+
+    ``addresses``: on real hosts, the other hosts (``static``) or the discovery server's
+    ``host[:port]`` (``server``); without them, the addresses of the split run's veth pairs.
+    """
     if mode not in DISCOVERY_MODES:
         raise HostsError(f'--discovery must be one of {", ".join(DISCOVERY_MODES)}, got {mode!r}')
     env = dict(env)
     for key in ('ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER'):
         env.pop(key, None)
     env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
-    if segment == 'link':
-        peers = [a.own for a in ADDRESSES.values()]
-        server = '127.0.0.1'
+    if addresses:
+        peers, server = list(addresses), addresses[0]
+    elif segment == 'link':
+        peers, server = [a.own for a in ADDRESSES.values()], '127.0.0.1'
     else:
-        peers = [ADDRESSES[segment].link_side]
-        server = ADDRESSES[segment].link_side
+        peers, server = [ADDRESSES[segment].link_side], ADDRESSES[segment].link_side
+    if mode == 'server' and ':' not in server:
+        server = f'{server}:{DISCOVERY_SERVER_PORT}'
     if mode == 'multicast':
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
     elif mode == 'static':
@@ -168,8 +173,30 @@ def discovery_environment(mode: str, segment: str, env: dict,
         env['ROS_STATIC_PEERS'] = ';'.join(peers)
     else:
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
-        env['ROS_DISCOVERY_SERVER'] = f'{server}:{port}'
+        env['ROS_DISCOVERY_SERVER'] = server
     return env
+
+
+def parse_discovery(text: str | None, hosts_mode: str) -> tuple[str, tuple[str, ...]]:
+    """``--discovery`` of ``--hosts hosts_mode``: ``MODE`` or, on real hosts, ``MODE=ADDR[,ADDR]``
+    -> ``(mode, addresses)``.  ``static=`` names the other hosts, ``server=`` the discovery
+    server's ``host[:port]`` (``--hosts link`` with plain ``server`` runs it)."""
+    mode, _, rest = (text or 'multicast').partition('=')
+    addresses = tuple(a.strip() for a in rest.split(',') if a.strip())
+    if mode not in DISCOVERY_MODES:
+        raise HostsError(f'--discovery must be one of {", ".join(DISCOVERY_MODES)} (with =ADDRESSES on '
+                         f'real hosts), got {text!r}')
+    if hosts_mode == 'split' and addresses:
+        raise HostsError('--hosts split sets the addresses itself: give --discovery without =ADDRESSES')
+    if mode == 'multicast' and addresses:
+        raise HostsError('--discovery multicast takes no addresses')
+    if hosts_mode in ('space', 'ground') and mode != 'multicast' and not addresses:
+        raise HostsError(f'--hosts {hosts_mode} --discovery {mode}: name the ' +
+                         ('other hosts, static=IP[,IP...]' if mode == 'static' else
+                          'discovery server, server=HOST[:PORT]'))
+    if hosts_mode == 'link' and mode == 'static' and not addresses:
+        raise HostsError('--hosts link --discovery static: name the other hosts, static=IP[,IP...]')
+    return mode, addresses
 
 
 def _libc():
@@ -210,7 +237,103 @@ def _discovery_server_command() -> tuple[list[str], dict]:
         'LD_LIBRARY_PATH': ':'.join(libs + ([old] if old else []))}
 
 
-class SplitHosts:
+def _scenario_roles_and_topics(scenario):
+    from spacecraft_nodes.graph.contract import load_contract
+    from spacecraft_nodes.run.orchestrator import scenario_enables, scenario_flags, scenario_roles
+
+    contract = load_contract().resolved(scenario_flags(scenario))
+    return scenario_roles(scenario), contract.active_topics(scenario_enables(scenario))
+
+
+class _Segments:
+    """Where each role runs and how it discovers the others (shared by :class:`SplitHosts` and
+    :class:`HostSegment`): the orchestrator asks :meth:`local_roles`, :meth:`graph_roles`,
+    :meth:`environment` and :meth:`preexec`, and calls :meth:`open`, :meth:`start_discovery` and
+    :meth:`close`."""
+
+    here = 'link'     # the segment of this process
+    label = 'split'   # what ``--hosts`` said
+
+    def __init__(self, roles, topics, discovery: str = 'multicast', addresses: tuple[str, ...] = ()):
+        self.segment_of = placement(roles, topics)
+        if discovery not in DISCOVERY_MODES:
+            raise HostsError(f'--discovery must be one of {", ".join(DISCOVERY_MODES)}, got {discovery!r}')
+        self.discovery = discovery
+        self.addresses = tuple(addresses)
+        self._server: subprocess.Popen | None = None
+        self._saved_env: dict | None = None
+
+    @classmethod
+    def for_scenario(cls, scenario, *args, **kwargs):
+        """For ``scenario``'s run: its roles, and its topics with its flags resolved."""
+        return cls(*_scenario_roles_and_topics(scenario), *args, **kwargs)
+
+    def local_roles(self, roles) -> list[str]:
+        """Which of the run's ``roles`` this process starts."""
+        return list(roles)
+
+    def _configure_this_process(self) -> None:
+        self._saved_env = {k: os.environ.get(k) for k in
+                           ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER',
+                            'FASTDDS_BUILTIN_TRANSPORTS')}
+        os.environ.update(discovery_environment(self.discovery, self.here, {}, self._addresses_of(self.here)))
+
+    def _addresses_of(self, segment: str) -> tuple[str, ...]:
+        return self.addresses
+
+    def _restore_this_process(self) -> None:
+        if self._saved_env is not None:
+            for k, v in self._saved_env.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+            self._saved_env = None
+
+    def _stop_server(self) -> None:
+        if self._server is not None:
+            self._server, server = None, self._server
+            server.send_signal(signal.SIGINT)
+            try:
+                server.wait(3.0)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
+
+    def start_discovery(self, log_dir: Path) -> None:
+        """With ``--discovery server`` (and no server named), start the discovery server in the
+        link segment (its output in ``log_dir/discovery_server.log``); the participants find it
+        once it is up."""
+        from spacecraft_nodes.run.orchestrator import _die_with_parent
+
+        if self.discovery != 'server' or self.addresses or self.here != 'link' or self._server is not None:
+            return
+        cmd, extra = _discovery_server_command()
+        log_dir.mkdir(parents=True, exist_ok=True)
+        with open(log_dir / 'discovery_server.log', 'wb') as log:
+            self._server = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                            env={**os.environ, **extra}, preexec_fn=_die_with_parent)
+
+    def segment(self, role: str) -> str:
+        return self.segment_of[role]
+
+    def graph_roles(self, role: str) -> list[str]:
+        """The ``graph_roles`` parameter of ``role``'s node: the roles it can reach, without the
+        orchestrator's (which every node adds itself)."""
+        return [r for r in reachable_roles(role, self.segment_of) if r not in ('sim_driver', 'recorder')]
+
+    def environment(self, role: str, env: dict) -> dict:
+        """The environment of ``role``'s process: ``env`` with its segment's discovery settings."""
+        seg = self.segment_of[role]
+        return discovery_environment(self.discovery, seg, env, self._addresses_of(seg))
+
+    def preexec(self, role: str):
+        from spacecraft_nodes.run.orchestrator import _die_with_parent
+
+        return _die_with_parent
+
+
+class SplitHosts(_Segments):
     """The namespaces of a split run: :meth:`open` builds them, :meth:`close` takes them down.
 
     ``roles`` and ``topics`` are the run's (see :func:`placement`); ``discovery`` one of
@@ -220,23 +343,12 @@ class SplitHosts:
     """
 
     def __init__(self, roles, topics, discovery: str = 'multicast'):
-        self.segment_of = placement(roles, topics)
-        if discovery not in DISCOVERY_MODES:
-            raise HostsError(f'--discovery must be one of {", ".join(DISCOVERY_MODES)}, got {discovery!r}')
-        self.discovery = discovery
+        super().__init__(roles, topics, discovery)
         self._fds: dict[str, int] = {}
         self._veths: list[str] = []
-        self._server: subprocess.Popen | None = None
-        self._saved_env: dict | None = None
 
-    @classmethod
-    def for_scenario(cls, scenario, discovery: str = 'multicast') -> 'SplitHosts':
-        """The split of ``scenario``'s run: its roles, and its topics with its flags resolved."""
-        from spacecraft_nodes.graph.contract import load_contract
-        from spacecraft_nodes.run.orchestrator import scenario_enables, scenario_flags, scenario_roles
-
-        contract = load_contract().resolved(scenario_flags(scenario))
-        return cls(scenario_roles(scenario), contract.active_topics(scenario_enables(scenario)), discovery)
+    def _addresses_of(self, segment: str) -> tuple[str, ...]:
+        return ()       # the veth pairs' (discovery_environment)
 
     # -- build -----------------------------------------------------------------------------------
     def open(self) -> None:
@@ -259,10 +371,7 @@ class SplitHosts:
                 self._run(ip, 'link', 'set', addr.link_iface, 'up')
             for addr in ADDRESSES.values():
                 _wait_for_carrier(addr.link_iface)
-            self._saved_env = {k: os.environ.get(k) for k in
-                               ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER',
-                                'FASTDDS_BUILTIN_TRANSPORTS')}
-            os.environ.update(discovery_environment(self.discovery, 'link', {}))
+            self._configure_this_process()
         except BaseException:
             self.close()
             raise
@@ -315,32 +424,6 @@ class SplitHosts:
             raise result['error']
         return result['fd']
 
-    def start_discovery(self, log_dir: Path) -> None:
-        """With ``--discovery server``, start the discovery server in the link namespace (its
-        output in ``log_dir/discovery_server.log``); the participants find it when it is up."""
-        from spacecraft_nodes.run.orchestrator import _die_with_parent
-
-        if self.discovery != 'server' or self._server is not None:
-            return
-        cmd, extra = _discovery_server_command()
-        log_dir.mkdir(parents=True, exist_ok=True)
-        with open(log_dir / 'discovery_server.log', 'wb') as log:
-            self._server = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                            env={**os.environ, **extra}, preexec_fn=_die_with_parent)
-
-    # -- use -------------------------------------------------------------------------------------
-    def segment(self, role: str) -> str:
-        return self.segment_of[role]
-
-    def graph_roles(self, role: str) -> list[str]:
-        """The ``graph_roles`` parameter of ``role``'s node: the roles it can reach, without the
-        orchestrator's (which every node adds itself)."""
-        return [r for r in reachable_roles(role, self.segment_of) if r not in ('sim_driver', 'recorder')]
-
-    def environment(self, role: str, env: dict) -> dict:
-        """The environment of ``role``'s process: ``env`` with its segment's discovery settings."""
-        return discovery_environment(self.discovery, self.segment_of[role], env)
-
     def preexec(self, role: str):
         """The function a ``subprocess.Popen`` of ``role`` runs before exec: enter the role's
         namespace (none to enter for the link's), then end with this process."""
@@ -367,14 +450,7 @@ class SplitHosts:
         """Stop the discovery server, delete the veth pairs, release the namespaces and restore
         this process's discovery settings.  Safe to call again, and after a failed :meth:`open`.
         Call it after the node processes have ended (they hold their namespaces too)."""
-        if self._server is not None:
-            self._server, server = None, self._server
-            server.send_signal(signal.SIGINT)
-            try:
-                server.wait(3.0)
-            except subprocess.TimeoutExpired:
-                server.kill()
-                server.wait()
+        self._stop_server()
         ip = shutil.which('ip')
         while self._veths:
             iface = self._veths.pop()
@@ -383,10 +459,115 @@ class SplitHosts:
         while self._fds:
             _, fd = self._fds.popitem()
             os.close(fd)
-        if self._saved_env is not None:
-            for k, v in self._saved_env.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
-            self._saved_env = None
+        self._restore_this_process()
+
+
+# -- real hosts ------------------------------------------------------------------------------------
+
+class HostSegment(_Segments):
+    """One machine's share of a run over real hosts (``--hosts space|ground|link``): the roles of
+    segment ``here`` run on this machine, in its network; the other segments are started on
+    theirs with the same scenario, ``--secrets`` directory and discovery.
+
+    On ``link`` the orchestrator runs here with the network node (and, with a plain
+    ``--discovery server``, the discovery server); ``space`` and ``ground`` start only their
+    nodes (:func:`run_segment`).  The path between the segments is then the machines' network:
+    give the link host an interface on each side and the two sides no route to each other.
+    """
+
+    def __init__(self, roles, topics, here: str, discovery: str = 'multicast', addresses: tuple[str, ...] = ()):
+        if here not in SEGMENTS:
+            raise HostsError(f'--hosts must name a segment ({", ".join(SEGMENTS)}), got {here!r}')
+        super().__init__(roles, topics, discovery, addresses)
+        self.here = self.label = here
+
+    def local_roles(self, roles) -> list[str]:
+        return [r for r in roles if self.segment_of.get(r) == self.here]
+
+    def open(self) -> None:
+        self._configure_this_process()
+
+    def close(self) -> None:
+        self._stop_server()
+        self._restore_this_process()
+
+
+#: The files of a ``--secrets`` directory shared by the hosts of one run.
+SECRET_FILE, NONCE_FILE, KEY_FILE = 'run.secret', 'run_nonce', 'link_keys.json'
+
+
+def write_shared_secrets(directory) -> Path:
+    """Create ``directory`` (mode 0700) with a fresh run secret, run nonce and link key file (each
+    0600), for the hosts of one run to share (copy it to the others, e.g. ``scp -r``).  Refuses an
+    existing directory: the link's run nonce must never be used twice with the same keys."""
+    from spacecraft_nodes.core.sdls import create_key_file, new_run_nonce
+    from spacecraft_nodes.graph.trust import create_secret_file
+
+    directory = Path(directory)
+    try:
+        directory.mkdir(mode=0o700, parents=False)
+    except FileExistsError:
+        raise HostsError(f'--secrets {directory} exists already: give every run a new directory '
+                         f'(its run nonce must never repeat)') from None
+    except OSError as exc:
+        raise HostsError(f'--secrets {directory}: cannot create it ({exc.strerror})') from None
+    create_secret_file(directory / SECRET_FILE)
+    fd = os.open(directory / NONCE_FILE, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, 'w') as fh:
+        fh.write(new_run_nonce().hex() + '\n')
+    create_key_file(directory / KEY_FILE)
+    return directory
+
+
+def load_shared_secrets(directory, key_file: str | None = None):
+    """The :class:`~spacecraft_nodes.run.run_secrets.RunSecrets` of a ``--secrets`` directory
+    (``key_file``: the scenario's ``link.security.key_file``, if it names one); the run leaves the
+    directory in place when it ends."""
+    from spacecraft_nodes.run.run_secrets import RunSecrets
+
+    directory = Path(directory)
+    missing = [n for n in (SECRET_FILE, NONCE_FILE, KEY_FILE) if not (directory / n).is_file()]
+    if missing:
+        raise HostsError(f'--secrets {directory}: no {", ".join(missing)} there; copy the directory '
+                         f'the link host\'s `spacecraft run --hosts link` wrote')
+
+    class SharedRunSecrets(RunSecrets):
+        def remove(self) -> None:      # the hosts share it: the user removes it after the run
+            pass
+
+    nonce = (directory / NONCE_FILE).read_text().strip()
+    return SharedRunSecrets(directory, directory / SECRET_FILE,
+                            Path(key_file).resolve() if key_file else directory / KEY_FILE, nonce)
+
+
+def run_segment(scenario, segment: HostSegment, secrets, log_dir: Path, log) -> int:
+    """Start the node processes of ``segment`` (space or ground) with ``scenario``'s parameters
+    and keep them running until Ctrl-C, SIGTERM or SIGHUP (exit 130, 143, 129) or until one of
+    them exits (exit 1).  Their output goes to ``log_dir/<role>.log``."""
+    import tempfile
+
+    from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
+    from spacecraft_nodes.run.orchestrator import (EXIT_INTERRUPTED, _Processes, _role_parameters, _stop_signals,
+                                                   graph_environment)
+
+    roles = [r for r in segment.segment_of if r not in ('sim_driver', 'recorder')]
+    mine = segment.local_roles(roles)
+    params = _role_parameters(scenario, roles, secrets if scenario.link.security.enabled else None, segment)
+    env = {**graph_environment(), RUN_SECRET_ENV: str(secrets.secret_file)}
+    received: list[int] = []
+    with _stop_signals(received), tempfile.TemporaryDirectory(prefix='spacecraft_segment_') as work:
+        procs = _Processes(mine, params, Path(work), log_dir, env, segment)
+        log(f'[spacecraft] {segment.here} segment: {", ".join(mine)} running (discovery '
+            f'{segment.discovery}{"=" + ",".join(segment.addresses) if segment.addresses else ""}); '
+            f'Ctrl-C ends it')
+        try:
+            while not received and not procs.dead():
+                time.sleep(0.1)
+        finally:
+            procs.stop()
+    dead = procs.dead()
+    if received:
+        return EXIT_INTERRUPTED[received[0]]
+    role, code = dead[0]
+    log(f'[spacecraft] node {role!r} exited with code {code}; its last output:\n{procs.tail(role)}')
+    return 1

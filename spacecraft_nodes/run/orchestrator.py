@@ -263,7 +263,7 @@ class _GraphRun:
 
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
                  stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False,
-                 hosts=None):
+                 hosts=None, secrets=None):
         self.scenario = scenario
         self.hosts = hosts
         self.admit_only_run = admit_only_run
@@ -278,7 +278,7 @@ class _GraphRun:
         self.replay = replay
         self.mode = ('replay ' if replay is not None else '') + ('in-process' if in_process else 'multi-process')
         if hosts is not None:
-            self.mode += f', hosts split (discovery {hosts.discovery})'
+            self.mode += f', hosts {hosts.label} (discovery {hosts.discovery})'
         self.custom = {
             'spacecraft_nodes.version': __version__,
             'spacecraft_nodes.scenario': scenario.to_yaml(),
@@ -288,7 +288,7 @@ class _GraphRun:
         self.topics = scenario_topics(scenario)
         self.result = RunResult(1, bag_dir, 0, scenario.n_ticks, 0.0, mode=self.mode)
         self.context = self.executor = self.recorder = self.driver = self.procs = self.workdir = None
-        self.secrets = None
+        self.secrets = secrets
         self._saved_secret_env = None
         self.nodes = []
         self.t_start = time.monotonic()
@@ -308,7 +308,8 @@ class _GraphRun:
         security = self.scenario.link.security
         # the run's secrets: link keys (link.security) and, when the graph shares its domain, the
         # run secret by which its participants prove they belong (graph/trust.py)
-        self.secrets = prepare_run_secrets(security.enabled, security.key_file or None)
+        if self.secrets is None:
+            self.secrets = prepare_run_secrets(security.enabled, security.key_file or None)
         env = graph_environment()
         env.pop(RUN_SECRET_ENV, None)
         if self.admit_only_run:
@@ -318,7 +319,8 @@ class _GraphRun:
         self._saved_secret_env = os.environ.pop(RUN_SECRET_ENV, None)
         if self.admit_only_run:   # the driver, the recorder and in-process nodes read it here
             os.environ[RUN_SECRET_ENV] = env[RUN_SECRET_ENV]
-        params = _role_parameters(self.scenario, self.roles, self.secrets, self.hosts)
+        link_secrets = self.secrets if security.enabled else None
+        params = _role_parameters(self.scenario, self.roles, link_secrets, self.hosts)
         flags = [Parameter('contract_flags', value=','.join(scenario_flags(self.scenario)))]
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -341,7 +343,8 @@ class _GraphRun:
             self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
             if self.hosts is not None:
                 self.hosts.start_discovery(self.bag_dir / 'logs')
-            self.procs = _Processes(self.roles, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
+            local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
+            self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
                                     self.hosts)
         self._check_signals()
 
@@ -473,12 +476,15 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
                  roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
-                 admit_only_run: bool = False, hosts=None) -> RunResult:
+                 admit_only_run: bool = False, hosts=None, secrets=None) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
 
     ``hosts``: a :class:`~spacecraft_nodes.run.hosts.SplitHosts` puts each node process in its
-    segment's network namespace (``--hosts split``); it needs ``admit_only_run`` and
-    multi-process mode, and is opened and closed by the run.
+    segment's network namespace (``--hosts split``); a :class:`~spacecraft_nodes.run.hosts.HostSegment`
+    of the link starts only the network node here, the other segments' nodes being started on
+    their hosts (``--hosts link``).  Either needs ``admit_only_run`` and multi-process mode, and
+    is opened and closed by the run.  ``secrets``: the run's
+    :class:`~spacecraft_nodes.run.run_secrets.RunSecrets` when the hosts share them (default: fresh).
 
     ``admit_only_run``: the graph shares its ROS domain with participants it did not start (the
     run is exposed, or no private network namespace could be had): every node then admits only
@@ -498,7 +504,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
-                    admit_only_run=admit_only_run, hosts=hosts)
+                    admit_only_run=admit_only_run, hosts=hosts, secrets=secrets)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):

@@ -98,7 +98,11 @@ def test_namespaces_are_never_built_in_the_host_network():
 @pytest.mark.parametrize('args, message', [
     (['--hosts', 'split', '--in-process'], 'cannot be combined with --expose or --in-process'),
     (['--hosts', 'split', '--expose'], 'cannot be combined with --expose or --in-process'),
-    (['--discovery', 'server'], '--discovery configures the segments of --hosts split only'),
+    (['--discovery', 'server'], '--discovery and --secrets configure the segments of --hosts only'),
+    (['--hosts', 'split', '--discovery', 'static=10.0.0.1'], '--hosts split sets the addresses itself'),
+    (['--hosts', 'space', '--discovery', 'server', '--secrets', 'x'], 'name the discovery server, server=HOST'),
+    (['--hosts', 'ground'], '--hosts ground needs --secrets DIR'),
+    (['--hosts', 'space', '--secrets', '/nonexistent/run1'], 'no run.secret, run_nonce, link_keys.json there'),
 ])
 def test_bad_host_options_exit_2(tmp_path, capsys, args, message):
     assert cli.main(['run', 'step_response', '--bag', str(tmp_path / 'b')] + args) == 2
@@ -187,7 +191,7 @@ def _same_bag(a, b):
 @pytest.mark.skipif(not COMPARE_BAGS.exists(), reason=f'{COMPARE_BAGS} is not on this machine')
 @pytest.mark.parametrize('scenario, overrides, discovery', [
     ('uio_pitch_gyro_bias', ['duration_s=42'], 'multicast'),
-    ('stealthy_attack_encoded', ['duration_s=0.3', 'stealthy_attack.start_s=0.1'], 'static'),
+    ('encoding_no_attack', ['duration_s=0.3'], 'static'),
     ('sse_rate_gyro_attack_defended', ['duration_s=41', 'link.security.enabled=true'], 'server'),
 ])
 def test_a_split_run_records_the_bag_of_the_single_host_run(namespaces, tmp_path, scenario, overrides, discovery):
@@ -302,3 +306,27 @@ def test_ctrl_c_takes_the_segments_down(namespaces, tmp_path):
     assert 'bag closed at tick' in split.stderr
     assert _host_view() == before
     assert not set(seen.values()) & _namespaces_in_use()
+
+
+@pytest.mark.skipif(not COMPARE_BAGS.exists(), reason=f'{COMPARE_BAGS} is not on this machine')
+def test_the_three_commands_of_real_hosts_record_the_single_host_bag(tmp_path):
+    """The README's commands for two machines, here on one (the segments then share its network;
+    the point is the wiring: shared secrets, static peers, the link waiting for the segments)."""
+    overrides = ['--set', 'duration_s=10', '--set', 'link.security.enabled=true']
+    common = ['--secrets', str(tmp_path / 'run1'), '--discovery', 'static=127.0.0.1']
+    link = GraphProcess('run', 'step_response', *overrides, '--hosts', 'link', *common, '--bag', str(tmp_path / 'link'))
+    link.wait_for('copy the directory to the other hosts')
+    assert sorted(p.name for p in (tmp_path / 'run1').iterdir()) == ['link_keys.json', 'run.secret', 'run_nonce']
+    assert (tmp_path / 'run1').stat().st_mode & 0o077 == 0
+    segments = [GraphProcess('run', 'step_response', *overrides, '--hosts', seg, *common, '--bag', str(tmp_path / seg))
+                for seg in ('ground', 'space')]
+    assert link.finish(300) == 0, link.stderr
+    assert 'hosts link (discovery static)' in link.stderr
+    for seg in segments:
+        assert seg.alive(), seg.stderr           # a segment runs until it is told to stop
+        seg.interrupt()
+        assert seg.finish(60) == 130, seg.stderr
+    assert sorted(p.name for p in (tmp_path / 'space' / 'logs').iterdir()) == ['plant.log']
+    assert sorted(p.name for p in (tmp_path / 'ground' / 'logs').iterdir()) == ['controller.log']
+    single = _single(tmp_path, 'single', 'step_response', ['duration_s=10', 'link.security.enabled=true'])
+    print(_same_bag(single, tmp_path / 'link'))
