@@ -43,6 +43,15 @@ descriptor, and the node processes by living in it, so both disappear, veth pair
 this process and its children have ended, even after a SIGKILL.  :meth:`SplitHosts.close` also
 deletes the veth pairs and closes the descriptors itself.  Nothing is ever created in the host's
 namespace: :meth:`SplitHosts.open` refuses to run there.
+
+What the namespaces do not separate: the network node is one DDS participant on both veth pairs,
+so a stranger on either side can subscribe to what the link delivers to the other side (it cannot
+inject: the roster refuses it); and processes of one machine share its files and ``/dev/shm``.
+
+Real hosts (``--hosts space|ground|link``, :class:`HostSegment`): each machine starts only its
+segment's nodes, the link machine the orchestrator too; the hosts share the run's secrets through
+a ``--secrets`` directory (:func:`write_shared_secrets`) and name each other in ``--discovery
+MODE=ADDRESSES`` (:func:`parse_discovery`).
 """
 from __future__ import annotations
 

@@ -188,7 +188,7 @@ def scenario_flags(scenario: Scenario) -> list[str]:
 
 def _role_parameters(scenario: Scenario, roles: list[str], secrets=None, hosts=None) -> dict:
     """Per-role ROS parameters: the scenario's, plus sim time, the list of running roles (with
-    ``hosts``, a :class:`~spacecraft_nodes.run.hosts.SplitHosts`, those the role can reach), the
+    ``hosts``, the segments of :mod:`spacecraft_nodes.run.hosts`, those the role can reach), the
     contract flags and (``secrets``, :class:`~spacecraft_nodes.run.run_secrets.RunSecrets`) the
     link's key file and run nonce for the roles that take them."""
     params = node_parameters(scenario)
