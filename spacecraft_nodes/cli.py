@@ -233,6 +233,7 @@ def cmd_config(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.layers import layers
     from spacecraft_nodes.run import attack_matrix, inject, replay
+    from spacecraft_nodes.run.hosts import HOSTS_MODES
 
     known = sweeps()
     parser = argparse.ArgumentParser(prog='spacecraft', description=__doc__.split('\n\n')[0])
@@ -251,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help='run on the shared ROS_DOMAIN_ID of the host network (for `spacecraft inject`, '
                           'ros2 topic echo, Foxglove); default: a private graph (own network namespace, '
                           'or a ROS domain claimed for this run)')
-    run.add_argument('--hosts', choices=('single', 'split', 'space', 'ground', 'link'), default='single',
+    run.add_argument('--hosts', choices=HOSTS_MODES, default='single',
                      help='split: space segment (plant, on-board fault diagnosis), ground segment '
                           '(controller, estimators) and the network node each in a network namespace '
                           'of its own, the link the only path between them; space|ground|link: only '

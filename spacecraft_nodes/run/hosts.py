@@ -74,8 +74,9 @@ from spacecraft_nodes.errors import SpacecraftNodesError
 from spacecraft_nodes.run import isolation
 
 __all__ = ['HostsError', 'SEGMENTS', 'SEGMENT_OF_ROLE', 'DISCOVERY_MODES', 'HOSTS_MODES',
-           'DISCOVERY_SERVER_PORT', 'SegmentAddresses', 'placement', 'reachable_roles',
-           'discovery_environment', 'SplitHosts']
+           'DISCOVERY_SERVER_PORT', 'ADDRESSES', 'SegmentAddresses', 'placement', 'reachable_roles',
+           'discovery_environment', 'parse_discovery', 'SplitHosts', 'HostSegment', 'write_shared_secrets',
+           'load_shared_secrets', 'run_segment']
 
 #: The segments, space to ground; ``link`` holds the network node and the orchestrator.
 SEGMENTS = ('space', 'link', 'ground')
@@ -86,8 +87,9 @@ SEGMENT_OF_ROLE = {
     'controller': 'ground', 'secure_estimator': 'ground', 'encoding_detector': 'ground',
 }
 DISCOVERY_MODES = ('multicast', 'static', 'server')
-#: ``--hosts``: ``single`` (every node in one namespace) or ``split`` (this module).
-HOSTS_MODES = ('single', 'split')
+#: ``--hosts``: ``single`` (every node in one namespace), ``split`` (:class:`SplitHosts`) or one
+#: segment on this one of several real hosts (:class:`HostSegment`).
+HOSTS_MODES = ('single', 'split', 'space', 'ground', 'link')
 DISCOVERY_SERVER_PORT = 11811
 _CLONE_NEWNET = 0x40000000
 _LINK_IFACE = 'link0'           # a segment's end of its veth pair
