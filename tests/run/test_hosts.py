@@ -330,3 +330,37 @@ def test_the_three_commands_of_real_hosts_record_the_single_host_bag(tmp_path):
     assert sorted(p.name for p in (tmp_path / 'ground' / 'logs').iterdir()) == ['controller.log']
     single = _single(tmp_path, 'single', 'step_response', ['duration_s=10', 'link.security.enabled=true'])
     print(_same_bag(single, tmp_path / 'link'))
+
+
+def _gone(pids, timeout_s=60.0) -> bool:
+    """Until none of ``pids`` is alive (PR_SET_PDEATHSIG ends the nodes of a killed orchestrator)."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if not any(os.path.exists(f'/proc/{p}') and 'Z' not in Path(f'/proc/{p}/stat').read_text().split()[2]
+                   for p in pids):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.parametrize('failure', ['a node dies', 'the orchestrator is killed'])
+def test_a_failed_split_run_leaves_no_namespace(namespaces, tmp_path, failure):
+    before, in_use = _host_view(), _namespaces_in_use()
+    split = GraphProcess('run', 'step_response', '--bag', str(tmp_path / 'split'), '--hosts', 'split',
+                         '--realtime', '1', '--set', 'duration_s=600')
+    split.wait_for('graph ready', 180)
+    seen = _segments(split)
+    nodes = [split.child(m) for m in ('graph.plant_node', 'graph.network_node', 'graph.controller_node')]
+    if failure == 'a node dies':
+        os.kill(nodes[0], signal.SIGKILL)
+        assert split.finish(120) == 1, split.stderr
+        assert "node 'plant' exited" in split.stderr
+    else:
+        split.proc.kill()
+        split.finish(60)
+        assert _gone(nodes), 'the nodes outlived their orchestrator'
+    assert _host_view() == before
+    assert len(set(seen.values())) == 3 and not set(seen.values()) & in_use
+    assert not set(seen.values()) & _namespaces_in_use()
