@@ -87,7 +87,10 @@ def cmd_run(args) -> int:
                                  f'with --expose or --in-process')
             mode, addresses = split_hosts.parse_discovery(args.discovery, args.hosts)
             if args.hosts == 'split':
-                hosts = split_hosts.SplitHosts.for_scenario(scenario, mode)
+                from spacecraft_nodes.run.l2_bridge import PacketLink
+
+                hosts = split_hosts.SplitHosts.for_scenario(
+                    scenario, mode, PacketLink(args.packet_loss, args.packet_delay_ms), scenario.seed)
             else:
                 if not args.secrets:
                     raise ValueError(f'--hosts {args.hosts} needs --secrets DIR (written by --hosts link, '
@@ -95,6 +98,8 @@ def cmd_run(args) -> int:
                 hosts = split_hosts.HostSegment.for_scenario(scenario, args.hosts, mode, addresses)
         elif args.discovery or args.secrets:
             raise ValueError('--discovery and --secrets configure the segments of --hosts only')
+        if args.hosts != 'split' and (args.packet_loss or args.packet_delay_ms):
+            raise ValueError('--packet-loss and --packet-delay-ms act on the veth pairs of --hosts split only')
         bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(
             scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')))
         if args.hosts in ('space', 'ground'):
@@ -138,6 +143,10 @@ def cmd_run(args) -> int:
     except HostsError as exc:
         print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
         return 1
+    if getattr(hosts, 'packet_counts', None):
+        print(f'[spacecraft] packet link (forwarded, dropped frames per bridge port): '
+              + ', '.join(f'{port} {c["forwarded"]}/{c["dropped"]}' for port, c in hosts.packet_counts.items()),
+              file=sys.stderr)
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
           f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
     print(f'[spacecraft] bag: {bag}')
@@ -261,6 +270,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help='how the segments find each other: multicast (default), static or server; on '
                           'real hosts static=IP[,IP...] (the other hosts) or server=HOST[:PORT] '
                           '(--hosts link with plain "server" runs the discovery server)')
+    run.add_argument('--packet-loss', type=float, default=0.0, metavar='P',
+                     help='--hosts split: drop each Ethernet frame on the veth pairs with probability P '
+                          '(a userspace bridge; DDS retransmits, so this costs latency, not samples)')
+    run.add_argument('--packet-delay-ms', type=float, default=0.0, metavar='D',
+                     help='--hosts split: hold each frame on the veth pairs D ms')
     run.add_argument('--secrets', metavar='DIR',
                      help='real hosts: the run\'s shared secrets; --hosts link writes DIR (which must not '
                           'exist), the other hosts read a copy of it')

@@ -44,6 +44,10 @@ this process and its children have ended, even after a SIGKILL.  :meth:`SplitHos
 deletes the veth pairs and closes the descriptors itself.  Nothing is ever created in the host's
 namespace: :meth:`SplitHosts.open` refuses to run there.
 
+A packet-level link, optionally (``--packet-loss P --packet-delay-ms D``): each segment's veth
+pair then ends in a port of a userspace layer-2 bridge (:mod:`spacecraft_nodes.run.l2_bridge`) in
+the link namespace, which drops and delays Ethernet frames on their way to the link's interface.
+
 What the namespaces do not separate: the network node is one DDS participant on both veth pairs,
 so a stranger on either side can subscribe to what the link delivers to the other side (it cannot
 inject: the roster refuses it); and processes of one machine share its files and ``/dev/shm``.
@@ -57,6 +61,7 @@ from __future__ import annotations
 
 import ctypes
 import fcntl
+import json
 import os
 import shutil
 import signal
@@ -65,6 +70,7 @@ import struct
 import subprocess
 import sys
 import sysconfig
+import tempfile
 import threading
 import time
 from dataclasses import dataclass
@@ -232,6 +238,39 @@ def _wait_for_carrier(iface: str, timeout_s: float = CARRIER_TIMEOUT_S) -> None:
             time.sleep(0.01)
 
 
+#: A reliable writer's heartbeat period on a lossy packet link (Fast DDS's default is 3 s: a lost
+#: packet would hold the lockstep that long, or past the stall timeout if its repair is lost too).
+LOSSY_LINK_HEARTBEAT_S = 0.05
+
+
+def _shipped_profile() -> str:
+    from importlib import resources
+
+    return str(resources.files('spacecraft_nodes') / 'config' / 'fastdds_profile.xml')
+
+
+def lossy_link_profile(base: str, out: Path) -> Path:
+    """Write to ``out`` the Fast DDS profile file ``base`` plus a default writer profile with a
+    heartbeat every :data:`LOSSY_LINK_HEARTBEAT_S` (unless ``base`` has a default writer)."""
+    import xml.etree.ElementTree as ET
+
+    ns = 'http://www.eprosima.com'
+    ET.register_namespace('', ns)
+    tree = ET.parse(base)
+    profiles = tree.getroot().find(f'{{{ns}}}profiles')
+    if profiles is None:
+        raise HostsError(f'{base}: no <profiles> element in this Fast DDS profile file')
+    if not any(w.get('is_default_profile') == 'true' for w in profiles.findall(f'{{{ns}}}data_writer')):
+        writer = ET.SubElement(profiles, f'{{{ns}}}data_writer',
+                               {'profile_name': 'spacecraft_nodes_lossy_link_writer', 'is_default_profile': 'true'})
+        period = ET.SubElement(ET.SubElement(writer, f'{{{ns}}}times'), f'{{{ns}}}heartbeat_period')
+        sec, nsec = divmod(round(LOSSY_LINK_HEARTBEAT_S * 1e9), 1_000_000_000)
+        ET.SubElement(period, f'{{{ns}}}sec').text = str(sec)
+        ET.SubElement(period, f'{{{ns}}}nanosec').text = str(nsec)
+    tree.write(out, encoding='UTF-8', xml_declaration=True)
+    return out
+
+
 def _discovery_server_command() -> tuple[list[str], dict]:
     """The wheel's ``fast-discovery-server`` (index 42 = 'server' in its dispatcher) and the
     library path it needs (the wheel's ``lib`` and ``ros_fastdds.libs``)."""
@@ -286,7 +325,7 @@ class _Segments:
     def _configure_this_process(self) -> None:
         self._saved_env = {k: os.environ.get(k) for k in
                            ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER',
-                            'FASTDDS_BUILTIN_TRANSPORTS')}
+                            'FASTDDS_BUILTIN_TRANSPORTS', 'FASTDDS_DEFAULT_PROFILES_FILE')}
         os.environ.update(discovery_environment(self.discovery, self.here, {}, self._addresses_of(self.here)))
 
     def _addresses_of(self, segment: str) -> tuple[str, ...]:
@@ -353,10 +392,15 @@ class SplitHosts(_Segments):
     segment.
     """
 
-    def __init__(self, roles, topics, discovery: str = 'multicast'):
+    def __init__(self, roles, topics, discovery: str = 'multicast', packet_link=None, seed: int = 0):
         super().__init__(roles, topics, discovery)
+        self.packet_link = packet_link if packet_link is not None and packet_link.active else None
+        self.seed = seed
+        self.packet_counts: dict = {}      # the bridge's, after close() (packet_link only)
         self._fds: dict[str, int] = {}
         self._veths: list[str] = []
+        self._bridge: subprocess.Popen | None = None
+        self._profile_dir = None
 
     def _addresses_of(self, segment: str) -> tuple[str, ...]:
         return ()       # the veth pairs' (discovery_environment)
@@ -375,14 +419,30 @@ class SplitHosts(_Segments):
         try:
             self._run(ip, 'link', 'set', 'lo', 'up')
             self._forward_nothing()
+            bridged = self.packet_link is not None
             for name, addr in ADDRESSES.items():
-                self._fds[name] = self._new_segment(ip, addr)
-                self._veths.append(addr.link_iface)
+                # the segment's veth pair ends here in its link interface, or in a bridge port
+                port = addr.link_iface + ('b' if bridged else '')
+                self._fds[name] = self._new_segment(ip, addr, port)
+                self._veths.append(port)
+                if bridged:   # the link interface, paired with the bridge's other port
+                    self._run(ip, 'link', 'add', addr.link_iface, 'type', 'veth', 'peer', 'name',
+                              addr.link_iface + 'p')
+                    self._veths.append(addr.link_iface)
+                    for iface in (port, addr.link_iface + 'p'):
+                        self._run(ip, 'link', 'set', iface, 'up')
                 self._run(ip, 'addr', 'add', f'{addr.link_side}/24', 'dev', addr.link_iface)
                 self._run(ip, 'link', 'set', addr.link_iface, 'up')
             for addr in ADDRESSES.values():
-                _wait_for_carrier(addr.link_iface)
+                for iface in (addr.link_iface,) + ((addr.link_iface + 'b', addr.link_iface + 'p') if bridged else ()):
+                    _wait_for_carrier(iface)
             self._configure_this_process()
+            if bridged:
+                self._start_bridge()
+                self._profile_dir = tempfile.TemporaryDirectory(prefix='spacecraft_hosts_')
+                os.environ['FASTDDS_DEFAULT_PROFILES_FILE'] = str(lossy_link_profile(
+                    os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE') or _shipped_profile(),
+                    Path(self._profile_dir.name) / 'fastdds_profile.xml'))
         except BaseException:
             self.close()
             raise
@@ -404,7 +464,36 @@ class SplitHosts(_Segments):
             except OSError as exc:
                 raise HostsError(f'--hosts split: cannot switch off forwarding ({path}: {exc.strerror})') from None
 
-    def _new_segment(self, ip: str, addr: SegmentAddresses) -> int:
+    def _start_bridge(self) -> None:
+        """Start :mod:`spacecraft_nodes.run.l2_bridge` between each segment's port and the link
+        interface's partner; return once it has bound its ports."""
+        from spacecraft_nodes.run.orchestrator import _die_with_parent
+
+        pairs = sum((['--pair', f'{a.link_iface}b:{a.link_iface}p'] for a in ADDRESSES.values()), [])
+        self._bridge = subprocess.Popen(
+            [sys.executable, '-m', 'spacecraft_nodes.run.l2_bridge', *pairs,
+             '--loss', repr(self.packet_link.loss_probability), '--delay-ms', repr(self.packet_link.delay_ms),
+             '--seed', str(self.seed)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True, preexec_fn=_die_with_parent)
+        first = self._bridge.stdout.readline().strip()
+        if first != 'l2_bridge: up':
+            raise HostsError(f'--packet-loss/--packet-delay-ms: the bridge did not start: {first or "no output"}'[:300])
+
+    def _stop_bridge(self) -> None:
+        if self._bridge is None:
+            return
+        self._bridge, bridge = None, self._bridge
+        bridge.send_signal(signal.SIGTERM)
+        try:
+            out = bridge.communicate(timeout=5.0)[0]
+        except subprocess.TimeoutExpired:
+            bridge.kill()
+            out = bridge.communicate()[0]
+        for line in out.splitlines():
+            if line.startswith('l2_bridge: {'):
+                self.packet_counts = json.loads(line.split(': ', 1)[1])
+
+    def _new_segment(self, ip: str, addr: SegmentAddresses, peer: str) -> int:
         """Make one segment's namespace in a thread of its own (a namespace is a thread's), with
         its loopback and its end of the veth pair up; return a descriptor that keeps it alive."""
         result: dict = {}
@@ -419,7 +508,7 @@ class SplitHosts(_Segments):
                 result['fd'] = fd
                 self._run(ip, 'link', 'set', 'lo', 'up')
                 # the peer end goes to the namespace of this process's main thread: the link's
-                self._run(ip, 'link', 'add', _LINK_IFACE, 'type', 'veth', 'peer', 'name', addr.link_iface,
+                self._run(ip, 'link', 'add', _LINK_IFACE, 'type', 'veth', 'peer', 'name', peer,
                           'netns', str(os.getpid()))
                 self._run(ip, 'addr', 'add', f'{addr.own}/24', 'dev', _LINK_IFACE)
                 self._run(ip, 'link', 'set', _LINK_IFACE, 'up')
@@ -462,6 +551,10 @@ class SplitHosts(_Segments):
         this process's discovery settings.  Safe to call again, and after a failed :meth:`open`.
         Call it after the node processes have ended (they hold their namespaces too)."""
         self._stop_server()
+        self._stop_bridge()
+        if self._profile_dir is not None:
+            self._profile_dir, profile_dir = None, self._profile_dir
+            profile_dir.cleanup()
         ip = shutil.which('ip')
         while self._veths:
             iface = self._veths.pop()

@@ -102,6 +102,8 @@ def test_namespaces_are_never_built_in_the_host_network():
     (['--hosts', 'split', '--discovery', 'static=10.0.0.1'], '--hosts split sets the addresses itself'),
     (['--hosts', 'space', '--discovery', 'server', '--secrets', 'x'], 'name the discovery server, server=HOST'),
     (['--hosts', 'ground'], '--hosts ground needs --secrets DIR'),
+    (['--packet-loss', '0.1'], '--packet-loss and --packet-delay-ms act on the veth pairs of --hosts split only'),
+    (['--hosts', 'split', '--packet-loss', '1'], r'--packet-loss must be in [0, 1), got 1.0'),
     (['--hosts', 'space', '--secrets', '/nonexistent/run1'], 'no run.secret, run_nonce, link_keys.json there'),
 ])
 def test_bad_host_options_exit_2(tmp_path, capsys, args, message):
