@@ -387,9 +387,10 @@ class SplitHosts(_Segments):
     """The namespaces of a split run: :meth:`open` builds them, :meth:`close` takes them down.
 
     ``roles`` and ``topics`` are the run's (see :func:`placement`); ``discovery`` one of
-    :data:`DISCOVERY_MODES`.  Between the two, :meth:`environment` and :meth:`preexec` tell the
-    orchestrator how to start a role's process in its segment; the calling process is the link
-    segment.
+    :data:`DISCOVERY_MODES`; ``packet_link`` an optional
+    :class:`~spacecraft_nodes.run.l2_bridge.PacketLink` whose loss draws come from ``seed`` (the
+    scenario's).  Between the two, :meth:`environment` and :meth:`preexec` tell the orchestrator
+    how to start a role's process in its segment; the calling process is the link segment.
     """
 
     def __init__(self, roles, topics, discovery: str = 'multicast', packet_link=None, seed: int = 0):
@@ -407,9 +408,9 @@ class SplitHosts(_Segments):
 
     # -- build -----------------------------------------------------------------------------------
     def open(self) -> None:
-        """Build the space and ground namespaces and their veth pairs; configure this process's
-        (the link's) discovery; start the discovery server if asked.  On failure everything built
-        so far is taken down again and :class:`HostsError` raised."""
+        """Build the space and ground namespaces and their veth pairs (with ``packet_link``, the
+        bridge on them too) and configure this process's (the link's) discovery.  On failure
+        everything built so far is taken down again and :class:`HostsError` raised."""
         ip = shutil.which('ip')
         if ip is None:
             raise HostsError('--hosts split needs the ip command (iproute2)')
