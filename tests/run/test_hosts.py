@@ -23,7 +23,6 @@ from spacecraft_nodes.run.orchestrator import scenario_enables, scenario_flags, 
 from spacecraft_nodes.scenario import load_scenario, shipped_scenarios
 from tests.graph_process import GraphProcess
 
-COMPARE_BAGS = Path('/work/tools/compare_bags.py')
 
 
 def _topics(scenario):
@@ -184,13 +183,26 @@ def _single(tmp_path, name, scenario, overrides):
     return tmp_path / name
 
 
-def _same_bag(a, b):
-    out = subprocess.run([sys.executable, str(COMPARE_BAGS), str(a), str(b)], capture_output=True, text=True)
-    assert out.returncode == 0, out.stdout
-    return out.stdout.strip()
+def _messages(path) -> dict:
+    """Every message of a bag, per topic: (log time, raw CDR octets), as compare_bags.py reads them."""
+    from rosbags.rosbag2 import Reader
+
+    out: dict = {}
+    with Reader(path) as reader:
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t, bytes(raw)))
+    return out
 
 
-@pytest.mark.skipif(not COMPARE_BAGS.exists(), reason=f'{COMPARE_BAGS} is not on this machine')
+def _same_bag(a, b) -> str:
+    """Assert that bags ``a`` and ``b`` are identical message for message (the check of
+    /work/tools/compare_bags.py); return a one-line summary."""
+    ma, mb = _messages(a), _messages(b)
+    different = {t: (len(ma.get(t, [])), len(mb.get(t, []))) for t in set(ma) | set(mb) if ma.get(t) != mb.get(t)}
+    assert not different, f'topics that differ (messages in a, b): {different}'
+    return f'identical ({sum(map(len, ma.values()))} messages on {len(ma)} topics)'
+
+
 @pytest.mark.parametrize('scenario, overrides, discovery', [
     ('uio_pitch_gyro_bias', ['duration_s=42'], 'multicast'),
     ('encoding_no_attack', ['duration_s=0.3'], 'static'),
@@ -262,7 +274,6 @@ def _probe(graph: GraphProcess, segment: str, module: str, discovery: str, ticks
 
 
 @pytest.mark.skipif(shutil.which('nsenter') is None, reason='nsenter (util-linux) is not installed')
-@pytest.mark.skipif(not COMPARE_BAGS.exists(), reason=f'{COMPARE_BAGS} is not on this machine')
 def test_a_publisher_in_the_ground_segment_reaches_nothing_on_the_plant_command_topic(namespaces, tmp_path):
     """With the discovery server every participant learns of every other, so the stranger in the
     ground namespace knows the plant's endpoints: still nothing flows between it and the space
@@ -310,7 +321,6 @@ def test_ctrl_c_takes_the_segments_down(namespaces, tmp_path):
     assert not set(seen.values()) & _namespaces_in_use()
 
 
-@pytest.mark.skipif(not COMPARE_BAGS.exists(), reason=f'{COMPARE_BAGS} is not on this machine')
 def test_the_three_commands_of_real_hosts_record_the_single_host_bag(tmp_path):
     """The README's commands for two machines, here on one (the segments then share its network;
     the point is the wiring: shared secrets, static peers, the link waiting for the segments)."""

@@ -84,14 +84,12 @@ def test_the_lossy_link_profile_adds_a_fast_heartbeat_to_the_shipped_profile(tmp
 
 
 def test_a_split_run_over_a_lossy_packet_link_records_the_single_host_bag(tmp_path):
-    from tests.run.test_hosts import COMPARE_BAGS, _CAN_SPLIT, _host_view, _same_bag, _single
     import subprocess
     import sys
 
     from tests.graph_process import GraphProcess
+    from tests.run.test_hosts import _CAN_SPLIT, _host_view, _same_bag, _single
 
-    if not COMPARE_BAGS.exists():
-        pytest.skip(f'{COMPARE_BAGS} is not on this machine')
     out = subprocess.run([sys.executable, '-c', _CAN_SPLIT], capture_output=True, text=True).stdout.strip()
     if out != 'ok':
         pytest.skip(f'--hosts split needs network namespaces, not available here: {out}')
