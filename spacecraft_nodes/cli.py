@@ -80,37 +80,13 @@ def cmd_run(args) -> int:
         check_realtime(args.realtime)
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
-        hosts = secrets = None
-        if args.hosts != 'single':
-            if args.expose or args.in_process:
-                raise ValueError(f'--hosts {args.hosts} runs the segments apart: it cannot be combined '
-                                 f'with --expose or --in-process')
-            mode, addresses = split_hosts.parse_discovery(args.discovery, args.hosts)
-            if args.hosts == 'split':
-                from spacecraft_nodes.run.l2_bridge import PacketLink
-
-                hosts = split_hosts.SplitHosts.for_scenario(
-                    scenario, mode, PacketLink(args.packet_loss, args.packet_delay_ms), scenario.seed)
-            else:
-                if not args.secrets:
-                    raise ValueError(f'--hosts {args.hosts} needs --secrets DIR (written by --hosts link, '
-                                     f'copied to the other hosts)')
-                hosts = split_hosts.HostSegment.for_scenario(scenario, args.hosts, mode, addresses)
-        elif args.discovery or args.secrets:
-            raise ValueError('--discovery and --secrets configure the segments of --hosts only')
-        if args.hosts != 'split' and (args.packet_loss or args.packet_delay_ms):
-            raise ValueError('--packet-loss and --packet-delay-ms act on the veth pairs of --hosts split only')
+        hosts = split_hosts.from_arguments(scenario, args)      # None: one host
         bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(
             scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')))
+        secrets = split_hosts.shared_secrets(scenario, args, log=lambda m: print(m, file=sys.stderr))
         if args.hosts in ('space', 'ground'):
-            secrets = split_hosts.load_shared_secrets(args.secrets, scenario.link.security.key_file or None)
             return split_hosts.run_segment(scenario, hosts, secrets, bag / 'logs',
                                            lambda m: print(m, file=sys.stderr, flush=True))
-        if args.hosts == 'link':
-            split_hosts.write_shared_secrets(args.secrets)
-            secrets = split_hosts.load_shared_secrets(args.secrets, scenario.link.security.key_file or None)
-            print(f'[spacecraft] the run\'s secrets are in {args.secrets}: copy the directory to the other '
-                  f'hosts (e.g. scp -r) and start their segments; waiting for them', file=sys.stderr)
     except (ScenarioError, BagDirError, HostsError) as exc:
         return _err(str(exc))
     except ValueError as exc:
@@ -131,7 +107,8 @@ def cmd_run(args) -> int:
     except IsolationError as exc:
         print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
         return 1
-    print(f'[spacecraft] {graph.describe()}', file=sys.stderr)
+    if args.hosts != 'split':    # the split run said where its segments are
+        print(f'[spacecraft] {graph.describe()}', file=sys.stderr)
     try:
         result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
                               stall_timeout_s=args.stall_timeout,

@@ -82,7 +82,7 @@ from spacecraft_nodes.run import isolation
 __all__ = ['HostsError', 'SEGMENTS', 'SEGMENT_OF_ROLE', 'DISCOVERY_MODES', 'HOSTS_MODES',
            'DISCOVERY_SERVER_PORT', 'ADDRESSES', 'SegmentAddresses', 'placement', 'reachable_roles',
            'discovery_environment', 'parse_discovery', 'SplitHosts', 'HostSegment', 'write_shared_secrets',
-           'load_shared_secrets', 'run_segment']
+           'load_shared_secrets', 'from_arguments', 'shared_secrets', 'run_segment']
 
 #: The segments, space to ground; ``link`` holds the network node and the orchestrator.
 SEGMENTS = ('space', 'link', 'ground')
@@ -643,6 +643,44 @@ def load_shared_secrets(directory, key_file: str | None = None):
     nonce = (directory / NONCE_FILE).read_text().strip()
     return SharedRunSecrets(directory, directory / SECRET_FILE,
                             Path(key_file).resolve() if key_file else directory / KEY_FILE, nonce)
+
+
+def from_arguments(scenario, args):
+    """The segments ``spacecraft run``'s ``--hosts``, ``--discovery``, ``--secrets``,
+    ``--packet-loss`` and ``--packet-delay-ms`` ask for: ``None`` (one host), a
+    :class:`SplitHosts` or a :class:`HostSegment`.  Bad input raises :class:`HostsError` or
+    ``ValueError`` with one line."""
+    from spacecraft_nodes.run.l2_bridge import PacketLink
+
+    if args.hosts != 'split' and (args.packet_loss or args.packet_delay_ms):
+        raise ValueError('--packet-loss and --packet-delay-ms act on the veth pairs of --hosts split only')
+    if args.hosts == 'single':
+        if args.discovery or args.secrets:
+            raise ValueError('--discovery and --secrets configure the segments of --hosts only')
+        return None
+    if args.expose or args.in_process:
+        raise ValueError(f'--hosts {args.hosts} runs the segments apart: it cannot be combined '
+                         f'with --expose or --in-process')
+    mode, addresses = parse_discovery(args.discovery, args.hosts)
+    if args.hosts == 'split':
+        return SplitHosts.for_scenario(scenario, mode, PacketLink(args.packet_loss, args.packet_delay_ms),
+                                       scenario.seed)
+    if not args.secrets:
+        raise ValueError(f'--hosts {args.hosts} needs --secrets DIR (written by --hosts link, copied to '
+                         f'the other hosts)')
+    return HostSegment.for_scenario(scenario, args.hosts, mode, addresses)
+
+
+def shared_secrets(scenario, args, log):
+    """Real hosts: ``--hosts link`` writes the ``--secrets`` directory (and says so with ``log``),
+    the other segments read it; ``None`` for one host or a split run (fresh secrets)."""
+    if args.hosts not in ('space', 'ground', 'link'):
+        return None
+    if args.hosts == 'link':
+        write_shared_secrets(args.secrets)
+        log(f'[spacecraft] the run\'s secrets are in {args.secrets}: copy the directory to the other '
+            f'hosts (e.g. scp -r) and start their segments; waiting for them')
+    return load_shared_secrets(args.secrets, scenario.link.security.key_file or None)
 
 
 def run_segment(scenario, segment: HostSegment, secrets, log_dir: Path, log) -> int:

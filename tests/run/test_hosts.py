@@ -143,26 +143,16 @@ def namespaces():
         pytest.skip(f'--hosts split needs network namespaces, not available here: {out}')
 
 
+_OUR_LINKS = {'link0', 'space0', 'ground0', 'space0b', 'space0p', 'ground0b', 'ground0p'}
+
+
 def _host_view():
-    """What a leak would leave in the host's network: named namespaces and veth interfaces."""
+    """What a leak would leave in the host's network: named namespaces, and interfaces of the
+    names a split run gives its veth ends (other runs on this machine may add their own)."""
     netns = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
     links = subprocess.run(['ip', '-o', 'link'], capture_output=True, text=True).stdout
-    return netns, sorted(ln.split(':')[1].strip() for ln in links.splitlines() if 'veth' in ln or '@' in ln)
-
-
-def _namespaces_in_use() -> set[str]:
-    """The network namespaces any process of this machine is in or holds a descriptor of."""
-    out = set()
-    for pid in filter(str.isdigit, os.listdir('/proc')):
-        try:
-            out.add(os.readlink(f'/proc/{pid}/ns/net'))
-            for fd in os.listdir(f'/proc/{pid}/fd'):
-                target = os.readlink(f'/proc/{pid}/fd/{fd}')
-                if target.startswith('net:['):
-                    out.add(target)
-        except OSError:
-            continue
-    return out
+    names = {ln.split(':')[1].strip().split('@')[0] for ln in links.splitlines() if ':' in ln}
+    return netns, sorted(names & _OUR_LINKS)
 
 
 def _segments(graph: GraphProcess) -> dict[str, str]:
@@ -170,6 +160,11 @@ def _segments(graph: GraphProcess) -> dict[str, str]:
     return {seg: os.readlink(f'/proc/{graph.child(module)}/ns/net')
             for seg, module in (('space', 'graph.plant_node'), ('link', 'graph.network_node'),
                                 ('ground', 'graph.controller_node'))}
+
+
+def _children(graph: GraphProcess) -> list[int]:
+    out = subprocess.run(['pgrep', '-P', str(graph.pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
 
 
 def _split(tmp_path, name, scenario, overrides, discovery):
@@ -308,17 +303,19 @@ def test_a_publisher_in_the_ground_segment_reaches_nothing_on_the_plant_command_
 
 
 def test_ctrl_c_takes_the_segments_down(namespaces, tmp_path):
-    before, in_use = _host_view(), _namespaces_in_use()
+    """The namespaces are held by the run's descriptors and its children only: once the run has
+    exited and none of its children is left, nothing holds them."""
+    before = _host_view()
     split = GraphProcess('run', 'step_response', '--bag', str(tmp_path / 'split'), '--hosts', 'split',
                          '--realtime', '1', '--set', 'duration_s=600')
     split.wait_for('graph ready', 180)
-    seen = _segments(split)
-    assert len(set(seen.values())) == 3 and not set(seen.values()) & in_use
+    seen, children = _segments(split), _children(split)
+    assert len(set(seen.values())) == 3 and os.readlink('/proc/self/ns/net') not in seen.values()
     split.proc.send_signal(signal.SIGINT)
     assert split.finish(120) == 130, split.stderr
     assert 'bag closed at tick' in split.stderr
+    assert _gone(children, 0.0), 'a child of the run outlived it'
     assert _host_view() == before
-    assert not set(seen.values()) & _namespaces_in_use()
 
 
 def test_the_three_commands_of_real_hosts_record_the_single_host_bag(tmp_path):
@@ -344,35 +341,40 @@ def test_the_three_commands_of_real_hosts_record_the_single_host_bag(tmp_path):
     print(_same_bag(single, tmp_path / 'link'))
 
 
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
 def _gone(pids, timeout_s=60.0) -> bool:
     """Until none of ``pids`` is alive (PR_SET_PDEATHSIG ends the nodes of a killed orchestrator)."""
     import time
 
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if not any(os.path.exists(f'/proc/{p}') and 'Z' not in Path(f'/proc/{p}/stat').read_text().split()[2]
-                   for p in pids):
-            return True
+    while any(map(_alive, pids)):
+        if time.monotonic() >= deadline:
+            return False
         time.sleep(0.05)
-    return False
+    return True
 
 
 @pytest.mark.parametrize('failure', ['a node dies', 'the orchestrator is killed'])
 def test_a_failed_split_run_leaves_no_namespace(namespaces, tmp_path, failure):
-    before, in_use = _host_view(), _namespaces_in_use()
+    before = _host_view()
     split = GraphProcess('run', 'step_response', '--bag', str(tmp_path / 'split'), '--hosts', 'split',
                          '--realtime', '1', '--set', 'duration_s=600')
     split.wait_for('graph ready', 180)
-    seen = _segments(split)
-    nodes = [split.child(m) for m in ('graph.plant_node', 'graph.network_node', 'graph.controller_node')]
+    seen, children = _segments(split), _children(split)
+    assert len(set(seen.values())) == 3
     if failure == 'a node dies':
-        os.kill(nodes[0], signal.SIGKILL)
+        os.kill(split.child('graph.plant_node'), signal.SIGKILL)
         assert split.finish(120) == 1, split.stderr
         assert "node 'plant' exited" in split.stderr
+        assert _gone(children, 0.0), 'a child of the run outlived it'
     else:
         split.proc.kill()
         split.finish(60)
-        assert _gone(nodes), 'the nodes outlived their orchestrator'
+        assert _gone(children), 'the nodes outlived their orchestrator'
     assert _host_view() == before
-    assert len(set(seen.values())) == 3 and not set(seen.values()) & in_use
-    assert not set(seen.values()) & _namespaces_in_use()
