@@ -1,6 +1,7 @@
 """The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
+                   [--hosts single|split|space|ground|link [--discovery MODE[=ADDRESSES]] [--secrets DIR]]
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft bag recover BAG
     spacecraft scenarios
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import time
@@ -55,6 +57,9 @@ def _default_bag(name: str) -> Path:
     return Path('bags') / f'{safe}-{time.strftime("%Y%m%d-%H%M%S")}'
 
 
+LINK_READY_TIMEOUT_S = 600.0   # --hosts link waits this long for the other hosts' segments
+
+
 def cmd_run(args) -> int:
     from spacecraft_nodes.analysis import analyze, format_text
     from spacecraft_nodes.run.orchestrator import BagDirError, prepare_bag_dir, run_scenario
@@ -62,6 +67,9 @@ def cmd_run(args) -> int:
     from spacecraft_nodes.scenario import ScenarioError, load_scenario
 
     from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
+    from spacecraft_nodes.run import isolation
+    from spacecraft_nodes.run import hosts as split_hosts
+    from spacecraft_nodes.run.hosts import HostsError
     from spacecraft_nodes.run.isolation import IsolationError, private_graph
 
     try:
@@ -74,22 +82,50 @@ def cmd_run(args) -> int:
         check_realtime(args.realtime)
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
-        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(scenario.name))
-    except (ScenarioError, BagDirError) as exc:
+        hosts = split_hosts.from_arguments(scenario, args)      # None: one host
+        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(
+            scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')))
+        secrets = split_hosts.shared_secrets(scenario, args, log=lambda m: print(m, file=sys.stderr))
+        if args.hosts in ('space', 'ground'):
+            return split_hosts.run_segment(scenario, hosts, secrets, bag / 'logs',
+                                           lambda m: print(m, file=sys.stderr, flush=True))
+    except (ScenarioError, BagDirError, HostsError) as exc:
         return _err(str(exc))
     except ValueError as exc:
         return _err(f'error: {exc}')
     try:
-        isolation = private_graph(expose=args.expose)
+        if args.hosts == 'link':   # the real network: the roster admits the run's own only
+            graph = isolation.Isolation('exposed', int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+        elif hosts is not None:   # no fallback: the segments need namespaces
+            try:
+                isolation.enter_private_network()
+            except IsolationError as exc:
+                raise IsolationError(f'--hosts split needs network namespaces: {exc}') from None
+            graph = isolation.Isolation('netns', int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+            print(f'[spacecraft] separate hosts: space, link and ground segments in network namespaces '
+                  f'of their own, discovery {hosts.discovery}', file=sys.stderr)
+        else:
+            graph = private_graph(expose=args.expose)
     except IsolationError as exc:
         print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
         return 1
-    print(f'[spacecraft] {isolation.describe()}', file=sys.stderr)
+    if args.hosts != 'split':    # the split run said where its segments are
+        print(f'[spacecraft] {graph.describe()}', file=sys.stderr)
     try:
         result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
-                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns')
+                              stall_timeout_s=args.stall_timeout,
+                              ready_timeout_s=LINK_READY_TIMEOUT_S if args.hosts == 'link' else 30.0,
+                              admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts,
+                              secrets=secrets)
     except BagDirError as exc:
         return _err(f'error: {exc}')
+    except HostsError as exc:
+        print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
+        return 1
+    if getattr(hosts, 'packet_counts', None):
+        print(f'[spacecraft] packet link (forwarded, dropped frames per bridge port): '
+              + ', '.join(f'{port} {c["forwarded"]}/{c["dropped"]}' for port, c in hosts.packet_counts.items()),
+              file=sys.stderr)
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
           f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
     print(f'[spacecraft] bag: {bag}')
@@ -186,6 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.campaign import cli as campaign_cli
     from spacecraft_nodes.layers import layers
     from spacecraft_nodes.run import attack_matrix, inject, replay
+    from spacecraft_nodes.run.hosts import HOSTS_MODES
 
     known = sweeps()
     parser = argparse.ArgumentParser(prog='spacecraft', description=__doc__.split('\n\n')[0])
@@ -204,6 +241,23 @@ def build_parser() -> argparse.ArgumentParser:
                      help='run on the shared ROS_DOMAIN_ID of the host network (for `spacecraft inject`, '
                           'ros2 topic echo, Foxglove); default: a private graph (own network namespace, '
                           'or a ROS domain claimed for this run)')
+    run.add_argument('--hosts', choices=HOSTS_MODES, default='single',
+                     help='split: space segment (plant, on-board fault diagnosis), ground segment '
+                          '(controller, estimators) and the network node each in a network namespace '
+                          'of its own, the link the only path between them; space|ground|link: only '
+                          'that segment, on this one of several real hosts (README "Separate hosts")')
+    run.add_argument('--discovery', metavar='MODE[=ADDRESSES]',
+                     help='how the segments find each other: multicast (default), static or server; on '
+                          'real hosts static=IP[,IP...] (the other hosts) or server=HOST[:PORT] '
+                          '(--hosts link with plain "server" runs the discovery server)')
+    run.add_argument('--packet-loss', type=float, default=0.0, metavar='P',
+                     help='--hosts split: drop each Ethernet frame on the veth pairs with probability P '
+                          '(a userspace bridge; DDS retransmits, so this costs latency, not samples)')
+    run.add_argument('--packet-delay-ms', type=float, default=0.0, metavar='D',
+                     help='--hosts split: hold each frame on the veth pairs D ms')
+    run.add_argument('--secrets', metavar='DIR',
+                     help='real hosts: the run\'s shared secrets; --hosts link writes DIR (which must not '
+                          'exist), the other hosts read a copy of it')
     run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                      help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
     run.set_defaults(func=cmd_run)
