@@ -15,7 +15,10 @@ relays as processes of their own.
 Usage:  .venv/bin/python scripts/bench_graph.py [--duration-s 300] [--repeat 3]
 Prints the median of the repeats and the ratios side by side (the graph's rate over the bare
 chain's, measured in the same run: on a busy machine only the ratios mean much).  Graph start-up
-(process launch, discovery) is reported separately and not counted in the tick rate.
+(process launch, discovery) is reported separately and not counted in the tick rate.  Beside the
+rates it prints the CPU time one tick costs (every thread of every process of the run, summed,
+while the ticks run): on a machine shared with other work the rates follow the load, the CPU cost
+of a tick much less, so the CPU ratio is the steadier of the two.
 """
 from __future__ import annotations
 
@@ -40,6 +43,19 @@ TICK_HOPS = (('driver', 'plant'), ('plant', 'network'), ('network', 'controller'
              ('controller', 'network'), ('network', 'plant'), ('plant', 'driver'))
 CHAIN_RELAYS = ('plant', 'network', 'controller')
 _PROBE_PERIOD_S = 0.1
+_CLOCK_TICKS_PER_S = os.sysconf('SC_CLK_TCK')
+
+
+def _cpu_s(pids=()) -> float:
+    """CPU seconds (user + system, all threads) of this process and of the processes ``pids``."""
+    total = time.process_time()
+    for pid in pids:
+        try:
+            fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS_PER_S   # utime, stime
+    return total
 
 
 def _chain_qos():
@@ -85,6 +101,8 @@ class _ChainDriver:
         self.ready = False
         self.tick = -1
         self.t0 = self.t1 = None
+        self.pids = ()            # the relay processes, whose CPU time counts too
+        self.cpu0 = self.cpu1 = None
         self._probe = 0
         self._timer = self.node.create_timer(_PROBE_PERIOD_S, self._send_probe,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -103,6 +121,7 @@ class _ChainDriver:
                 self.ready = True
                 self._timer.cancel()
                 self.tick = 0
+                self.cpu0 = _cpu_s(self.pids)
                 self.t0 = time.perf_counter()
                 self._send(0.0)
             return
@@ -111,6 +130,7 @@ class _ChainDriver:
         self.tick += 1
         if self.tick >= self.n_ticks:
             self.t1 = time.perf_counter()
+            self.cpu1 = _cpu_s(self.pids)
             return
         self._send(float(self.tick))
 
@@ -122,6 +142,10 @@ class _ChainDriver:
     def ticks_per_s(self) -> float:
         return self.n_ticks / (self.t1 - self.t0)
 
+    @property
+    def cpu_us_per_tick(self) -> float:
+        return (self.cpu1 - self.cpu0) / self.n_ticks * 1e6
+
 
 def _spin_until(executor, predicate, timeout_s: float) -> None:
     deadline = time.monotonic() + timeout_s
@@ -131,8 +155,9 @@ def _spin_until(executor, predicate, timeout_s: float) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
-def bare_chain(n_ticks: int, in_process: bool, timeout_s: float = 300.0) -> float:
-    """Ticks per second of the bare chain (the graph's tick hops, one message each)."""
+def bare_chain(n_ticks: int, in_process: bool, timeout_s: float = 300.0) -> tuple[float, float]:
+    """Ticks per second and CPU microseconds per tick of the bare chain (the graph's tick hops,
+    one message each)."""
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -151,10 +176,11 @@ def bare_chain(n_ticks: int, in_process: bool, timeout_s: float = 300.0) -> floa
         else:
             procs = [subprocess.Popen([sys.executable, __file__, '--chain-relay', r], env=env,
                                       stdin=subprocess.DEVNULL) for r in CHAIN_RELAYS]
+            driver.pids = tuple(p.pid for p in procs)
         for n in nodes:
             executor.add_node(n)
         _spin_until(executor, lambda: driver.done, timeout_s)
-        return driver.ticks_per_s
+        return driver.ticks_per_s, driver.cpu_us_per_tick
     finally:
         for p in procs:
             p.send_signal(signal.SIGINT)
@@ -169,6 +195,33 @@ def bare_chain(n_ticks: int, in_process: bool, timeout_s: float = 300.0) -> floa
         rclpy.try_shutdown(context=context)
 
 
+class _RunLoopCpu:
+    """CPU seconds spent by a graph run (this process and its node processes) while its ticks
+    run: wraps the orchestrator's run loop for the duration of a ``with`` block."""
+
+    def __enter__(self):
+        from spacecraft_nodes.run import orchestrator
+
+        self._cls = orchestrator._GraphRun
+        self._original = self._cls.run_to_end
+        self.cpu_s = None
+        outer = self
+
+        def run_to_end(run):
+            pids = [p.pid for p in run.procs.procs.values()] if run.procs is not None else []
+            c0 = _cpu_s(pids)
+            try:
+                return outer._original(run)
+            finally:
+                outer.cpu_s = _cpu_s(pids) - c0
+
+        self._cls.run_to_end = run_to_end
+        return self
+
+    def __exit__(self, *exc):
+        self._cls.run_to_end = self._original
+
+
 def _chain_relay_main(role: str) -> int:
     """A relay of the multi-process chain, in a process of its own (until SIGINT or SIGTERM)."""
     from spacecraft_nodes.graph.common import run_node
@@ -180,6 +233,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--duration-s', type=float, default=300.0, help='simulated seconds per run')
     parser.add_argument('--repeat', type=int, default=3)
+    parser.add_argument('--modes', nargs='+', choices=('in-process', 'multi-process'),
+                        default=['in-process', 'multi-process'], help='graph modes to run (default: both)')
     parser.add_argument('--chain-relay', choices=CHAIN_RELAYS, help=argparse.SUPPRESS)  # a chain process
     args = parser.parse_args()
     if args.chain_relay:
@@ -199,38 +254,52 @@ def main() -> int:
     rates = {'core': [], 'in-process': [], 'multi-process': []}
     chain = {'in-process': [], 'multi-process': []}
     startup = {'in-process': [], 'multi-process': []}
+    cpu = {'in-process': [], 'multi-process': []}         # graph, CPU us per tick
+    chain_cpu = {'in-process': [], 'multi-process': []}   # bare chain, CPU us per tick
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.repeat):
             t0 = time.perf_counter()
             simulate_loop(params['plant'], params['controller'], s.n_ticks, s.sample_time_s,
                           {0: np.deg2rad(s.events[0].attitude_deg)})
             rates['core'].append(s.n_ticks / (time.perf_counter() - t0))
-            for mode in ('in-process', 'multi-process'):
+            for mode in args.modes:
                 t0 = time.perf_counter()
-                res = run_scenario(s, Path(tmp) / f'{mode}-{i}', in_process=(mode == 'in-process'),
-                                   log=lambda m: None)
+                with _RunLoopCpu() as loop_cpu:
+                    res = run_scenario(s, Path(tmp) / f'{mode}-{i}', in_process=(mode == 'in-process'),
+                                       log=lambda m: None)
                 total = time.perf_counter() - t0
                 if not res.ok:
                     print(f'{mode} run failed: {res.error}', file=sys.stderr)
                     return 1
                 rates[mode].append(res.ticks_per_s)
                 startup[mode].append(total - res.wall_s)
-                chain[mode].append(bare_chain(s.n_ticks, in_process=(mode == 'in-process')))
-    med = {k: statistics.median(v) for k, v in rates.items()}
-    bare = {k: statistics.median(v) for k, v in chain.items()}
+                cpu[mode].append(loop_cpu.cpu_s / s.n_ticks * 1e6)
+                tps, us = bare_chain(s.n_ticks, in_process=(mode == 'in-process'))
+                chain[mode].append(tps)
+                chain_cpu[mode].append(us)
+    med = {k: statistics.median(v) for k, v in rates.items() if v}
+    bare = {k: statistics.median(v) for k, v in chain.items() if v}
     print(f'lockstep ticks per second, {s.n_ticks} ticks per run, median of {args.repeat} '
           f'(python {sys.version.split()[0]}, {os.cpu_count()} CPUs)')
     print(f"bare chain: {len(TICK_HOPS)} hops per tick ({' -> '.join(a for a, _ in TICK_HOPS)} -> driver)")
     print(f"{'mode':<16}{'ticks/s':>12}{'vs core':>10}{'vs in-proc':>12}{'start-up s':>12}"
           f"{'bare chain':>12}{'vs chain':>10}")
-    for k in ('core', 'in-process', 'multi-process'):
-        up = f"{statistics.median(startup[k]):.2f}" if k in startup else '-'
+    for k in ('core', *args.modes):
+        up = f"{statistics.median(startup[k]):.2f}" if startup.get(k) else '-'
         vs = (f"{bare[k]:>12.0f}{med[k] / bare[k]:>10.3f}") if k in bare else f"{'-':>12}{'-':>10}"
-        print(f"{k:<16}{med[k]:>12.0f}{med[k] / med['core']:>10.4f}{med[k] / med['in-process']:>12.3f}{up:>12}{vs}")
+        in_proc = f"{med[k] / med['in-process']:>12.3f}" if 'in-process' in med else f"{'-':>12}"
+        print(f"{k:<16}{med[k]:>12.0f}{med[k] / med['core']:>10.4f}{in_proc}{up:>12}{vs}")
     print('each repeat (graph / bare chain): ' + '; '.join(
-        f"{k} " + ', '.join(f'{g:.0f}/{c:.0f}' for g, c in zip(rates[k], chain[k])) for k in chain))
-    print(f"ratios: core/in-process = {med['core'] / med['in-process']:.1f}x, "
-          f"in-process/multi-process = {med['in-process'] / med['multi-process']:.2f}x")
+        f"{k} " + ', '.join(f'{g:.0f}/{c:.0f}' for g, c in zip(rates[k], chain[k])) for k in args.modes))
+    print('CPU per tick, us (all processes of the run, summed; median): ' + '; '.join(
+        f"{k} graph {statistics.median(cpu[k]):.0f} / bare chain {statistics.median(chain_cpu[k]):.0f}"
+        f" = chain/graph {statistics.median(chain_cpu[k]) / statistics.median(cpu[k]):.3f}"
+        for k in args.modes))
+    print('each repeat, CPU us per tick (graph / bare chain): ' + '; '.join(
+        f"{k} " + ', '.join(f'{g:.0f}/{c:.0f}' for g, c in zip(cpu[k], chain_cpu[k])) for k in args.modes))
+    if len(args.modes) == 2:
+        print(f"ratios: core/in-process = {med['core'] / med['in-process']:.1f}x, "
+              f"in-process/multi-process = {med['in-process'] / med['multi-process']:.2f}x")
     return 0
 
 
