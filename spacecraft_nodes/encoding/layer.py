@@ -5,11 +5,54 @@ the continuous-time observer loop; contract in ``msg_schemas/encoding.yaml``.
 """
 from __future__ import annotations
 
-from spacecraft_nodes.encoding import analysis, cli, compare
 from spacecraft_nodes.encoding import scenario as sc
 from spacecraft_nodes.layers import Layer, Sweep
 
 __all__ = ['LAYER']
+
+
+# The analysis and command-line functions are imported when called: every node process reads this
+# declaration (for its hooks), and none of them needs those modules.
+def _encoding_section(run):
+    from spacecraft_nodes.encoding.analysis import encoding_section
+
+    return encoding_section(run)
+
+
+def _alarms_section(run):
+    from spacecraft_nodes.encoding.analysis import alarms_section
+
+    return alarms_section(run)
+
+
+def _encoding_text(doc):
+    from spacecraft_nodes.encoding.analysis import encoding_text
+
+    return encoding_text(doc)
+
+
+def _encoding_figures(run, doc, out_dir):
+    from spacecraft_nodes.encoding.analysis import encoding_figures
+
+    return encoding_figures(run, doc, out_dir)
+
+
+def _epsilon_sweep(args):
+    from spacecraft_nodes.encoding.cli import epsilon
+
+    return epsilon(args)
+
+
+def _attack_magnitude_sweep(args):
+    from spacecraft_nodes.encoding.cli import attack_magnitude
+
+    return attack_magnitude(args)
+
+
+def _register_cli(subparsers):
+    from spacecraft_nodes.encoding.compare import register
+
+    return register(subparsers)
 
 
 def _plant_hook(host):
@@ -47,14 +90,14 @@ LAYER = Layer(
         'encoding_detector': sc.encoding_detector_parameters,
     },
     hooks={'plant': _plant_hook, 'network': _network_hook, 'controller': _controller_hook},
-    analysis=(('encoding', analysis.encoding_section), ('alarms', analysis.alarms_section)),
-    text=analysis.encoding_text,
-    figures=analysis.encoding_figures,
+    analysis=(('encoding', _encoding_section), ('alarms', _alarms_section)),
+    text=_encoding_text,
+    figures=_encoding_figures,
     sweeps={
-        'epsilon': Sweep(cli.epsilon, 'encoding depth eps: peak residual and detection delay of '
+        'epsilon': Sweep(_epsilon_sweep, 'encoding depth eps: peak residual and detection delay of '
                          'the Lemma-1 attack'),
-        'attack-magnitude': Sweep(cli.attack_magnitude, 'Lemma-1 attack magnitude r_a: peak '
+        'attack-magnitude': Sweep(_attack_magnitude_sweep, 'Lemma-1 attack magnitude r_a: peak '
                                   'attitude deviation, linear fit and R^2'),
     },
-    register_cli=compare.register,
+    register_cli=_register_cli,
 )

@@ -5,11 +5,36 @@ contract in ``msg_schemas/fault_diagnosis.yaml``.
 """
 from __future__ import annotations
 
-from spacecraft_nodes.fault_diagnosis import analysis, cli
 from spacecraft_nodes.fault_diagnosis import scenario as sc
 from spacecraft_nodes.layers import CommandKind, Layer, Sweep
 
 __all__ = ['LAYER']
+
+
+# The analysis and command-line functions are imported when called: every node process reads this
+# declaration (for its hooks), and none of them needs those modules.
+def _fault_diagnosis_section(run):
+    from spacecraft_nodes.fault_diagnosis.analysis import fault_diagnosis_section
+
+    return fault_diagnosis_section(run)
+
+
+def _fault_diagnosis_text(doc):
+    from spacecraft_nodes.fault_diagnosis.analysis import fault_diagnosis_text
+
+    return fault_diagnosis_text(doc)
+
+
+def _fault_diagnosis_figures(run, doc, out_dir):
+    from spacecraft_nodes.fault_diagnosis.analysis import fault_diagnosis_figures
+
+    return fault_diagnosis_figures(run, doc, out_dir)
+
+
+def _inertia_sweep(args):
+    from spacecraft_nodes.fault_diagnosis.cli import inertia
+
+    return inertia(args)
 
 
 def _plant_hook(host):
@@ -34,9 +59,9 @@ LAYER = Layer(
         'sensor fault on the plant: type bias|drift|stuck|noise|intermittent, sensor (1-based '
         'number or name), magnitude in the channel unit (bias_deg_s, bias_deg, ...); '
         'start/change act from the tick relayed, stop ends it')},
-    analysis=(('fault_diagnosis', analysis.fault_diagnosis_section),),
-    text=analysis.fault_diagnosis_text,
-    figures=analysis.fault_diagnosis_figures,
-    sweeps={'inertia': Sweep(cli.inertia, 'true inertia (1+delta) I_nom, delta -60..+60 %: '
+    analysis=(('fault_diagnosis', _fault_diagnosis_section),),
+    text=_fault_diagnosis_text,
+    figures=_fault_diagnosis_figures,
+    sweeps={'inertia': Sweep(_inertia_sweep, 'true inertia (1+delta) I_nom, delta -60..+60 %: '
                              'stability, settling, worst fault-free UIO residual vs mu')},
 )

@@ -6,10 +6,41 @@ Sensor attacks injected by the network and the secure state estimator; contract 
 from __future__ import annotations
 
 from spacecraft_nodes.layers import CommandKind, Layer, Sweep
-from spacecraft_nodes.secure_estimation import analysis, cli
 from spacecraft_nodes.secure_estimation import scenario as sc
 
 __all__ = ['LAYER']
+
+
+# The analysis and command-line functions are imported when called: every node process reads this
+# declaration (for its hooks), and none of them needs those modules.
+def _secure_estimation_metrics(run):
+    from spacecraft_nodes.secure_estimation.analysis import secure_estimation_metrics
+
+    return secure_estimation_metrics(run)
+
+
+def _secure_estimation_text(doc):
+    from spacecraft_nodes.secure_estimation.analysis import secure_estimation_text
+
+    return secure_estimation_text(doc)
+
+
+def _secure_estimation_figures(run, doc, out_dir):
+    from spacecraft_nodes.secure_estimation.analysis import secure_estimation_figures
+
+    return secure_estimation_figures(run, doc, out_dir)
+
+
+def _sse_bias_sweep(args):
+    from spacecraft_nodes.secure_estimation.cli import cmd_sweep_sse_bias
+
+    return cmd_sweep_sse_bias(args)
+
+
+def _register_cli(subparsers):
+    from spacecraft_nodes.secure_estimation.cli import register
+
+    return register(subparsers)
 
 
 def _network_hook(host):
@@ -33,10 +64,10 @@ LAYER = Layer(
         'additive sensor attack on the uplink: type bias|ramp|sinusoid, sensor (1-based number '
         'or name), bias_deg|bias_deg_s, slope_deg_per_s|slope_deg_s_per_s, amplitude_deg|'
         'amplitude_deg_s + frequency_hz; start/change act from the tick relayed, stop ends it')},
-    analysis=(('secure_estimation', analysis.secure_estimation_metrics),),
-    text=analysis.secure_estimation_text,
-    figures=analysis.secure_estimation_figures,
-    sweeps={'sse-bias': Sweep(cli.cmd_sweep_sse_bias, 'deterministic sensor-bias sweep of the '
+    analysis=(('secure_estimation', _secure_estimation_metrics),),
+    text=_secure_estimation_text,
+    figures=_secure_estimation_figures,
+    sweeps={'sse-bias': Sweep(_sse_bias_sweep, 'deterministic sensor-bias sweep of the '
                               'secure state estimator (six, nine, compact)')},
-    register_cli=cli.register,
+    register_cli=_register_cli,
 )
