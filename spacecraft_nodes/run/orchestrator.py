@@ -186,11 +186,16 @@ def scenario_flags(scenario: Scenario) -> list[str]:
 
 
 def _role_parameters(scenario: Scenario, roles: list[str], secrets=None) -> dict:
-    """Per-role ROS parameters: the scenario's, plus sim time, the list of running roles, the
-    contract flags and (``secrets``, :class:`~spacecraft_nodes.run.run_secrets.RunSecrets`) the
-    link's key file and run nonce for the roles that take them."""
+    """Per-role ROS parameters: the scenario's, plus the list of running roles, the contract
+    flags and (``secrets``, :class:`~spacecraft_nodes.run.run_secrets.RunSecrets`) the link's key
+    file and run nonce for the roles that take them.
+
+    ``use_sim_time`` is off: every node takes the simulation time from the messages themselves
+    (``/clock``, the stamps) and none reads its ROS clock, while sim time would give each node a
+    second ``/clock`` subscription (rclpy's TimeSource) that costs a callback per tick in every
+    node -- about a fifth of a tick's CPU time, measured with ``scripts/bench_graph.py``."""
     params = node_parameters(scenario)
-    common = {'use_sim_time': True, 'graph_roles': list(roles),
+    common = {'use_sim_time': False, 'graph_roles': list(roles),
               'contract_flags': ','.join(scenario_flags(scenario))}
     link = secrets.link_parameters() if secrets is not None else {}
     return {role: {**params.get(role, {}), **common,
