@@ -177,3 +177,28 @@ def test_realistic_link_jitter_burst_loss_duplication_with_published_statistics(
     # the controller ignores duplicates and stale samples: one command per distinct fresh sample
     assert res.messages['/controller/torque_cmd'] < len(meas)
     assert np.all(np.diff(run.get('/controller/torque_cmd').stamp_s) > 0)
+
+
+def test_clock_has_only_the_subscriptions_the_contract_lists(tmp_path):
+    """The graph's nodes take simulation time from ``/clock`` and the stamps, never from a ROS
+    clock: a hidden ``/clock`` subscription (sim time's TimeSource) would add a callback per node
+    and tick to the lockstep's work."""
+    from spacecraft_nodes.run.orchestrator import _in_process_nodes, _role_parameters, scenario_roles
+    from spacecraft_nodes.run.recorder import Recorder
+
+    s = load_scenario('step_response')
+    roles = scenario_roles(s)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        rec = Recorder(tmp_path / 'bag', context=ctx)
+        nodes = _in_process_nodes(_role_parameters(s, roles), roles, ctx)
+        # the process's own endpoints are in its graph cache as soon as they are created
+        names = sorted(i.node_name for i in rec.get_subscriptions_info_by_topic('/clock'))
+        expected = sorted([*load_contract().topic('/clock').subscribers, 'recorder'])
+        assert names == expected
+        for n in nodes:
+            n.destroy_node()
+        rec.close()
+    finally:
+        rclpy.try_shutdown(context=ctx)
