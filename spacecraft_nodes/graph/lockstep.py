@@ -8,6 +8,13 @@ the graph is then quiescent, whatever the link dropped, delayed or duplicated.  
 acks only after its callback's own publications, a message still in flight always shows as an
 unmatched count, so the rule never advances early.
 
+Why an ack after *every* callback, not one per node and tick: a node cannot know which of its
+callbacks is its last of the tick (a dropped, delayed or duplicated sample, a stale sample the
+controller ignores, a hook that publishes nothing end a node's tick early), and a skipped ack
+leaves the driver with counts that are too old to tell "still working" from "done".  Fewer acks
+would need either that knowledge or the counts carried on the data messages, which would change
+every recorded message.
+
 When the driver runs in the node's own process (an in-process graph), the orchestrator sets
 :attr:`LockstepIO.ack_sink` and the acks are handed to the driver by a call instead of over DDS
 (the same counts at the same point; the driver's strict parsing is for acks from other processes).
