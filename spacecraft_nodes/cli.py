@@ -1,6 +1,8 @@
 """The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
-    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
+    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose] [--live]
+    spacecraft live [--port P]                     (Foxglove WebSocket bridge of an --expose graph)
+    spacecraft demo {sse,encoding} [--port P]      (the report's two demos in the browser)
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft bag recover BAG
     spacecraft scenarios
@@ -77,6 +79,17 @@ def cmd_run(args) -> int:
         return _err(str(exc))
     except ValueError as exc:
         return _err(f'error: {exc}')
+    observer = None
+    if args.live:   # its socket opens before the run moves into its private network
+        from spacecraft_nodes.live.bridge import LiveBridge, LiveServerError, start_server
+
+        try:
+            server = start_server('127.0.0.1', args.live_port)
+        except LiveServerError as exc:
+            return _err(f'error: --live-port: {exc}')
+        observer = LiveBridge(server)
+        print(f'[spacecraft] live: Foxglove WebSocket on {server.url} (layouts in docs/foxglove/)',
+              file=sys.stderr, flush=True)
     try:
         isolation = private_graph(expose=args.expose)
     except IsolationError as exc:
@@ -85,9 +98,13 @@ def cmd_run(args) -> int:
     print(f'[spacecraft] {isolation.describe()}', file=sys.stderr)
     try:
         result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
-                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns')
+                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns',
+                              observer=observer)
     except BagDirError as exc:
         return _err(f'error: {exc}')
+    finally:
+        if observer is not None:
+            observer.server.stop()
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
           f'({result.ticks_per_s:.0f} ticks/s), {sum(result.messages.values())} messages recorded')
     print(f'[spacecraft] bag: {bag}')
@@ -182,6 +199,7 @@ def cmd_config(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.layers import layers
+    from spacecraft_nodes.live import cli as live_cli
     from spacecraft_nodes.run import attack_matrix, inject, replay
 
     known = sweeps()
@@ -203,6 +221,10 @@ def build_parser() -> argparse.ArgumentParser:
                           'or a ROS domain claimed for this run)')
     run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                      help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
+    run.add_argument('--live', action='store_true',
+                     help='serve the run live over a Foxglove WebSocket on 127.0.0.1 (with --realtime 1.0)')
+    run.add_argument('--live-port', type=int, default=8765, metavar='P',
+                     help='port of the --live server (default 8765; 0 = any free port)')
     run.set_defaults(func=cmd_run)
 
     an = sub.add_parser('analyze', help='print the metrics of a recorded bag')
@@ -236,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     inject.register(sub)
     replay.register(sub)
     attack_matrix.register(sub)
+    live_cli.register(sub)
     for layer in layers():
         if layer.register_cli is not None:
             layer.register_cli(sub)

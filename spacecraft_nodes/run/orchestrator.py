@@ -259,8 +259,10 @@ class _GraphRun:
     :meth:`run_to_end` drive it, :meth:`stop` takes down whatever :meth:`start` built."""
 
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
-                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False):
+                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False,
+                 observer=None):
         self.scenario = scenario
+        self.observer = observer
         self.admit_only_run = admit_only_run
         self.bag_dir = bag_dir
         self.in_process = in_process
@@ -331,6 +333,8 @@ class _GraphRun:
         else:
             self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
             self.procs = _Processes(self.roles, params, Path(self.workdir.name), self.bag_dir / 'logs', env)
+        if self.observer is not None:
+            self.observer.attach(self.context, self.topics)
         self._check_signals()
 
     # -- run ------------------------------------------------------------------------------------
@@ -370,6 +374,9 @@ class _GraphRun:
         while not driver.finished:
             self.executor.spin_once(timeout_sec=HEALTH_PERIOD_S)
             self._check_signals()
+            if self.observer is not None and self.observer.end_requested():
+                self._complete_tick_in_progress()
+                break
             now = time.monotonic()
             if now < next_health and not driver.finished:
                 continue
@@ -430,6 +437,9 @@ class _GraphRun:
         if self.recorder is not None:
             self.recorder.close()
             self.result.messages = dict(self.recorder.counts)
+        if self.observer is not None:
+            self.observer, observer = None, self.observer
+            observer.detach()
         while self.nodes:
             self.nodes.pop().destroy_node()
         if self.executor is not None:
@@ -458,7 +468,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
                  roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
-                 admit_only_run: bool = False) -> RunResult:
+                 admit_only_run: bool = False, observer=None) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
 
     ``admit_only_run``: the graph shares its ROS domain with participants it did not start (the
@@ -471,13 +481,19 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     ``replay`` (a :class:`~spacecraft_nodes.run.replay.ReplaySource`) are used by :func:`replay_bag`.
     Ctrl-C, SIGTERM and SIGHUP end the run early with the bag closed (exit code
     :data:`EXIT_INTERRUPTED`); a bag directory that cannot be created raises :class:`BagDirError`.
+
+    ``observer`` watches the run from this process (the live view, :mod:`spacecraft_nodes.live`):
+    ``observer.attach(context, topics)`` is called once the graph's ROS context is up (before the
+    first tick), ``observer.detach()`` before it shuts down, and ``observer.end_requested()``
+    between two spins; when it returns True the run ends as at its natural end (tick in progress
+    completed, bag closed, exit 0).  It only reads the graph and may publish on ``/sim/command``.
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     bag_dir = prepare_bag_dir(bag_dir)
     run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
-                    admit_only_run=admit_only_run)
+                    admit_only_run=admit_only_run, observer=observer)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):
