@@ -85,15 +85,16 @@ class _Feed(Observer):
     node_name = 'demo_page'
     topics: tuple = ()
 
-    def __init__(self, state: DemoState, pending_commands: list[str]):
+    def __init__(self, state: DemoState, pending_commands: list[str], quit_event=None):
         super().__init__()
         self.state = state
+        self.quit = quit_event or threading.Event()
         self._queue = list(pending_commands)
         self._queue_lock = threading.Lock()
         self.restart_config: dict | None = None
 
     def end_requested(self) -> bool:
-        return self.restart_config is not None
+        return self.restart_config is not None or self.quit.is_set()
 
     def send(self, text: str) -> None:
         with self._queue_lock:
@@ -152,8 +153,8 @@ class SseFeed(_Feed):
               '/network/attack_truth', '/secure_estimator/trusted_subset', '/secure_estimator/scores')
     PERIOD_S, WINDOW_S = 0.1, 60.0
 
-    def __init__(self, state, pending, suite):
-        super().__init__(state, pending)
+    def __init__(self, state, pending, suite, quit_event=None):
+        super().__init__(state, pending, quit_event)
         self.suite = suite
         self._truth = None
         self._attack = None
@@ -199,8 +200,8 @@ class EncodingFeed(_Feed):
     TAU_S = 0.05                 # delay of the portrait
     PORTRAIT_POINTS = 3000
 
-    def __init__(self, state, pending, sample_time_s):
-        super().__init__(state, pending)
+    def __init__(self, state, pending, sample_time_s, quit_event=None):
+        super().__init__(state, pending, quit_event)
         from collections import deque
 
         self._lag = max(1, int(round(self.TAU_S / sample_time_s)))
@@ -434,10 +435,11 @@ def _describe(kind: str, config: dict) -> str:
 
 
 def run_demo(kind: str, *, port: int = DEFAULT_PORT, in_process: bool = False, bag_root='bags',
-             duration_s: float | None = None, log=None, on_ready=None, isolate=True) -> int:
+             duration_s: float | None = None, log=None, on_ready=None, isolate=True, quit_event=None) -> int:
     """Serve the page and run the demo's graph (restarted on request) until it ends or Ctrl-C.
 
-    ``on_ready(url)`` is called once the page is served (the tests use it).  Returns the exit
+    ``on_ready(url)`` is called once the page is served, and setting ``quit_event`` (a
+    ``threading.Event``) ends the demo like its natural end (the tests use both).  Returns the exit
     code of the last graph (0 when it ran to its end, 130 on Ctrl-C, 1 on a failure).
     """
     from spacecraft_nodes.core.sensors import sensor_suite
@@ -458,15 +460,15 @@ def run_demo(kind: str, *, port: int = DEFAULT_PORT, in_process: bool = False, b
             scenario = demo_scenario(kind, controller.config, duration_s)
             state.reset(controller.config, f'graph {state.run_index + 1}: ' + _describe(kind, controller.config))
             pending = controller.startup_commands()
-            feed = (SseFeed(state, pending, sensor_suite(scenario.plant.sensors)) if kind == 'sse'
-                    else EncodingFeed(state, pending, scenario.sample_time_s))
+            feed = (SseFeed(state, pending, sensor_suite(scenario.plant.sensors), quit_event) if kind == 'sse'
+                    else EncodingFeed(state, pending, scenario.sample_time_s, quit_event))
             controller.feed = feed
             bag = Path(bag_root) / f'demo_{kind}-{stamp}-{state.run_index}'
             result = run_scenario(scenario, bag, in_process=in_process, realtime=1.0, log=log, observer=feed,
                                   admit_only_run=isolation is not None and isolation.mode != 'netns')
             controller.feed = None
             log(f'[spacecraft] demo graph {state.run_index}: {result.ticks} ticks recorded in {bag}')
-            if feed.restart_config is None or result.exit_code != 0:
+            if feed.restart_config is None or result.exit_code != 0 or feed.quit.is_set():
                 with state.lock:
                     state.phase = 'ended'
                     state.message = ('the demo graph ended' + (f': {result.error}' if result.error else '')

@@ -68,7 +68,7 @@ function plotLines(canvas, series, opts = {}) {
   for (let k = 0; k <= 4; k++) {
     const y = ymin + (ymax - ymin) * k / 4, py = Y(y);
     ctx.beginPath(); ctx.moveTo(L, py); ctx.lineTo(W - R, py); ctx.stroke();
-    ctx.fillText(opts.logY ? '1e' + y.toFixed(1) : (Math.abs(y) >= 1000 ? y.toExponential(1) : y.toPrecision(3)), 2, py + 4);
+    ctx.fillText(opts.logY ? Math.pow(10, y).toExponential(1) : (Math.abs(y) >= 1000 ? y.toExponential(1) : y.toPrecision(3)), 2, py + 4);
   }
   for (let k = 0; k <= 4; k++) {
     const t = tmin + (tmax - tmin) * k / 4;
