@@ -18,7 +18,9 @@ link period ``T = sample_time_s``.
   parameters (live changes included) and its own random stream.  The Lemma-1 attacker is
   latched once per slot ``k`` (``u_a,k``, ``y_a,k``), adds ``y_a,k`` to the plant sample ``k`` and
   ``u_a,k`` to the command entering the link in slot ``k``; ground truth on
-  ``/network/stealthy_attack``.
+  ``/network/stealthy_attack`` (every slot: from slot 0 with the scenario's attack, else from the
+  tick of the first live start).  Live commands of kind
+  ``stealthy_attack`` start, change and stop it (:mod:`.scenario`, "Live command kind").
 * :class:`ControllerEncoding` -- with ``observer.enabled`` takes over the control law: feeds the
   measurement and the sync scalar to :class:`~.core.controller.EncodedController` and publishes
   the command, ``/controller/residual`` and ``/controller/estimate``.
@@ -39,6 +41,8 @@ from spacecraft_nodes.encoding.core.continuous_loop import AttitudePlant, Observ
 from spacecraft_nodes.encoding.core.controller import EncodedController
 from spacecraft_nodes.encoding.core.encoding import Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, StealthyAttackParameters
+from spacecraft_nodes.encoding.scenario import NO_END_S
+from spacecraft_nodes.graph.commands import CommandError
 from spacecraft_nodes.graph.hooks import Hook
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns, wrench, wrench_torque
 
@@ -162,24 +166,93 @@ class NetworkEncoding(Hook):
                                        rng=stream(int(p['seed']), 'network/chua_sync'))
         host.subscribe('/plant/chua_sync', self.on_plant_sync)
         self.attacker = None
+        self.attack_name = None     # the name a live command refers to the attack by
         self._slot = -1
+        inertia = p['controller.model_inertia_kg_m2']
+        self._A, self._B, _ = continuous_model(inertia)
+        suite = sensor_suite(p['plant.sensors'])
+        self._C = np.asarray(suite.C)
+        self._K = pd_gains(inertia, p['controller.natural_frequency_rad_s'],
+                           p['controller.damping_ratio'])
+        self._names = (('active', 'u_a_x', 'u_a_y', 'u_a_z')
+                       + tuple(f'y_a_{c}' for c in suite.channel_names)
+                       + tuple(f'x_a_{s}' for s in STATE_NAMES))
+        host.handle('stealthy_attack', self.on_command)
         if p['stealthy_attack.enabled']:
-            inertia = p['controller.model_inertia_kg_m2']
-            A, B, _ = continuous_model(inertia)
-            suite = sensor_suite(p['plant.sensors'])
-            K = pd_gains(inertia, p['controller.natural_frequency_rad_s'],
-                         p['controller.damping_ratio'])
-            self.params = StealthyAttackParameters(
+            end_s = float(p['stealthy_attack.end_s'])
+            self._arm('scenario', StealthyAttackParameters(
                 r_a_n_m=float(p['stealthy_attack.r_a_n_m']),
                 target_axis=p['stealthy_attack.target_axis'],
-                start_time_s=float(p['stealthy_attack.start_s']))
-            self.attacker = StealthyAttacker(self.params, A, B, np.asarray(suite.C), K, n_substeps=1)
-            self._names = (('active', 'u_a_x', 'u_a_y', 'u_a_z')
-                           + tuple(f'y_a_{c}' for c in suite.channel_names)
-                           + tuple(f'x_a_{s}' for s in STATE_NAMES))
-            host.logger.info(f'Lemma-1 stealthy attack scheduled: r_a = {self.params.r_a_n_m} '
-                             f'N m on {self.params.target_axis} from t = '
-                             f'{self.params.start_time_s} s')
+                start_time_s=float(p['stealthy_attack.start_s']),
+                end_time_s=None if end_s == NO_END_S else end_s))
+            host.logger.info(f'Lemma-1 stealthy attack scheduled: {self._describe()}')
+
+    def _arm(self, name: str, params: StealthyAttackParameters, tick: int = 0) -> None:
+        """A new attacker (copy at ``x_a = 0``) with ``params``, known by ``name``; its ground
+        truth is published from slot ``tick`` on (the slots before it are not replayed)."""
+        self.params = params
+        self.attack_name = name
+        self.attacker = StealthyAttacker(params, self._A, self._B, self._C, self._K, n_substeps=1)
+        self._slot = max(self._slot, tick - 1)
+
+    def _describe(self) -> str:
+        a = self.params
+        end = '' if a.end_time_s is None else f' to t = {a.end_time_s:g} s'
+        return f'r_a = {a.r_a_n_m:g} N m on {a.target_axis} from t = {a.start_time_s:g} s{end}'
+
+    # -- live commands (kind 'stealthy_attack') -------------------------------------------------
+    def _running(self, t_s: float) -> bool:
+        """An attack is active at ``t_s`` or scheduled to start later."""
+        return self.attack_name is not None and t_s < self.params.end_or_never_s - 1e-9
+
+    def on_command(self, cmd, spec, tick: int) -> None:
+        """``start`` / ``change`` / ``stop`` the attack from the tick ``tick`` (module docstring)."""
+        t_s = tick_time_ns(tick, self.period_s) / 1e9
+        running = self._running(t_s)
+        if cmd.action == 'start' and running:
+            raise CommandError(f'a stealthy attack named {self.attack_name!r} is running already; '
+                               'change or stop it')
+        if cmd.action != 'start' and (not running or cmd.name != self.attack_name):
+            raise CommandError(f'no running stealthy attack named {cmd.name!r} (running: '
+                               f'{self.attack_name if running else "none"})')
+        if cmd.action == 'stop':
+            if t_s > self.params.start_time_s + 1e-9:
+                self._replace(end_time_s=t_s)
+            else:                           # stopped before it began: it never runs
+                self.attacker.start_time_s = np.float64(np.inf)
+                self.attack_name = None
+        else:
+            if cmd.action == 'change' and spec.start_s is not None:
+                raise CommandError('spec.start_s: a running attack keeps its start; stop it and '
+                                   'start a new one')
+            if spec.start_s is not None and spec.start_s < t_s - 1e-9:
+                raise CommandError(f'spec.start_s: {spec.start_s:g} s is before the tick the '
+                                   f'command takes effect ({t_s:g} s)')
+            if spec.end_s is not None and spec.end_s <= t_s + 1e-9:
+                raise CommandError(f'spec.end_s: {spec.end_s:g} s is not after the tick the '
+                                   f'command takes effect ({t_s:g} s)')
+            if cmd.action == 'start':
+                self._arm(cmd.name, StealthyAttackParameters(
+                    r_a_n_m=float(spec.r_a_n_m), target_axis=spec.target_axis,
+                    start_time_s=t_s if spec.start_s is None else float(spec.start_s),
+                    end_time_s=spec.end_s), tick)
+            else:
+                self._replace(r_a_n_m=float(spec.r_a_n_m), target_axis=spec.target_axis,
+                              end_time_s=spec.end_s)
+        what = self._describe() if cmd.action != 'stop' else 'stopped'
+        self.host.logger.info(f'tick {tick} (t={t_s:g} s): stealthy attack {cmd.action} '
+                              f'{cmd.name}: {what}')
+
+    def _replace(self, **changes) -> None:
+        """New parameters for the running attacker; its copy ``x_a`` goes on (still stealthy)."""
+        from dataclasses import replace
+
+        self.params = replace(self.params, **changes)
+        a = self.attacker
+        a.params = self.params
+        a.r_a = self.params.r_a_vector()
+        a.start_time_s = np.float64(self.params.start_time_s)
+        a.end_time_s = np.float64(self.params.end_or_never_s)
 
     def on_plant_sync(self, msg) -> None:
         slot = self.host.slot_of(msg)
@@ -196,11 +269,10 @@ class NetworkEncoding(Hook):
                 a.advance(0.0, self.period_s)
             self._slot += 1
             t_ns = tick_time_ns(self._slot, self.period_s)
-            x_a = a.x_a.copy()
             a.inject(t_ns / 1e9)
             active = float(bool(a.is_active(t_ns / 1e9)))
             self.pub_truth.publish(joint_state(
-                t_ns, self._names, np.concatenate([[active], a.u_a, a.y_a, x_a]),
+                t_ns, self._names, np.concatenate([[active], a.u_a, a.y_a, a.x_a]),
                 self.params.target_axis))
 
     def forward_sample(self, slot: int, msg):

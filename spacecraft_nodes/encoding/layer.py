@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from spacecraft_nodes.encoding import analysis, cli, compare
 from spacecraft_nodes.encoding import scenario as sc
-from spacecraft_nodes.layers import Layer, Sweep
+from spacecraft_nodes.layers import CommandKind, Layer, Sweep
 
 __all__ = ['LAYER']
 
@@ -47,6 +47,11 @@ LAYER = Layer(
         'encoding_detector': sc.encoding_detector_parameters,
     },
     hooks={'plant': _plant_hook, 'network': _network_hook, 'controller': _controller_hook},
+    command_kinds={'stealthy_attack': CommandKind(
+        'network', sc.StealthyAttackCommand,
+        'Lemma-1 stealthy attack in the network: r_a_n_m, target_axis roll|pitch|yaw, optional '
+        'start_s, end_s; start acts from the tick relayed (copy at x_a = 0), change keeps the '
+        'copy, stop ends it (the scenario\'s attack is named scenario)')},
     analysis=(('encoding', analysis.encoding_section), ('alarms', analysis.alarms_section)),
     text=analysis.encoding_text,
     figures=analysis.encoding_figures,

@@ -23,6 +23,7 @@ Five sections, all off by default (a scenario without them runs exactly as befor
     stealthy_attack:    # Lemma 1 in the network node
       enabled: true
       start_s: 5.0
+      end_s: null       # null: never; else the attacker stops injecting here (the recovery)
       r_a_n_m: 1.0
       target_axis: pitch
     encoding_detector:  # latching alarm on the controller's residual ||y - C x_hat|| against mu
@@ -38,6 +39,17 @@ between sections (``chua`` needs ``observer``, ``encoding`` needs ``chua``, the 
 before the attack, the RK4 step resolves the circuit, ...) are checked by
 :func:`check_encoding_layer`, which names the offending field.
 
+Live command kind ``stealthy_attack`` (:class:`StealthyAttackCommand`, network node)::
+
+    spacecraft inject stealthy_attack start lemma1 --set r_a_n_m=1.0 --set target_axis=pitch
+    spacecraft inject stealthy_attack change lemma1 --set r_a_n_m=2.0
+    spacecraft inject stealthy_attack stop lemma1
+
+``start`` begins the attack at the tick the command is relayed (or at its ``start_s``, not
+before that tick) with the copy at ``x_a = 0``; ``change`` replaces ``r_a``, the axis or
+``end_s`` and keeps the copy (still stealthy); ``stop`` ends it at the tick relayed.  One
+stealthy attack runs at a time; the scenario's is called ``scenario``.
+
 Node parameters (declared in :mod:`.layer`): :func:`plant_parameters`, :func:`network_parameters`,
 :func:`controller_parameters` (added to the base roles' parameters) and
 :func:`encoding_detector_parameters`, dotted names equal to the scenario paths (``encoding.eps``).  :func:`loop_config` maps a scenario to the pure-numpy
@@ -48,7 +60,7 @@ from __future__ import annotations
 from typing import Annotated, Literal, Optional
 
 import numpy as np
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from spacecraft_nodes.core.detector import CalibratedThreshold
@@ -60,11 +72,12 @@ from spacecraft_nodes.encoding.core.stealthy_attack import DEFAULT_ATTACK_START_
 from spacecraft_nodes.scenario_base import DEG, Finite, NonNegative, Positive, Strict, Vec3
 
 __all__ = ['ContinuousObserverSpec', 'ChuaSpec', 'EncodingSpec', 'StealthyAttackSpec',
-           'EncodingDetectorSpec', 'check_encoding_layer', 'plant_parameters',
+           'StealthyAttackCommand', 'EncodingDetectorSpec', 'NO_END_S', 'check_encoding_layer', 'plant_parameters',
            'network_parameters', 'controller_parameters', 'encoding_detector_parameters',
            'loop_config', 'chua_parameters', 'encoding_parameters']
 
 Negative = Annotated[float, Field(lt=0.0, allow_inf_nan=False)]
+NO_END_S = 0.0   # ``stealthy_attack.end_s`` node parameter of an attack that never ends (ROS has no null)
 Substeps = Annotated[int, Field(ge=1, le=1000)]
 
 
@@ -106,13 +119,40 @@ class EncodingSpec(Strict):
     start_s: NonNegative = DEFAULT_ENCODING_START_S
 
 
+def _end_after_start(spec):
+    """``end_s`` (if given) after ``start_s`` (if given): a ValidationError at ``end_s``."""
+    if spec.end_s is not None and spec.start_s is not None and spec.end_s <= spec.start_s:
+        _fail('end_s', f'the attack must end after it starts ({spec.start_s:g} s)', spec.end_s)
+    return spec
+
+
 class StealthyAttackSpec(Strict):
-    """Lemma-1 attacker in the network node (``r_a`` on the target axis, N m)."""
+    """Lemma-1 attacker in the network node (``r_a`` on the target axis, N m), active on
+    ``start_s <= t < end_s`` (``end_s`` None: to the end of the run)."""
 
     enabled: bool = False
     start_s: NonNegative = DEFAULT_ATTACK_START_S
+    end_s: Optional[Positive] = None
     r_a_n_m: Finite = DEFAULT_R_A_N_M
     target_axis: Literal['roll', 'pitch', 'yaw'] = 'pitch'
+
+    _check_window = model_validator(mode='after')(_end_after_start)
+
+
+class StealthyAttackCommand(Strict):
+    """Spec of the live kind ``stealthy_attack`` (module docstring): ``start_s`` None is the
+    tick the command is relayed, ``end_s`` None never."""
+
+    r_a_n_m: Finite = DEFAULT_R_A_N_M
+    target_axis: Literal['roll', 'pitch', 'yaw'] = 'pitch'
+    start_s: Optional[NonNegative] = None
+    end_s: Optional[Positive] = None
+
+    _check_window = model_validator(mode='after')(_end_after_start)
+
+    def label(self) -> str:
+        end = '' if self.end_s is None else f' until {self.end_s:g} s'
+        return f'r_a = {self.r_a_n_m:g} N m on {self.target_axis}{end}'
 
 
 class EncodingDetectorSpec(Strict):
@@ -247,6 +287,7 @@ def network_parameters(s) -> dict:
     return {
         'stealthy_attack.enabled': bool(a.enabled),
         'stealthy_attack.start_s': float(a.start_s),
+        'stealthy_attack.end_s': NO_END_S if a.end_s is None else float(a.end_s),
         'stealthy_attack.r_a_n_m': float(a.r_a_n_m),
         'stealthy_attack.target_axis': a.target_axis,
         'controller.model_inertia_kg_m2': [float(v) for v in s.controller.model_inertia_kg_m2],
@@ -304,7 +345,9 @@ def loop_config(s):
         raise ValueError('loop_config needs the controller model inertia equal to the plant one')
     a, d = s.stealthy_attack, s.encoding_detector
     attack = StealthyAttackParameters(r_a_n_m=float(a.r_a_n_m), target_axis=a.target_axis,
-                                      start_time_s=float(a.start_s)) if a.enabled else None
+                                      start_time_s=float(a.start_s),
+                                      end_time_s=None if a.end_s is None else float(a.end_s)) \
+        if a.enabled else None
     return ContinuousLoopConfig(
         duration_s=float(s.duration_s), link_rate_hz=1.0 / float(s.sample_time_s),
         n_substeps=int(s.observer.substeps),

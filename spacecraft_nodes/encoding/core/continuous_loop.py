@@ -407,8 +407,8 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopRes
         y = plant.measure()
         xi = master.xi
         x_now = plant.x
-        x_a_now = attacker.x_a
         u_a, y_a = attacker.inject(t)
+        x_a_now = attacker.x_a          # after the latch: 0 outside the attack window
         y_rx = y + y_a
         if any_tamper:
             xi_rx = np.array([float(xi) if f is None else float(f(t, float(xi)))

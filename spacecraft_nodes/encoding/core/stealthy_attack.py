@@ -6,10 +6,15 @@ loop (report, "The perfectly stealthy attack")::
     x_a' = A x_a + B u_a,   u_a = -K_a x_a + r_a,   y_a = -C x_a,   K_a = K,   x_a(t_s) = 0,
 
 injecting ``u_a`` on the actuator channel (added to ``u_tx``) and ``y_a`` on the sensor channel
-(added to ``y``) from the scheduled start ``t_s``.  ``r_a`` (N m) acts on one target axis.  The
+(added to ``y``) over ``t_s <= t < t_e`` (the end ``t_e`` optional: never by default).  ``r_a`` (N m) acts on one target axis.  The
 plant deviation caused by ``u_a`` obeys the same equation as ``x_a``, so ``C x + y_a`` is what the
 un-attacked loop would have measured and an observer residual does not move.  The attacker's copy
 self-stabilises towards the set-point ``r_a / K_p`` on the target angle, so ``u_a -> 0``.
+
+Stopping.  From ``t_e`` on the attacker injects nothing and its copy is reset, ``x_a = 0``: the
+measurement shows the plant's true deviation again, and the controller brings it back (the
+recovery the report shows once the attack is switched off).  A later start begins from
+``x_a = 0`` as Lemma 1 requires.
 
 Sampled link.  The link carries samples, so ``u_a`` reaches the plant held over each link period.
 To stay *perfectly* stealthy the attacker integrates its copy with the same held input it injects:
@@ -59,11 +64,14 @@ class StealthyAttackParameters:
         ``'roll'``, ``'pitch'`` or ``'yaw'`` (or 0..2); pitch by default.
     start_time_s : float
         Injection instant ``t_s``, s (40 s as in the report).
+    end_time_s : float or None
+        First instant ``t_e`` at which the attacker no longer injects, s (None: never).
     """
 
     r_a_n_m: float = DEFAULT_R_A_N_M
     target_axis: str | int = 'pitch'
     start_time_s: float = DEFAULT_ATTACK_START_S
+    end_time_s: float | None = None
 
     def __post_init__(self):
         if not np.isfinite(self.r_a_n_m):
@@ -71,7 +79,16 @@ class StealthyAttackParameters:
         if not np.isfinite(self.start_time_s) or self.start_time_s < 0:
             raise AttackError(f'attack start time must be finite and >= 0 s, got '
                               f'{self.start_time_s}')
+        if self.end_time_s is not None and not (np.isfinite(self.end_time_s)
+                                                and self.end_time_s > self.start_time_s):
+            raise AttackError(f'attack end time must be finite and after the start '
+                              f'({self.start_time_s:g} s), got {self.end_time_s}')
         _axis_index(self.target_axis)
+
+    @property
+    def end_or_never_s(self) -> float:
+        """``t_e``, or ``inf`` when the attack never ends."""
+        return np.inf if self.end_time_s is None else float(self.end_time_s)
 
     @property
     def axis_index(self) -> int:
@@ -113,7 +130,9 @@ class StealthyAttacker:
     -----
     Per link sample ``t_n``: call :meth:`inject` (latches and returns ``u_a, y_a``), add ``u_a`` to
     the actuator message and ``y_a`` to the sensor message, then :meth:`advance` over the period.
-    Before ``t_s`` both are exactly zero and ``x_a`` stays at 0.
+    Outside ``[t_s, t_e)`` both are exactly zero and ``x_a`` is held at 0.  ``r_a``,
+    ``start_time_s`` and ``end_time_s`` are plain attributes: a live command may change them
+    between samples (a new ``r_a`` keeps the attack stealthy, the copy integrates what is injected).
     """
 
     def __init__(self, params: StealthyAttackParameters | Sequence[StealthyAttackParameters],
@@ -128,12 +147,14 @@ class StealthyAttacker:
         if isinstance(params, StealthyAttackParameters):
             self.r_a = params.r_a_vector()
             self.start_time_s = np.float64(params.start_time_s)
+            self.end_time_s = np.float64(params.end_or_never_s)
         else:
             params = list(params)
             if not params or not all(isinstance(p, StealthyAttackParameters) for p in params):
                 raise AttackError('expected StealthyAttackParameters or a non-empty sequence')
             self.r_a = np.array([p.r_a_vector() for p in params])
             self.start_time_s = np.array([p.start_time_s for p in params])
+            self.end_time_s = np.array([p.end_or_never_s for p in params])
         self.params = params
         self.n_substeps = int(n_substeps)
         batch = self.r_a.shape[:-1]
@@ -142,12 +163,14 @@ class StealthyAttacker:
         self.y_a = np.zeros(batch + (self.C.shape[0],))
 
     def is_active(self, t: float):
-        """Injecting at sample ``t`` (per batch member)."""
-        return t >= self.start_time_s - _TIME_TOLERANCE_S
+        """Injecting at sample ``t``, ``t_s <= t < t_e`` (per batch member)."""
+        return (t >= self.start_time_s - _TIME_TOLERANCE_S) & (t < self.end_time_s - _TIME_TOLERANCE_S)
 
     def inject(self, t: float):
-        """Latch and return ``(u_a, y_a)`` at ``t``: ``u_a = -K x_a + r_a``, ``y_a = -C x_a``."""
+        """Latch and return ``(u_a, y_a)`` at ``t``: ``u_a = -K x_a + r_a``, ``y_a = -C x_a``
+        while active; zeros (and the copy reset to ``x_a = 0``) otherwise."""
         active = np.asarray(self.is_active(t))[..., None]
+        self.x_a = np.where(active, self.x_a, 0.0)
         self.u_a = np.where(active, -(self.x_a @ self.K.T) + self.r_a, 0.0)
         self.y_a = np.where(active, -(self.x_a @ self.C.T), 0.0)
         return self.u_a, self.y_a

@@ -83,3 +83,28 @@ def test_batched_attackers():
 def test_bad_gain_shape_raises():
     with pytest.raises(AttackError, match=r'K must have shape \(3, 6\), got \(6, 3\)'):
         StealthyAttacker(StealthyAttackParameters(), A, B, C, K.T)
+
+
+def test_attack_stops_at_its_end_and_the_copy_restarts_from_zero():
+    """Active on t_s <= t < t_e: from t_e on u_a = y_a = 0 and x_a = 0."""
+    p = StealthyAttackParameters(r_a_n_m=1.0, start_time_s=0.1, end_time_s=0.3)
+    att = StealthyAttacker(p, A, B, C, K)
+    T = 0.01
+    active = []
+    for n in range(50):
+        u_a, y_a = att.inject(n * T)
+        active.append(bool(att.is_active(n * T)))
+        if n * T >= 0.3 - 1e-12:
+            assert not np.any(u_a) and not np.any(y_a) and not np.any(att.x_a)
+        att.advance(n * T, T)
+    assert active == [10 <= n < 30 for n in range(50)]
+    # moving the window on (as a live restart does) begins again at x_a = 0, u_a = r_a
+    att.start_time_s, att.end_time_s = np.float64(0.6), np.float64(np.inf)
+    u_a, _ = att.inject(0.6)
+    assert np.array_equal(u_a, [0.0, 1.0, 0.0])
+
+
+@pytest.mark.parametrize('end', [0.5, 0.2, np.inf, np.nan])
+def test_end_not_after_the_start_raises(end):
+    with pytest.raises(AttackError, match=r'attack end time must be finite and after the start \(0.5 s\)'):
+        StealthyAttackParameters(start_time_s=0.5, end_time_s=end)
