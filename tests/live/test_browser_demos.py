@@ -113,3 +113,39 @@ def test_sse_demo_angle_attack_fools_six_sensors_and_nine_reject_it(demo, browse
     assert pi['excl_4'] < 0.2 * min(v for k, v in pi.items() if k != 'excl_4')
     assert abs(ch['estimate'] - ch['true']) < 0.5    # locked on the truth, not on the 5 deg bias
     assert browser.js("document.getElementById('redundant').checked") is True
+
+
+def test_encoding_demo_stealthy_attack_raises_the_alarm_and_stops(demo, browser):
+    browser.goto(demo('encoding'))
+    # launch after the encoding started (2 s) and the detector armed mu (0.5 s calibration)
+    mu = browser.wait_for("Number(document.getElementById('sim-time').dataset.tS) > 2.8 && Demo.state.latest.mu",
+                          'the detector armed')
+    assert browser.js("document.getElementById('alarm').dataset.alarm") == '0'
+    browser.js("document.getElementById('stealthy').click()")
+    t_on = browser.wait_for(
+        "Demo.state.statuses.filter(s => s.kind === 'stealthy_attack' && s.action === 'start' && "
+        "s.status === 'applied').map(s => s.seen_t_s).pop()", 'the stealthy attack applied')
+    browser.wait_for("document.getElementById('alarm').dataset.alarm === '1'", 'the alarm latched')
+    browser.wait_for(f"Number(document.getElementById('sim-time').dataset.tS) > {t_on + 1.0}", '1 s of the attack')
+    state = browser.js('Demo.state')
+    browser.screenshot(ARTIFACTS / 'encoding_stealthy_attack.png')
+    residual = dict(zip(state['series']['residual']['t'], state['series']['residual']['v']))
+    before = [v for t, v in residual.items() if 2.6 < t < t_on]
+    after = [v for t, v in residual.items() if t > t_on]
+    assert before and max(before) <= mu             # the encoded loop is quiet without the attack
+    assert max(after) > 1e3 * mu                    # and leaps decades above mu at the injection
+    # detection is not prevention: the true pitch leaves the deceived estimate (x_hat = x exactly
+    # before the attack: plant and observer integrate the same map)
+    true, est = ({t: v for t, v in zip(state['series'][k]['t'], state['series'][k]['v'])}
+                 for k in ('theta_true', 'theta_estimate'))
+    gap = {t: abs(true[t] - est[t]) for t in true.keys() & est.keys()}
+    assert max(g for t, g in gap.items() if t < t_on) < 1e-6
+    assert gap[max(gap)] > 0.1
+    assert len(state['latest']['portrait']) > 100   # the attractor panel has its samples
+    assert 'latched' in browser.js("document.getElementById('watch').textContent")
+
+    browser.js("document.getElementById('stealthy').click()")
+    browser.wait_for("Demo.state.statuses.some(s => s.kind === 'stealthy_attack' && s.action === 'stop' && "
+                     "s.status === 'applied')", 'the stealthy attack stopped')
+    browser.wait_for("Demo.state.latest.attack_active === false", 'the attacker reporting itself inactive')
+    browser.screenshot(ARTIFACTS / 'encoding_stealthy_attack_stopped.png')
