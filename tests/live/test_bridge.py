@@ -87,3 +87,40 @@ def test_command_answers_become_events():
 def test_unknown_type_has_no_schema():
     with pytest.raises(KeyError, match='no ROS 2 message definition'):
         ros2msg_definition('nope_msgs/msg/Nothing')
+
+
+def test_run_live_serves_the_private_graph_to_this_machine(tmp_path):
+    """`spacecraft run --live` as a user starts it: the run moves into its own network namespace
+    (as root) after opening the server's socket, so the client here still reaches it; Ctrl-C
+    ends the run with the bag closed."""
+    import os
+    import re
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    bag = tmp_path / 'bag'
+    log_path = tmp_path / 'run.log'
+    with open(log_path, 'w') as log:
+        proc = subprocess.Popen([sys.executable, '-m', 'spacecraft_nodes.cli', 'run', 'step_response',
+                                 '--set', 'duration_s=600', '--realtime', '2', '--live', '--live-port', '0',
+                                 '--bag', str(bag)], stdout=log, stderr=subprocess.STDOUT)
+    try:
+        url = None
+        deadline = time.monotonic() + 60
+        while url is None and time.monotonic() < deadline and proc.poll() is None:
+            m = re.search(r'Foxglove WebSocket on (ws://\S+)', log_path.read_text())
+            url = m.group(1) if m else time.sleep(0.1)
+        assert url, f'the run never said where it serves the live view: {log_path.read_text()[-2000:]}'
+        channels, got = asyncio.run(collect(url, ['/clock', '/plant/torque_applied'], want=10, timeout_s=120))
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+    err = log_path.read_text()
+    assert proc.returncode == 130, err[-2000:]
+    assert '/guidance/attitude_reference' in channels
+    torques = [deserialize_cdr(p, 'geometry_msgs/msg/WrenchStamped') for _, p in got['/plant/torque_applied']]
+    assert all(np.isfinite(t.wrench.torque.x) for t in torques)
+    assert (bag / 'metadata.yaml').exists()   # the bag was closed
+    assert os.path.isdir(bag / 'logs')
