@@ -80,6 +80,8 @@ def cmd_run(args) -> int:
     except ValueError as exc:
         return _err(f'error: {exc}')
     observer = None
+    if not 0 <= args.live_port <= 65535:
+        return _err(f'error: --live-port must be 0..65535, got {args.live_port}')
     if args.live:   # its socket opens before the run moves into its private network
         from spacecraft_nodes.live.bridge import LiveBridge, LiveServerError, start_server
 

@@ -259,24 +259,25 @@ class DemoController:
     # -- what the graph needs once it runs --------------------------------------------------------
     def startup_commands(self) -> list[str]:
         """The commands that put a (re)started graph into the page's state."""
-        if self.kind == 'sse' and self.config['attacking']:
-            return [self._attack_start()]
-        if self.kind == 'encoding' and self.config['stealthy']:
-            return [self._stealthy_start()]
+        c = self.config
+        if self.kind == 'sse' and c['attacking']:
+            return [self._attack_start(c['suite'], c['sensor'], c['magnitude'])]
+        if self.kind == 'encoding' and c['stealthy']:
+            return [self._stealthy_start(c['r_a_n_m'])]
         return []
 
-    def _attack_start(self) -> str:
+    @staticmethod
+    def _attack_start(suite_name: str, sensor: int, magnitude: float) -> str:
         from spacecraft_nodes.core.sensors import sensor_suite
 
-        suite = sensor_suite(self.config['suite'])
-        sensor = int(self.config['sensor'])
-        unit = 'bias_deg_s' if suite.channel_names[sensor - 1].startswith('gyro_') else 'bias_deg'
+        suite = sensor_suite(suite_name)
+        unit = 'bias_deg_s' if suite.channel_names[int(sensor) - 1].startswith('gyro_') else 'bias_deg'
         return _command('sensor_attack', 'start', ATTACK_NAME,
-                        {'type': 'bias', 'sensor': sensor, unit: float(self.config['magnitude'])})
+                        {'type': 'bias', 'sensor': int(sensor), unit: float(magnitude)})
 
-    def _stealthy_start(self) -> str:
-        return _command('stealthy_attack', 'start', STEALTHY_NAME,
-                        {'r_a_n_m': float(self.config['r_a_n_m']), 'target_axis': 'pitch'})
+    @staticmethod
+    def _stealthy_start(r_a_n_m: float) -> str:
+        return _command('stealthy_attack', 'start', STEALTHY_NAME, {'r_a_n_m': float(r_a_n_m), 'target_axis': 'pitch'})
 
     # -- the page's controls ----------------------------------------------------------------------
     def act(self, body: dict) -> dict:
@@ -299,6 +300,8 @@ class DemoController:
         return value
 
     def _send(self, texts: list[str]) -> None:
+        """Queue ``texts`` on the running graph (before the config changes: a refused control
+        leaves the page's state as it was)."""
         if self.feed is None:
             raise DemoError('the graph is not running yet; try again in a moment')
         for text in texts:
@@ -308,10 +311,18 @@ class DemoController:
         with self.state.lock:
             self.state.config = dict(self.config)
 
-    def _restart(self, message: str) -> dict:
+    def _restart(self, config: dict, message: str) -> dict:
+        """End the running graph; the next one runs ``config`` (checked as a scenario first)."""
+        from spacecraft_nodes.errors import ScenarioError
+
         if self.feed is None:
             raise DemoError('the graph is not running yet; try again in a moment')
-        self.feed.restart_config = dict(self.config)
+        try:
+            demo_scenario(self.kind, config)
+        except ScenarioError as exc:
+            raise DemoError(str(exc).split(': ', 2)[-1]) from None
+        self.config = dict(config)
+        self.feed.restart_config = dict(config)
         with self.state.lock:
             self.state.phase = 'restarting'
             self.state.message = message
@@ -327,9 +338,9 @@ class DemoController:
                             f'tick "Add redundant summation sensors" for 7-9')
         magnitude = self._number(body, 'magnitude', -90, 90) if 'magnitude' in body else self.config['magnitude']
         texts = [_command('sensor_attack', 'stop', ATTACK_NAME)] if self.config['attacking'] else []
-        self.config.update(sensor=sensor, magnitude=magnitude, attacking=True)
-        texts.append(self._attack_start())
+        texts.append(self._attack_start(self.config['suite'], sensor, magnitude))
         self._send(texts)
+        self.config.update(sensor=sensor, magnitude=magnitude, attacking=True)
         self._publish_config()
         return {'done': 'attack', 'commands': [json.loads(t) for t in texts]}
 
@@ -345,27 +356,25 @@ class DemoController:
         suite = 'nine' if body.get('nine') else 'six'
         if suite == self.config['suite']:
             return {'done': f'nothing: the {suite}-sensor suite runs already'}
-        self.config['suite'] = suite
-        if suite == 'six' and int(self.config['sensor']) > 6:
-            self.config.update(sensor=4, attacking=False)
-        return self._restart(f'restarting the graph with the {suite}-sensor suite'
-                             + (' (the attack is applied again once it runs)' if self.config['attacking'] else ''))
+        config = {**self.config, 'suite': suite}
+        if suite == 'six' and int(config['sensor']) > 6:
+            config.update(sensor=4, attacking=False)
+        return self._restart(config, f'restarting the graph with the {suite}-sensor suite'
+                             + (' (the attack is applied again once it runs)' if config['attacking'] else ''))
 
     def _act_encoding_stealthy(self, body):
         on = bool(body.get('on'))
-        if 'r_a_n_m' in body:
-            self.config['r_a_n_m'] = self._number(body, 'r_a_n_m', -100, 100)
+        r_a = self._number(body, 'r_a_n_m', -100, 100) if 'r_a_n_m' in body else self.config['r_a_n_m']
         if on == self.config['stealthy']:
             return {'done': 'nothing: already ' + ('on' if on else 'off')}
-        self._send([self._stealthy_start() if on else _command('stealthy_attack', 'stop', STEALTHY_NAME)])
-        self.config['stealthy'] = on
+        self._send([self._stealthy_start(r_a) if on else _command('stealthy_attack', 'stop', STEALTHY_NAME)])
+        self.config.update(stealthy=on, r_a_n_m=r_a)
         self._publish_config()
         return {'done': 'stealthy ' + ('start' if on else 'stop')}
 
     def _act_encoding_eps(self, body):
         eps = self._number(body, 'value', 0.0, 0.5)
-        self.config.update(eps=eps, stealthy=False)
-        return self._restart(f'restarting the graph with eps = {eps:g}'
+        return self._restart({**self.config, 'eps': eps, 'stealthy': False}, f'restarting the graph with eps = {eps:g}'
                              + (' (the classical loop: no encoding)' if eps == 0 else ''))
 
 
@@ -479,6 +488,9 @@ def run_demo(kind: str, *, port: int = DEFAULT_PORT, in_process: bool = False, b
 
 
 def cmd_demo(args) -> int:
+    if not 0 <= args.port <= 65535:
+        print(f'error: --port must be 0..65535, got {args.port}', file=sys.stderr)
+        return 2
     try:
         return run_demo(args.kind, port=args.port, in_process=args.in_process, bag_root=args.bag_root)
     except DemoError as exc:
