@@ -500,7 +500,8 @@ def cmd_demo(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser('demo', help="the report's interactive demos on the live graph, in the browser",
-                              description=__doc__.split('\n\n')[0])
+                              description="The report's two interactive demos on the real graph: the graph "
+                                          'at real time and a local web page whose controls send live commands.')
     p.add_argument('kind', choices=['sse', 'encoding'],
                    help='sse: secure state estimation (pick the attacked sensor); encoding: nonlinear '
                         'encoding against the stealthy attack')
