@@ -30,6 +30,8 @@ __all__ = [
     # secure-estimation layer
     'ObservabilityError', 'SensorAttackError', 'SecureEstimatorError', 'ObserverDesignError',
     'SSEMetricsError', 'SweepError',
+    # live view
+    'LiveViewError',
 ]
 
 
@@ -151,6 +153,12 @@ class SSEMetricsError(SpacecraftNodesError):
 
 class SweepError(SpacecraftNodesError):
     """Raised for a closed-loop or sweep setting a user must correct."""
+
+
+# -- live view -----------------------------------------------------------------------------------
+class LiveViewError(SpacecraftNodesError):
+    """The live view or a demo page cannot do what was asked (a port taken, a control the
+    running graph cannot carry out)."""
 
 
 # -- argument validation ---------------------------------------------------------------------

@@ -21,18 +21,19 @@ from __future__ import annotations
 import sys
 import threading
 
+from spacecraft_nodes.errors import LiveViewError
 from spacecraft_nodes.live.alarms import ALARM_TOPICS, AlarmEdges, command_event
 from spacecraft_nodes.live.observer import Observer
 from spacecraft_nodes.live.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, ros2msg_definition
 
-__all__ = ['DEFAULT_PORT', 'EVENTS_TOPIC', 'FoxgloveServer', 'LiveBridge', 'register']
+__all__ = ['DEFAULT_PORT', 'EVENTS_TOPIC', 'FoxgloveServer', 'LiveBridge', 'LiveServerError', 'LiveViewError',
+           'start_server', 'register']
 
 DEFAULT_PORT = 8765
 EVENTS_TOPIC = '/live/events'
 
 
-class LiveServerError(RuntimeError):
-    """The WebSocket server could not start (port taken, bad host); one line saying why."""
+LiveServerError = LiveViewError   # the WebSocket server could not start (port taken, bad host)
 
 
 class FoxgloveServer:

@@ -33,11 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
+from spacecraft_nodes.errors import LiveViewError
 from spacecraft_nodes.live.demo_state import (DemoState, decoder_verdict, encoding_watch_text,
                                               sse_watch_text)
 from spacecraft_nodes.live.observer import WATCH_QOS, Observer
 
-__all__ = ['register', 'DemoServer', 'SseFeed', 'EncodingFeed', 'demo_scenario', 'DEMO_DURATION_S']
+__all__ = ['register', 'run_demo', 'DemoController', 'DemoServer', 'DemoError', 'SseFeed', 'EncodingFeed',
+           'demo_scenario', 'DEMO_DURATION_S']
 
 DEG = 180.0 / np.pi
 DEFAULT_PORT = 8080
@@ -49,8 +51,7 @@ SSE_DEFAULTS = {'suite': 'six', 'sensor': 4, 'magnitude': 5.0, 'attacking': Fals
 ENCODING_DEFAULTS = {'eps': 0.15, 'stealthy': False, 'r_a_n_m': 1.0}
 
 
-class DemoError(ValueError):
-    """A control the page sent that cannot be carried out; one line saying why (HTTP 400)."""
+DemoError = LiveViewError   # a control the page sent that cannot be carried out (HTTP 400)
 
 
 def demo_scenario(kind: str, config: dict, duration_s: float | None = None):
