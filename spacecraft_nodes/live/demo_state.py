@@ -101,6 +101,10 @@ def sse_watch_text(sensor: int | None, names, suite: str) -> str:
 
 
 def encoding_watch_text(attack_active: bool, encoded: bool, alarm: bool) -> str:
+    if not attack_active and alarm:
+        return ('The attack has stopped: the alarm stays latched, as an intrusion alert should. The '
+                'attacker no longer masks the sensors, so the observer sees the true deviation again '
+                'and the controller brings the pitch back: watch it recover.')
     if not attack_active:
         return ('No attack: the encoded loop flies exactly like the classical one (zero performance '
                 'cost). Press "Launch stealthy attack" and watch the residual.')

@@ -148,4 +148,6 @@ def test_encoding_demo_stealthy_attack_raises_the_alarm_and_stops(demo, browser)
     browser.wait_for("Demo.state.statuses.some(s => s.kind === 'stealthy_attack' && s.action === 'stop' && "
                      "s.status === 'applied')", 'the stealthy attack stopped')
     browser.wait_for("Demo.state.latest.attack_active === false", 'the attacker reporting itself inactive')
+    browser.wait_for("document.getElementById('watch').textContent.includes('recover')", 'the recovery explained')
+    assert browser.js("document.getElementById('alarm').dataset.alarm") == '1'   # latched, like an intrusion alert
     browser.screenshot(ARTIFACTS / 'encoding_stealthy_attack_stopped.png')

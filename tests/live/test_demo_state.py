@@ -44,6 +44,15 @@ def test_watch_text_names_the_blind_spot_only_for_angles_with_six_sensors():
     assert 'blind spot' not in sse_watch_text(4, NAMES + ['s1', 's2', 's3'], 'nine')
 
 
+def test_encoding_watch_text_follows_the_attack():
+    from spacecraft_nodes.live.demo_state import encoding_watch_text
+
+    assert 'zero performance cost' in encoding_watch_text(False, True, False)
+    assert 'invisible' in encoding_watch_text(True, False, False)
+    assert 'latched' in encoding_watch_text(True, True, True)
+    assert 'recover' in encoding_watch_text(False, True, True)
+
+
 class _Feed:
     def __init__(self):
         self.sent, self.restart_config = [], None
