@@ -119,6 +119,18 @@ def encoding_watch_text(attack_active: bool, encoded: bool, alarm: bool) -> str:
             'attack and watch the controller recover.')
 
 
+def _finite(value):
+    """``value`` with every NaN or infinity replaced by None (JSON has neither; a score of a
+    subset whose observers have not settled may be one)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
 @dataclass
 class DemoState:
     """The page's whole state, shared between the graph's observer thread and the web server."""
@@ -139,6 +151,7 @@ class DemoState:
             self.config, self.t_s, self.message = dict(config), 0.0, message
             self.series.clear()
             self.latest.clear()
+            self.statuses.clear()          # each graph answers its own commands
             self.phase = 'starting'
             self.run_index += 1
 
@@ -153,5 +166,5 @@ class DemoState:
         with self.lock:
             return {'kind': self.kind, 'config': self.config, 't_s': round(self.t_s, 3),
                     'phase': self.phase, 'message': self.message, 'run_index': self.run_index,
-                    'latest': self.latest, 'statuses': list(self.statuses),
+                    'latest': _finite(self.latest), 'statuses': list(self.statuses),
                     'series': {k: s.as_json() for k, s in self.series.items()}}

@@ -113,7 +113,10 @@ def test_run_live_serves_the_private_graph_to_this_machine(tmp_path):
             m = re.search(r'Foxglove WebSocket on (ws://\S+)', log_path.read_text())
             url = m.group(1) if m else time.sleep(0.1)
         assert url, f'the run never said where it serves the live view: {log_path.read_text()[-2000:]}'
-        channels, got = asyncio.run(collect(url, ['/clock', '/plant/torque_applied'], want=10, timeout_s=120))
+        try:
+            channels, got = asyncio.run(collect(url, ['/clock', '/plant/torque_applied'], want=10, timeout_s=120))
+        except TimeoutError:
+            raise AssertionError(f'no messages from the live run; its output:\n{log_path.read_text()[-3000:]}') from None
     finally:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)

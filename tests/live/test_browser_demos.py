@@ -62,8 +62,8 @@ def _applied_t(browser, run_index: int) -> float:
     return browser.wait_for(
         f"(document.getElementById('sim-time').dataset.run == '{run_index}') && "
         "Demo.state.statuses.filter(s => s.status === 'applied' && s.kind === 'sensor_attack' && "
-        "s.action === 'start').map(s => s.seen_t_s).pop()",
-        f'the attack applied in graph {run_index}')
+        "s.action === 'start').map(s => ({t: s.seen_t_s})).pop()",
+        f'the attack applied in graph {run_index}')['t']
 
 
 def _pi(browser) -> dict:
@@ -124,7 +124,7 @@ def test_encoding_demo_stealthy_attack_raises_the_alarm_and_stops(demo, browser)
     browser.js("document.getElementById('stealthy').click()")
     t_on = browser.wait_for(
         "Demo.state.statuses.filter(s => s.kind === 'stealthy_attack' && s.action === 'start' && "
-        "s.status === 'applied').map(s => s.seen_t_s).pop()", 'the stealthy attack applied')
+        "s.status === 'applied').map(s => ({t: s.seen_t_s})).pop()", 'the stealthy attack applied')['t']
     browser.wait_for("document.getElementById('alarm').dataset.alarm === '1'", 'the alarm latched')
     browser.wait_for(f"Number(document.getElementById('sim-time').dataset.tS) > {t_on + 1.0}", '1 s of the attack')
     state = browser.js('Demo.state')

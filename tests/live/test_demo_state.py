@@ -24,6 +24,19 @@ def test_series_keeps_one_point_per_period_and_the_peak_survives():
     assert mean.as_json() == {'t': [2.0, 2.5], 'v': [3.0, 4.0]}
 
 
+def test_snapshot_is_strict_json_and_a_restart_forgets_the_old_graph():
+    import math
+
+    st = DemoState('sse')
+    st.latest['scores'] = {'excl_1': math.inf, 'excl_2': 0.5}
+    st.statuses.append({'status': 'applied'})
+    snap = json.loads(json.dumps(st.snapshot(), allow_nan=False))
+    assert snap['latest']['scores'] == {'excl_1': None, 'excl_2': 0.5}
+    st.reset({'suite': 'nine'}, 'restart')
+    snap = st.snapshot()
+    assert (snap['statuses'], snap['latest'], snap['run_index']) == ([], {}, 1)
+
+
 def test_series_rejects_an_unknown_reduction():
     with pytest.raises(ValueError, match='reduce must be mean, max or last'):
         Series(0.1, 1.0, reduce='median')
