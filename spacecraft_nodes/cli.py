@@ -1,7 +1,9 @@
 """The spacecraft command: run scenarios as ROS 2 node graphs, inject, analyse, replay, sweep.
 
-    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose]
+    spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose] [--live]
                    [--hosts single|split|space|ground|link [--discovery MODE[=ADDRESSES]] [--secrets DIR]]
+    spacecraft live [--port P]                     (Foxglove WebSocket bridge of an --expose graph)
+    spacecraft demo {sse,encoding} [--port P]      (the report's two demos in the browser)
     spacecraft analyze BAG [--json] [--plots DIR]
     spacecraft bag recover BAG
     spacecraft scenarios
@@ -93,6 +95,19 @@ def cmd_run(args) -> int:
         return _err(str(exc))
     except ValueError as exc:
         return _err(f'error: {exc}')
+    observer = None
+    if not 0 <= args.live_port <= 65535:
+        return _err(f'error: --live-port must be 0..65535, got {args.live_port}')
+    if args.live:   # its socket opens before the run moves into its private network
+        from spacecraft_nodes.live.bridge import LiveBridge, LiveServerError, start_server
+
+        try:
+            server = start_server('127.0.0.1', args.live_port)
+        except LiveServerError as exc:
+            return _err(f'error: --live-port: {exc}')
+        observer = LiveBridge(server)
+        print(f'[spacecraft] live: Foxglove WebSocket on {server.url} (layouts in docs/foxglove/)',
+              file=sys.stderr, flush=True)
     try:
         if args.hosts == 'link':   # the real network: the roster admits the run's own only
             graph = isolation.Isolation('exposed', int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
@@ -116,12 +131,15 @@ def cmd_run(args) -> int:
                               stall_timeout_s=args.stall_timeout,
                               ready_timeout_s=LINK_READY_TIMEOUT_S if args.hosts == 'link' else 30.0,
                               admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts,
-                              secrets=secrets)
+                              secrets=secrets, observer=observer)
     except BagDirError as exc:
         return _err(f'error: {exc}')
     except HostsError as exc:
         print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
         return 1
+    finally:
+        if observer is not None:
+            observer.server.stop()
     if getattr(hosts, 'packet_counts', None):
         print(f'[spacecraft] packet link (forwarded, dropped frames per bridge port): '
               + ', '.join(f'{port} {c["forwarded"]}/{c["dropped"]}' for port, c in hosts.packet_counts.items()),
@@ -221,6 +239,7 @@ def cmd_config(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.campaign import cli as campaign_cli
     from spacecraft_nodes.layers import layers
+    from spacecraft_nodes.live import cli as live_cli
     from spacecraft_nodes.run import attack_matrix, inject, replay
     from spacecraft_nodes.run.hosts import HOSTS_MODES
 
@@ -260,6 +279,10 @@ def build_parser() -> argparse.ArgumentParser:
                           'exist), the other hosts read a copy of it')
     run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                      help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
+    run.add_argument('--live', action='store_true',
+                     help='serve the run live over a Foxglove WebSocket on 127.0.0.1 (with --realtime 1.0)')
+    run.add_argument('--live-port', type=int, default=8765, metavar='P',
+                     help='port of the --live server (default 8765; 0 = any free port)')
     run.set_defaults(func=cmd_run)
 
     an = sub.add_parser('analyze', help='print the metrics of a recorded bag')
@@ -296,6 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     inject.register(sub)
     replay.register(sub)
     attack_matrix.register(sub)
+    live_cli.register(sub)
     for layer in layers():
         if layer.register_cli is not None:
             layer.register_cli(sub)

@@ -268,9 +268,10 @@ class _GraphRun:
 
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
                  stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False,
-                 hosts=None, secrets=None):
+                 hosts=None, secrets=None, observer=None):
         self.scenario = scenario
         self.hosts = hosts
+        self.observer = observer
         self.admit_only_run = admit_only_run
         self.bag_dir = bag_dir
         self.in_process = in_process
@@ -351,6 +352,8 @@ class _GraphRun:
             local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
             self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
                                     self.hosts)
+        if self.observer is not None:
+            self.observer.attach(self.context, self.topics)
         self._check_signals()
 
     # -- run ------------------------------------------------------------------------------------
@@ -390,6 +393,9 @@ class _GraphRun:
         while not driver.finished:
             self.executor.spin_once(timeout_sec=HEALTH_PERIOD_S)
             self._check_signals()
+            if self.observer is not None and self.observer.end_requested():
+                self._complete_tick_in_progress()
+                break
             now = time.monotonic()
             if now < next_health and not driver.finished:
                 continue
@@ -450,6 +456,9 @@ class _GraphRun:
         if self.recorder is not None:
             self.recorder.close()
             self.result.messages = dict(self.recorder.counts)
+        if self.observer is not None:
+            self.observer, observer = None, self.observer
+            observer.detach()
         while self.nodes:
             self.nodes.pop().destroy_node()
         if self.executor is not None:
@@ -481,7 +490,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
                  roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
-                 admit_only_run: bool = False, hosts=None, secrets=None) -> RunResult:
+                 admit_only_run: bool = False, hosts=None, secrets=None, observer=None) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
 
     ``hosts``: a :class:`~spacecraft_nodes.run.hosts.SplitHosts` puts each node process in its
@@ -501,6 +510,12 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     ``replay`` (a :class:`~spacecraft_nodes.run.replay.ReplaySource`) are used by :func:`replay_bag`.
     Ctrl-C, SIGTERM and SIGHUP end the run early with the bag closed (exit code
     :data:`EXIT_INTERRUPTED`); a bag directory that cannot be created raises :class:`BagDirError`.
+
+    ``observer`` watches the run from this process (the live view, :mod:`spacecraft_nodes.live`):
+    ``observer.attach(context, topics)`` is called once the graph's ROS context is up (before the
+    first tick), ``observer.detach()`` before it shuts down, and ``observer.end_requested()``
+    between two spins; when it returns True the run ends as at its natural end (tick in progress
+    completed, bag closed, exit 0).  It only reads the graph and may publish on ``/sim/command``.
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     if hosts is not None and (in_process or not admit_only_run):
@@ -509,7 +524,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
-                    admit_only_run=admit_only_run, hosts=hosts, secrets=secrets)
+                    admit_only_run=admit_only_run, hosts=hosts, secrets=secrets, observer=observer)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):
