@@ -35,7 +35,9 @@ topics:
     type: std_msgs/msg/String
     publishers: [sim_driver, plant, network]
     subscribers: []
-    qos: infrastructure
+    # transient local: each answering node keeps its last 100 answers, so a commander whose
+    # reader matches that node's writer only after the answer was sent still receives it
+    qos: {reliability: reliable, durability: transient_local, history: keep_last, depth: 100}
     record: true
     lockstep: false
     fields:

@@ -34,19 +34,26 @@ def run_node(factory, args=None) -> int:
     """``rclpy.init``, build the node, spin it with :func:`graph_executor`, end cleanly.
 
     SIGINT (Ctrl-C) and SIGTERM (what the orchestrator sends when it stops a graph) only set a
-    flag that the spin loop reads between two ``spin_once`` calls: an exception raised by a signal
-    handler inside a callback would unwind through the executor's C++ code and abort the process
-    (``pybind11::error_already_set``).  ``ExternalShutdownException`` ends the loop too.
+    flag that the spin loop reads between two ``spin_once`` calls (an exception raised by a
+    signal handler inside a callback would unwind through the executor's C++ code and abort the
+    process, ``pybind11::error_already_set``); a no-op timer of period ``SPIN_TIMEOUT_S`` gives
+    ``spin_once`` an event to return on when a stopped graph sends none (a node waiting in the
+    EventsExecutor after a second Ctrl-C was seen never to return, measured here).  The handlers stay in
+    place until the process exits: a terminal's Ctrl-C reaches every process of the run, and the
+    orchestrator's own SIGINT/SIGTERM then arrives while the node tears down, where Python's
+    default handler would raise ``KeyboardInterrupt`` inside rclpy's teardown.
+    ``ExternalShutdownException`` ends the loop too.
     The loop calls ``spin_once``: with rclpy 9.1.2, ``EventsExecutor.spin()`` busy-waits and
     never fires timers (measured here), while ``spin_once`` serves events and timers alike.
     """
     stop = []
-    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    node = executor = None
     try:
         node = factory()
+        node.create_timer(SPIN_TIMEOUT_S, lambda: None)
         executor = graph_executor()
         executor.add_node(node)
         while rclpy.ok() and not stop:
@@ -54,10 +61,9 @@ def run_node(factory, args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.try_shutdown()
-        for sig, old in previous.items():
-            signal.signal(sig, old)
+        rclpy.try_shutdown()
     return 0

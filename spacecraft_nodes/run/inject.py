@@ -7,7 +7,8 @@ The command is validated here first (same rules as the driver: a bad one exits 2
 touching ROS), then published on ``/sim/command``; the driver answers ``accepted`` (with the tick
 it takes effect) or ``rejected`` (with the reason), and the target node ``applied`` or
 ``failed``.  Exit codes: 0 applied (or accepted, with ``--no-wait-applied``), 1 rejected/failed,
-2 invalid command, 3 no running graph or no answer before ``--timeout``.
+2 invalid command, 3 no running graph heard within ``--timeout`` or no final answer within
+``--timeout`` of sending.
 """
 from __future__ import annotations
 
@@ -43,10 +44,32 @@ def build_command(kind, action, name, spec_json=None, sets=(), command_id=None) 
                        'name': name, 'spec': spec})
 
 
+def _driver_hears(node, pub) -> bool:
+    """The driver's reader of /sim/command is discovered and every discovered reader matched
+    ours (the count, not the names, tells a match: the recorder reads the topic too)."""
+    readers = node.get_subscriptions_info_by_topic('/sim/command')
+    return ('sim_driver' in {i.node_name for i in readers}
+            and pub.get_subscription_count() >= max(len(readers), 1))
+
+
+def _shown(status: dict) -> str:
+    """One answer as printed: ``t_s`` rounded to the nanosecond stamp it stands for (24.2)."""
+    if isinstance(status.get('t_s'), float):
+        status = {**status, 't_s': round(status['t_s'], 9)}
+    return json.dumps(status)
+
+
 def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, log=print) -> int:
-    """Publish ``text`` on /sim/command and wait for the answers; return the exit code."""
+    """Publish ``text`` on /sim/command and wait for the answers; return the exit code.
+
+    Two waits of up to ``timeout_s`` each: for the driver to hear the command topic, then for
+    the final answer after publishing.  The answers are published transient-local (the last
+    100 of each node, ``msg_schemas/commands.yaml``), so an answer sent before this reader
+    matched its writer is still delivered; one sent before this command (an older command's,
+    replayed from that history) is told apart by its source timestamp and ignored.
+    """
     import rclpy
-    from rclpy.experimental import EventsExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
     from spacecraft_nodes.graph.contract import load_contract
@@ -59,51 +82,42 @@ def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, 
     contract = load_contract()
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    answers = []
+    answers: list[tuple[int, str]] = []   # (source timestamp in ns, JSON)
     try:
         node = rclpy.create_node('commander', context=ctx, enable_rosout=False)
         pub = node.create_publisher(String, '/sim/command', contract.topic('/sim/command').qos.profile())
-        status_sub = node.create_subscription(String, '/sim/command_status',
-                                              lambda m: answers.append(m.data),
-                                              contract.topic('/sim/command_status').qos.profile())
-        ex = EventsExecutor(context=ctx)
+        node.create_subscription(String, '/sim/command_status',
+                                 lambda m, info: answers.append((info['source_timestamp'], m.data)),
+                                 contract.topic('/sim/command_status').qos.profile())
+        ex = SingleThreadedExecutor(context=ctx)   # (the EventsExecutor gives no message info)
         ex.add_node(node)
         deadline = time.monotonic() + timeout_s
-        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        while not _driver_hears(node, pub) and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-        if pub.get_subscription_count() == 0:
-            log(f'error: no running graph heard on ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")} '
-                f'within {timeout_s:.0f} s (start one with `spacecraft run ... --realtime 1.0`)', file=sys.stderr)
-            return 3
-        # the answers are volatile: wait until the status subscription has matched the driver's
-        # and the target node's publishers, or an answer sent before the match would be lost
-        from spacecraft_nodes.graph.commands import KINDS
-
-        kind = KINDS.get(json.loads(text).get('kind'))
-        answering = {'sim_driver'} | ({kind.target} if kind is not None else set())
-        while time.monotonic() < deadline:
-            infos = node.get_publishers_info_by_topic('/sim/command_status')
-            readers = node.get_subscriptions_info_by_topic('/sim/command')
-            # (counts, not names, for the match: a participant that died may linger in the
-            # discovered list until its lease expires, so the lists may name more than match)
-            if (answering <= {i.node_name for i in infos}
-                    and status_sub.get_publisher_count() >= len(answering)
-                    and 'sim_driver' in {i.node_name for i in readers}
-                    and pub.get_subscription_count() >= 1):
-                break
-            ex.spin_once(timeout_sec=0.05)
+        if not _driver_hears(node, pub):
+            if pub.get_subscription_count() == 0:
+                log(f'error: no running graph heard on ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")} '
+                    f'within {timeout_s:g} s (start one with `spacecraft run ... --realtime 1.0 --expose`)',
+                    file=sys.stderr)
+                return 3
+            # a reader that never matches (e.g. one with an incompatible QoS) is not the driver's:
+            # send anyway, the driver's answer tells whether it heard
+        sent_ns = time.time_ns()        # the answers' source timestamps are the same wall clock
         pub.publish(String(data=text))
         final = {'applied': 0, 'failed': 1, 'rejected': 1}
+        deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
             while answers:
-                status = json.loads(answers.pop(0))
-                if status.get('id') != cmd_id:
+                stamp_ns, data = answers.pop(0)
+                status = json.loads(data)
+                if status.get('id') != cmd_id or stamp_ns < sent_ns:
                     continue
-                log(json.dumps(status))
+                log(_shown(status))
                 if status['status'] in final or (status['status'] == 'accepted' and not wait_applied):
                     return final.get(status['status'], 0)
-        log(f'error: no final answer for command {cmd_id} within {timeout_s:.0f} s', file=sys.stderr)
+        log(f'error: no final answer for command {cmd_id} within {timeout_s:g} s of sending it',
+            file=sys.stderr)
         return 3
     finally:
         rclpy.try_shutdown(context=ctx)
@@ -140,6 +154,6 @@ def register(subparsers) -> None:
     p.add_argument('--spec', metavar='JSON', help='the whole spec as a JSON object')
     p.add_argument('--json', metavar='JSON', help='the whole command envelope as JSON')
     p.add_argument('--id', help='command id (default: random)')
-    p.add_argument('--timeout', type=float, default=10.0, help='seconds to wait for the answers')
+    p.add_argument('--timeout', type=float, default=10.0, help='seconds to wait for the graph, and again for the answers (10)')
     p.add_argument('--no-wait-applied', action='store_true', help='return once the driver accepted it')
     p.set_defaults(func=cmd_inject)
