@@ -28,7 +28,7 @@ from spacecraft_nodes.encoding.core import metrics as em
 from spacecraft_nodes.core.model import AXES
 
 __all__ = ['encoding_section', 'alarms_section', 'encoding_text', 'encoding_figures',
-           'paired', 'stamp_keys', 'attack_start_s']
+           'paired', 'stamp_keys', 'attack_start_s', 'attack_windows', 'chua_state_from_xi']
 
 _ANGLES = ('phi', 'theta', 'psi')
 SYNC_THRESHOLD = 1e-2
@@ -265,15 +265,110 @@ def encoding_text(doc: dict) -> list[str]:
     return lines
 
 
-def encoding_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:
-    """``encoding_sync.png``: xi and xi_hat overlaid, |xi - xi_hat| on a log scale (first 2 s)."""
-    from spacecraft_nodes.encoding.plots import plot_sync
+def chua_state_from_xi(t_s: np.ndarray, xi: np.ndarray, params) -> np.ndarray:
+    """The master's full state ``(x, y, z)`` at the samples ``t_s``, from ``xi = x`` alone.
 
-    sync, est = _nonempty(run, '/plant/chua_sync'), _nonempty(run, '/controller/estimate')
-    if sync is None or est is None or 'xi_hat' not in est.columns:
+    Inverts the circuit's first two equations (plant time, ``s`` = ``time_scale``)::
+
+        x' = s alpha (y - x - g(x))   =>   y = x' / (s alpha) + x + g(x)
+        y' = s (x - y + z)            =>   z = y' / s - x + y
+
+    with ``g(x) = m1 x + (m0 - m1)(|x + Bp| - |x - Bp|) / 2`` and the derivatives by the
+    fourth-order central difference ``(f[k-2] - 8 f[k-1] + 8 f[k+1] - f[k+2]) / (12 h)`` (second
+    order at the two samples of each end, ``numpy.gradient``); a local reconstruction, so its error
+    stays at the finite-difference level however long the run (it never integrates the chaotic
+    circuit), largest where ``x`` crosses a breakpoint ``+-Bp`` (``g`` has a corner there).
+    ``params`` is a :class:`~.core.chua.ChuaParameters`; ``t_s`` must be evenly spaced.
+    """
+    t_s, x = np.asarray(t_s, dtype=float), np.asarray(xi, dtype=float)
+    s = float(params.time_scale)
+    g = params.m1 * x + 0.5 * (params.m0 - params.m1) * (np.abs(x + params.bp) - np.abs(x - params.bp))
+    y = _derivative(x, t_s) / (s * params.alpha) + x + g
+    z = _derivative(y, t_s) / s - x + y
+    return np.column_stack([x, y, z])
+
+
+def _derivative(f: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """``df/dt`` on evenly spaced samples (see :func:`chua_state_from_xi`)."""
+    d = np.gradient(f, t_s, edge_order=2)
+    if len(f) >= 5:
+        h = (t_s[-1] - t_s[0]) / (len(t_s) - 1)
+        d[2:-2] = (f[:-4] - 8.0 * f[1:-3] + 8.0 * f[3:-1] - f[4:]) / (12.0 * h)
+    return d
+
+
+def _chua_parameters(run: RunData):
+    """The run's circuit parameters (the scenario recorded in the bag), or None."""
+    from spacecraft_nodes.encoding.core.chua import ChuaParameters
+    from spacecraft_nodes.encoding.scenario import ChuaSpec
+
+    raw = run.scenario.get('chua')
+    if not isinstance(raw, dict):
+        return None
+    c = ChuaSpec.model_validate(raw)
+    return ChuaParameters(alpha=c.alpha, beta=c.beta, m0=c.m0, m1=c.m1, bp=c.bp,
+                          time_scale=c.time_scale)
+
+
+def attack_windows(run: RunData) -> list[tuple[float, float | None]]:
+    """``(start_s, end_s)`` of every stretch in which the Lemma-1 attacker was active
+    (``end_s`` None: still active at the end of the recording)."""
+    truth = _nonempty(run, '/network/stealthy_attack')
+    if truth is None:
         return []
-    t, (i, j) = paired(sync, est)
-    keep = t <= t[0] + SYNC_FIGURE_S   # the acquisition; afterwards the error is exactly 0
-    path = Path(out_dir) / 'encoding_sync.png'
-    plot_sync(t[keep], sync.column('xi')[i][keep], est.column('xi_hat')[j][keep], path=path)
-    return [path]
+    active = truth.column('active') > 0.5
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], active, [False]]).astype(int)))
+    t = truth.stamp_s
+    return [(float(t[a]), float(t[b]) if b < len(t) else None)
+            for a, b in zip(edges[::2], edges[1::2])]
+
+
+def encoding_figures(run: RunData, doc: dict, out_dir: Path) -> list[Path]:
+    """The layer's figures of one run:
+
+    * ``encoding_sync.png``: xi and xi_hat overlaid, |xi - xi_hat| on a log scale (first 2 s,
+      the acquisition: afterwards the error is exactly 0);
+    * ``encoding_attractor.png``: the master's double scroll, ``(x, y, z)`` reconstructed from the
+      recorded ``xi`` (:func:`chua_state_from_xi`), the whole run;
+    * ``encoding_attack.png`` (runs with a stealthy attack): ``u_a(t)`` on the target axis (the
+      attacker's self-stabilisation, ``u_a -> 0``), the true and estimated target angle and the
+      residual against ``mu``, from shortly before the first attack to the end of the run.
+    """
+    from spacecraft_nodes.encoding.plots import plot_attack, plot_attractor, plot_sync
+
+    out: list[Path] = []
+    sync, est = _nonempty(run, '/plant/chua_sync'), _nonempty(run, '/controller/estimate')
+    if sync is None:
+        return out
+    if est is not None and 'xi_hat' in est.columns:
+        t, (i, j) = paired(sync, est)
+        keep = t <= t[0] + SYNC_FIGURE_S
+        path = Path(out_dir) / 'encoding_sync.png'
+        plot_sync(t[keep], sync.column('xi')[i][keep], est.column('xi_hat')[j][keep], path=path)
+        out.append(path)
+    params = _chua_parameters(run)
+    if params is not None and len(sync) >= 3:
+        path = Path(out_dir) / 'encoding_attractor.png'
+        plot_attractor(chua_state_from_xi(sync.stamp_s, sync.column('xi'), params), path=path)
+        out.append(path)
+    windows = attack_windows(run)
+    truth, state = _nonempty(run, '/network/stealthy_attack'), _nonempty(run, '/plant/state_truth')
+    if windows and est is not None and state is not None:
+        axis = str(run.scenario.get('stealthy_attack', {}).get('target_axis') or 'pitch')
+        k = AXES.index(axis) if axis in AXES else 1
+        angle = _ANGLES[k]
+        t0 = max(float(truth.stamp_s[0]), windows[0][0] - 0.2 * (truth.stamp_s[-1] - windows[0][0]))
+        t, (i, j) = paired(state, est)
+        keep = t >= t0 - 1e-9
+        residual = _nonempty(run, '/controller/residual')
+        alarm = _alarm_record(run)
+        mu = float(alarm.column('mu')[-1]) if alarm is not None and len(alarm) else None
+        tk = truth.stamp_s >= t0 - 1e-9
+        path = Path(out_dir) / 'encoding_attack.png'
+        plot_attack(truth.stamp_s[tk], truth.column(f'u_a_{"xyz"[k]}')[tk],
+                    t[keep], state.column(angle)[i][keep], est.column(angle)[j][keep],
+                    None if residual is None else residual.stamp_s[residual.stamp_s >= t0 - 1e-9],
+                    None if residual is None else residual.column('residual')[residual.stamp_s >= t0 - 1e-9],
+                    mu, windows, axis_name=axis, path=path)
+        out.append(path)
+    return out

@@ -3,6 +3,9 @@
 * :func:`plot_sync` -- two panels: ``xi`` and ``xi_hat`` overlaid; ``|xi - xi_hat|`` on a log scale.
 * :func:`plot_encoding_comparison` -- three panels, encoding off against on: residual (log) with
   ``mu``; the true attitude angle; the controller's (deceived) estimate of it.
+* :func:`plot_attractor` -- the master's double scroll in 3-D and its ``(x, z)`` projection.
+* :func:`plot_attack` -- one attacked run: ``u_a(t)`` on the target axis, the true and estimated
+  target angle, the residual against ``mu``; the attack windows shaded.
 * :func:`plot_epsilon_sweep`, :func:`plot_attack_magnitude_sweep` -- the sweeps.
 
 Every function takes plain arrays or the plain sweep results, returns the
@@ -22,8 +25,8 @@ from spacecraft_nodes.encoding.core.sweep import AttackMagnitudeSweep, EpsilonSw
 from spacecraft_nodes.core.model import AXES
 from spacecraft_nodes.plot_style import save_figure
 
-__all__ = ['plot_sync', 'plot_encoding_comparison', 'plot_epsilon_sweep',
-           'plot_attack_magnitude_sweep']
+__all__ = ['plot_sync', 'plot_encoding_comparison', 'plot_attractor', 'plot_attack',
+           'plot_epsilon_sweep', 'plot_attack_magnitude_sweep']
 
 _TINY = 1e-300  # keeps exact zeros visible at the bottom of a log axis
 
@@ -101,6 +104,64 @@ def plot_encoding_comparison(t: ArrayLike, residual_off: ArrayLike, residual_on:
     for ax in fig.axes:
         if t_attack_s is not None:
             ax.axvline(t_attack_s, color='r', ls=':', lw=0.8)
+        ax.legend(loc='best', fontsize='small')
+    return _save(fig, path)
+
+
+def plot_attractor(state: ArrayLike, path=None) -> Figure:
+    """The master circuit's double-scroll attractor: ``(x, y, z)`` in 3-D and the ``(x, z)`` plane.
+
+    ``state`` is ``(n, 3)`` (dimensionless circuit states, ``x = xi``).
+    """
+    state = np.asarray(state, dtype=float)
+    fig = Figure(figsize=(10.0, 4.6), layout='constrained')
+    FigureCanvasAgg(fig)
+    ax3 = fig.add_subplot(1, 2, 1, projection='3d')
+    ax2 = fig.add_subplot(1, 2, 2)
+    x, y, z = state.T
+    ax3.plot(x, y, z, lw=0.3)
+    ax3.set_xlabel(r'$x = \xi$')
+    ax3.set_ylabel('$y$')
+    ax3.set_zlabel('$z$')
+    ax3.set_title('Chua master circuit: double scroll')
+    ax2.plot(x, z, lw=0.3)
+    ax2.set_xlabel(r'$x = \xi$')
+    ax2.set_ylabel('$z$')
+    ax2.set_title(r'$(x, z)$ projection')
+    return _save(fig, path)
+
+
+def plot_attack(t_u: ArrayLike, u_a_n_m: ArrayLike, t: ArrayLike, angle_rad: ArrayLike,
+                estimate_rad: ArrayLike, t_residual: ArrayLike | None,
+                residual: ArrayLike | None, mu: float | None, windows, axis_name: str = 'pitch',
+                path=None) -> Figure:
+    """One attacked run in three panels, the attack windows ``[(start_s, end_s or None)]`` shaded.
+
+    ``u_a(t)`` on the target axis (N m; it starts at ``r_a`` and decays as the attacker's copy
+    self-stabilises); the true target angle against the controller's estimate (deg); the
+    residual ``||y - C x_hat||`` on a log scale with ``mu``.
+    """
+    fig = _figure(3, 8.0)
+    ax_u, ax_x, ax_r = fig.axes
+    sym = {'roll': r'\phi', 'pitch': r'\theta', 'yaw': r'\psi'}.get(axis_name, axis_name)
+    ax_u.plot(t_u, u_a_n_m, lw=1.0, label=f'$u_a$ ({axis_name})')
+    ax_u.axhline(0.0, color='k', lw=0.5)
+    ax_u.set_ylabel('$u_a$ (N m)')
+    ax_u.set_title("Stealthy attack: the attacker's input, the deception, the residual")
+    ax_x.plot(t, np.rad2deg(angle_rad), lw=1.0, label=rf'true ${sym}$')
+    ax_x.plot(t, np.rad2deg(estimate_rad), '--', lw=1.0, label=rf'estimate $\hat{sym}$')
+    ax_x.set_ylabel(f'{axis_name} (deg)')
+    if residual is not None:
+        ax_r.semilogy(t_residual, _log_floor(residual), lw=1.0, label=r'$\|y - C\hat x\|$')
+    if mu is not None and mu > 0:
+        ax_r.axhline(mu, color='k', ls='--', lw=0.8, label=rf'$\mu$ = {mu:.1e}')
+    ax_r.set_ylabel('residual')
+    ax_r.set_xlabel('time (s)')
+    t_last = float(np.max(t)) if len(t) else 0.0
+    for ax in fig.axes:
+        for i, (start, end) in enumerate(windows):
+            ax.axvspan(start, t_last if end is None else end, color='r', alpha=0.08,
+                       label='attack' if i == 0 else None)
         ax.legend(loc='best', fontsize='small')
     return _save(fig, path)
 

@@ -148,3 +148,49 @@ def test_bad_end_in_a_live_command_exits_2_without_ros(capsys):
     err = capsys.readouterr().err
     assert code == 2
     assert err.strip() == 'command error: spec.end_s: the attack must end after it starts (3 s) (got 2.0)'
+
+
+def test_master_state_reconstructed_from_xi_alone():
+    """y and z from x by the circuit's equations, against the master integrated in full."""
+    from spacecraft_nodes.encoding.analysis import chua_state_from_xi
+    from spacecraft_nodes.encoding.core.chua import ChuaMaster, ChuaParameters
+
+    p, T = ChuaParameters(), 1e-3
+    master = ChuaMaster(p)
+    states = []
+    for _ in range(3000):                       # 3 s at the 1 kHz link: ~60 turns of the scrolls
+        states.append(master.state.copy())
+        master.advance(0.0, T, 4)
+    states = np.array(states)
+    rebuilt = chua_state_from_xi(np.arange(3000) * T, states[:, 0], p)
+    err, span = np.abs(rebuilt - states), np.ptp(states, axis=0)
+    assert np.array_equal(rebuilt[:, 0], states[:, 0])
+    assert np.all(np.median(err[:, 1:], axis=0) < 1e-3 * span[1:])     # 4th-order differences
+    assert np.all(np.max(err[:, 1:], axis=0) < 0.05 * span[1:])         # worst at the breakpoints
+
+
+def test_figures_show_the_attractor_and_the_whole_attack(runs, tmp_path, saved_figures):
+    from spacecraft_nodes.analysis import analyze_run
+    from spacecraft_nodes.plots import write_plots
+    from tests.figures import lines
+
+    _, _, run = runs['scheduled']
+    paths = {p.name: p for p in write_plots(run, analyze_run(run), tmp_path)}
+    assert {'encoding_sync.png', 'encoding_attractor.png', 'encoding_attack.png'} <= set(paths)
+    ax3, ax2 = saved_figures[paths['encoding_attractor.png'].resolve()].axes
+    x, _z = ax2.get_lines()[0].get_data()
+    sync = run.get('/plant/chua_sync')
+    np.testing.assert_array_equal(x, sync.column('xi'))          # the whole run's xi
+    assert x.min() < -1.0 and x.max() > 1.0                        # both scrolls visited
+    ax_u, ax_x, ax_r = saved_figures[paths['encoding_attack.png'].resolve()].axes
+    t, u = lines(ax_u)['$u_a$ (pitch)']
+    truth = run.get('/network/stealthy_attack')
+    keep = truth.stamp_s >= t[0] - 1e-9
+    np.testing.assert_array_equal(u, truth.column('u_a_y')[keep])
+    assert t[0] < T_START and t[-1] == pytest.approx(T_RUN)       # before the attack to the end
+    inside = (t >= T_START - 1e-9) & (t < T_END - 1e-9)
+    assert u[inside][0] == 1.0 and np.all(np.diff(u[inside]) < 0)  # self-stabilising: u_a falls
+    assert np.all(u[~inside] == 0.0)
+    t_x, theta = lines(ax_x)[r'true $\theta$']
+    state = run.get('/plant/state_truth')
+    np.testing.assert_allclose(theta, np.rad2deg(state.column(PITCH)[state.stamp_s >= t_x[0] - 1e-9]))
