@@ -210,6 +210,7 @@ def encoding_section(run: RunData) -> dict | None:
                         'sync_error_final': None, 'sync_below_1e_2_from_s': None,
                         'sync_exact_from_s': None})
     out['attack_start_s'] = t_attack
+    out['attack_windows_s'] = [[start, end] for start, end in attack_windows(run)]
     out.update(_residual_block(run, t_attack))
     out['encoder_guard_count'] = run.counts.get('/controller/encoding_guard', 0)
     out['decoder_guard_count'] = run.counts.get('/plant/encoding_guard', 0)

@@ -126,6 +126,10 @@ def test_live_start_and_stop_answer_and_equal_the_scheduled_window(runs):
     sched = ref.get('/network/stealthy_attack')
     keep = sched.stamp_s >= T_START - 1e-9
     np.testing.assert_allclose(truth.values, sched.values[keep], rtol=0, atol=1e-15)
+    from spacecraft_nodes.analysis import analyze_run
+
+    windows = analyze_run(run)['encoding']['attack_windows_s']
+    assert windows == [[pytest.approx(T_START), pytest.approx(T_END)]]
     x, x_ref = run.get('/plant/state_truth').values, ref.get('/plant/state_truth').values
     np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-12 * np.max(np.abs(x_ref)))
 
