@@ -15,6 +15,9 @@
 #           amplitude_deg|amplitude_deg_s + frequency_hz [+ phase_deg]), optional start_s/end_s
 #           (absolute, s)}   (target: network; secure_estimation/scenario.py SensorAttackSpec; ground truth
 #           on /network/attack_truth; replay attacks only from the scenario)
+#   stealthy_attack: {r_a_n_m, target_axis: roll|pitch|yaw, optional start_s/end_s (absolute, s)}
+#           (target: network; encoding/scenario.py StealthyAttackCommand; one at a time, the
+#           scenario's own is named "scenario"; ground truth on /network/stealthy_attack)
 #   the layers declare their kinds in spacecraft_nodes/<layer>/layer.py (Layer.command_kinds).
 roles:
   commander:

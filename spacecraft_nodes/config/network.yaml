@@ -33,6 +33,7 @@ network:
     stealthy_attack:
       enabled: false
       start_s: 40.0
+      end_s: 0.0
       r_a_n_m: 1.0
       target_axis: pitch
     controller:
