@@ -10,6 +10,7 @@
     spacecraft replay BAG [--roles ...] [--set key=value ...]
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
+    spacecraft report [--out DIR] [--quick] [--graph]   (the source report, reproduced)
 
 Layers add subcommands (``Layer.register_cli``) and sweeps (``Layer.sweeps``: ``run(args) -> int``
 prints a table, shows progress on stderr and writes its figure into ``args.out``) in their
@@ -182,6 +183,7 @@ def cmd_config(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.layers import layers
+    from spacecraft_nodes.report import cli as report_cli
     from spacecraft_nodes.run import attack_matrix, inject, replay
 
     known = sweeps()
@@ -236,6 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     inject.register(sub)
     replay.register(sub)
     attack_matrix.register(sub)
+    report_cli.register(sub)
     for layer in layers():
         if layer.register_cli is not None:
             layer.register_cli(sub)

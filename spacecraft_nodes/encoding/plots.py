@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 from spacecraft_nodes.encoding.core.encoding import DEFAULT_EPS
 from spacecraft_nodes.encoding.core.sweep import AttackMagnitudeSweep, EpsilonSweep
 from spacecraft_nodes.core.model import AXES
-from spacecraft_nodes.plot_style import save_figure
+from spacecraft_nodes.plot_style import draw_zero_floor, log_values_with_zero_floor, save_figure
 
 __all__ = ['plot_sync', 'plot_encoding_comparison', 'plot_epsilon_sweep',
            'plot_attack_magnitude_sweep']
@@ -79,13 +79,18 @@ def plot_encoding_comparison(t: ArrayLike, residual_off: ArrayLike, residual_on:
     """Encoding off vs on under the same stealthy attack (three panels).
 
     Residual ``||y - C x_hat||`` on a log scale with ``mu``; the true target angle; the deceived
-    estimate of it.  Angles are given in rad and drawn in degrees.
+    estimate of it.  Angles are given in rad and drawn in degrees.  Samples where a residual is
+    exactly 0 (the encoded loop before the attack) are drawn on one labelled floor line below
+    ``mu`` and below every positive residual
+    (:func:`~spacecraft_nodes.plot_style.log_values_with_zero_floor`), never as a value.
     """
     t = np.asarray(t, dtype=float)
     fig = _figure(3, 8.0)
     ax_r, ax_x, ax_e = fig.axes
-    ax_r.semilogy(t, _log_floor(residual_off), label='encoding off (classical)', lw=1.0)
-    ax_r.semilogy(t, _log_floor(residual_on), label='encoding on', lw=1.0)
+    (r_off, r_on, _), floor = log_values_with_zero_floor(residual_off, residual_on, [mu])
+    ax_r.semilogy(t, r_off, label='encoding off (classical)', lw=1.0)
+    ax_r.semilogy(t, r_on, label='encoding on', lw=1.0)
+    draw_zero_floor(ax_r, floor)
     ax_r.axhline(mu, color='k', ls='--', lw=0.8, label=rf'$\mu$ = {mu:.1e}')
     ax_r.set_ylabel(r'$\|y - C\hat x\|$')
     ax_r.set_title('Perfectly stealthy attack: encoding off vs on')

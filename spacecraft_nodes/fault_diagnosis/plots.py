@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from spacecraft_nodes.fault_diagnosis.core.robustness import InertiaSweepResult
-from spacecraft_nodes.plot_style import save_figure
+from spacecraft_nodes.plot_style import diverging_colours, save_figure
 
 __all__ = ['plot_inertia_sweep', 'plot_fault_reconstruction']
 
@@ -29,11 +29,13 @@ def plot_inertia_sweep(result: InertiaSweepResult, path: str | Path, axis: int =
     """
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
     deltas = np.array([c.delta for c in result.cases])
-    colours = plt.cm.coolwarm((deltas - deltas.min()) / max(np.ptp(deltas), 1e-12))
+    colours = diverging_colours(deltas)
     step = result.config.step_deg
     for case, colour in zip(result.cases, colours):
-        left.plot(case.time_s, np.degrees(case.angles[:, axis]), color=colour, lw=1.2,
-                  label=f'{100 * case.delta:+.0f} %')
+        nominal = case.delta == 0
+        left.plot(case.time_s, np.degrees(case.angles[:, axis]), color=colour,
+                  lw=2.0 if nominal else 1.1, zorder=3 if nominal else 2,
+                  label=f'{100 * case.delta:+.0f} %' + (' (design)' if nominal else ''))
     band = result.config.settling_band
     left.axhspan(step * (1 - band), step * (1 + band), color='0.85', zorder=0,
                  label=f'±{100 * band:.0f} %')
@@ -56,22 +58,28 @@ def plot_inertia_sweep(result: InertiaSweepResult, path: str | Path, axis: int =
 def plot_fault_reconstruction(time_s: ArrayLike, measured: ArrayLike, estimated: ArrayLike,
                               a_hat: ArrayLike, a_true: ArrayLike, path: str | Path, *,
                               channel_label: str = 'pitch rate', unit: str = 'deg/s',
-                              truth: ArrayLike | None = None) -> Path:
+                              truth: ArrayLike | None = None, title: str | None = None) -> Path:
     """Measured vs estimated signal of one channel (top) and ``a_hat`` vs the true fault (bottom).
 
-    Inputs are SI (rad/s or rad) and converted to degrees.
+    The true signal is drawn dashed on top of the estimate, so it stays visible where the two
+    coincide.  ``title`` defaults to the channel's name.  Inputs are SI (rad/s or rad) and
+    converted to degrees.
     """
     t = np.asarray(time_s, dtype=float)
     deg = np.degrees
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    top.plot(t, deg(np.asarray(measured)), color='0.6', lw=0.8, label='measured')
+    top.plot(t, deg(np.asarray(measured)), color='0.65', lw=0.8, label='measured (faulty sensor)')
+    top.plot(t, deg(np.asarray(estimated)), color='tab:blue', lw=2.2, alpha=0.8,
+             label='UIO estimate')
     if truth is not None:
-        top.plot(t, deg(np.asarray(truth)), color='k', lw=1.0, label='true')
-    top.plot(t, deg(np.asarray(estimated)), color='tab:blue', lw=1.4, label='UIO estimate')
-    top.set(ylabel=f'{channel_label} ({unit})')
-    top.legend(fontsize=8)
+        top.plot(t, deg(np.asarray(truth)), color='k', lw=1.0, ls='--', zorder=4, label='true')
+    top.set(ylabel=f'{channel_label} ({unit})', title='measurement, UIO estimate and truth')
+    top.legend(fontsize=8, loc='upper left')
     bottom.plot(t, deg(np.asarray(a_hat)), color='tab:orange', lw=0.8, label='â (reconstructed)')
-    bottom.plot(t, deg(np.asarray(a_true)), color='k', lw=1.4, label='injected fault')
-    bottom.set(xlabel='time (s)', ylabel=f'fault ({unit})')
-    bottom.legend(fontsize=8)
+    bottom.plot(t, deg(np.asarray(a_true)), color='k', lw=1.2, ls='--', zorder=4,
+                label='injected fault')
+    bottom.set(xlabel='time (s)', ylabel=f'fault ({unit})', title='fault reconstruction')
+    bottom.legend(fontsize=8, loc='upper left')
+    fig.suptitle(title or f'Fault reconstruction on the {channel_label} channel')
+    fig.tight_layout()
     return save_figure(fig, path)

@@ -100,11 +100,15 @@ def _figure(rows, path: Path) -> None:
 
     from spacecraft_nodes.plot_style import save_figure
 
-    panels = [('sse_rate_gyro_attack', 'decoded_correct_fraction', 'SSE: decoded correctly (share)'),
-              ('sse_rate_gyro_attack', 'angle_error_rms_deg', 'SSE: angle error RMS [deg]'),
-              ('uio_pitch_gyro_bias', 'detection_delay_s', 'UIO (on board): detection delay [s]')]
+    panels = [('sse_rate_gyro_attack', 'decoded_correct_fraction', 'SSE: decoded correctly',
+               'share of attack samples decoded correctly'),
+              ('sse_rate_gyro_attack', 'angle_error_rms_deg', 'SSE: angle error RMS',
+               'angle error RMS (deg)'),
+              ('uio_pitch_gyro_bias', 'detection_delay_s', 'UIO (on board): detection delay',
+               'detection delay (s)')]
     fig, axes = plt.subplots(1, len(panels), figsize=(13, 3.8))
-    for ax, (name, key, title) in zip(axes, panels):
+    for ax, (name, key, title, ylabel) in zip(axes, panels):
+        ax.set_ylabel(ylabel)
         for bursty, style in ((False, 'o-'), (True, 's--')):
             pts = [(r['loss'], r[key]) for r in rows if r['scenario'] == name
                    and (r['bursty'] == bursty or r['loss'] == 0.0) and r[key] is not None]

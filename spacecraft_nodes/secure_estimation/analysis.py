@@ -355,8 +355,10 @@ def secure_estimation_figures(run: RunData, doc: dict, out_dir: Path) -> list[Pa
     excluded = np.array([np.flatnonzero(~tr)[:n_excl] + 1 for tr in d.trusted[m]])
     labels = ['excl. ' + ','.join(map(str, _excluded_from_name(n))) for n in d.score_names]
     unit = degree_unit(d.suite.units[sensor - 1])
+    # one decimal: 98.6 % must not read "99 %" beside a verdict drawn at 99 %
     verdict = ('attack rejected' if s['decoded_correctly'] else 'decoder fooled') + \
-        f" ({100 * s['decoded_correct_fraction']:.0f} % decoded correctly)"
+        f" ({100 * s['decoded_correct_fraction']:.1f} % of the attack samples decoded correctly;" \
+        f" verdict threshold {100 * DECODED_CORRECTLY_THRESHOLD:g} %)"
     title = (f"{doc.get('scenario')} (suite '{d.suite.name}'): attack on sensor {sensor} "
              f"({d.names[sensor - 1]})\n{verdict}")
     path = plot_decoder_case(

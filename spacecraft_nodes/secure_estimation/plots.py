@@ -88,9 +88,10 @@ def plot_decoder_case(t_s: ArrayLike, pi: ArrayLike, subset_labels: Sequence[str
     tie = np.zeros(t.shape, dtype=bool) if ambiguous is None else np.asarray(ambiguous, bool)
     if tie.shape != t.shape:
         raise PlotError('ambiguous needs one flag per sample time')
+    # one dot per sample, no connecting line: when sigma(k) switches every sample, a step line
+    # fills the panel with vertical strokes; dots show which sensors are left out and when
     for m in range(ex.shape[1]):
-        decided = np.where(tie, np.nan, ex[:, m].astype(float))
-        ax2.step(t, decided, where='post', color='tab:blue', lw=1.5,
+        ax2.plot(t[~tie], ex[~tie, m], ls='none', marker='.', ms=3, color='tab:blue',
                  label=r'left out by $\sigma(k)$' if m == 0 else None)
         if tie.any():
             ax2.plot(t[tie], ex[tie, m], ls='none', marker='.', ms=2, color='0.7',
@@ -98,9 +99,20 @@ def plot_decoder_case(t_s: ArrayLike, pi: ArrayLike, subset_labels: Sequence[str
     for i, s in enumerate(attacked_sensors):
         ax2.axhline(s, color='red', ls='--', lw=1.2, label='attacked sensor' if i == 0 else None)
     top = n_sensors or int(max(np.max(ex), max(attacked_sensors, default=1)))
+    # the share of (post-attack) samples that leave each sensor out, at the right edge
+    window = t >= attack_start_s if attack_start_s is not None else np.ones(t.shape, bool)
+    if window.any():
+        for sensor in range(1, top + 1):
+            share = float(np.mean(np.any(ex[window] == sensor, axis=1)))
+            if share > 0:
+                ax2.annotate(f'{100 * share:.0f} %', xy=(1.0, sensor), xycoords=('axes fraction', 'data'),
+                             xytext=(3, 0), textcoords='offset points', va='center', fontsize=7,
+                             color='tab:blue')
     ax2.set_ylim(0.5, top + 0.5)
     ax2.set_yticks(range(1, top + 1))
-    ax2.set_ylabel('sensor number')
+    ax2.set_ylabel('sensor left out')
+    ax2.set_title('decoded subset σ(k): the sensor(s) it leaves out'
+                  + (' (right: share of the attack samples)' if attack_start_s is not None else ''))
     ax2.legend(fontsize='small', loc='upper left')
 
     ax3.plot(t, traces[0], color='black', lw=1.8, label='true state')
