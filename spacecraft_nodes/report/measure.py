@@ -116,8 +116,7 @@ def spectral_radius(bench: Bench) -> Measured:
     _, _, A_cl = _model()
     r = rho(A_cl)
     return Measured(r, f'{r:.5f}', 'A_cl = A_d - B_d K, nominal inertia, (w_n, zeta) = (0.1, 0.8), '
-                    'Ts = 0.1 s', 'python -c "from spacecraft_nodes.report.measure import *; '
-                    'print(measure(\'spectral_radius\', Bench(\'.\')))"')
+                    'Ts = 0.1 s')
 
 
 @_measurement
@@ -617,8 +616,7 @@ def _lc(bench: Bench) -> dict:
                     2.0 if bench.quick else 4.0)
 
 
-_LC_COMMAND = ('python -c "from spacecraft_nodes.report.measure import lc_sweep; print(lc_sweep())"'
-               '  (no CLI sweep of lc exists; `spacecraft report` runs it)')
+_LC_COMMAND = 'spacecraft report  # measure.lc_sweep (the only sweep of lc)'
 
 
 @_measurement
@@ -874,4 +872,4 @@ def recovery_after_attack(bench: Bench) -> Measured:
                     'the stealthy attack of this testbed has no end: neither the scenario '
                     '(stealthy_attack: enabled, start_s, r_a_n_m, target_axis) nor a live '
                     'command stops it, so the recovery once the sensor mask disappears cannot '
-                    'be run', '')
+                    'be run')

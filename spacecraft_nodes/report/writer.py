@@ -56,6 +56,11 @@ def build_report(out_dir: str | Path, *, quick: bool = False,
     return rows
 
 
+def command_of(row: ReportRow) -> str:
+    """The command that reproduces a row: the measurement's own, else ``spacecraft report``."""
+    return row.measured.command or f'spacecraft report  # measure.{row.item.measure}'
+
+
 def _json_value(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
@@ -80,7 +85,7 @@ def report_document(rows: Sequence[ReportRow], *, quick: bool, extra: dict | Non
             'where': r.item.where, 'quote': r.item.quote, 'reference': _json_value(r.item.value),
             'reference_shown': r.item.shown(), 'unit': r.item.unit,
             'measured': _json_value(r.measured.value), 'measured_shown': r.measured.shown,
-            'detail': r.measured.detail, 'command': r.measured.command,
+            'detail': r.measured.detail, 'command': command_of(r),
             'figure': None if r.measured.figure is None else str(
                 Path('figures') / Path(r.measured.figure).name),
             'verdict': r.verdict.verdict, 'why': r.verdict.why,
@@ -128,7 +133,7 @@ def _markdown(rows: Sequence[ReportRow], doc: dict, graph_section: list[str]) ->
                       '| item | the report says | report | measured here | verdict | command |',
                       '|---|---|---|---|---|---|']
         where = r.item.where.split(' / ', 1)[-1]
-        command = f'`{_cell(r.measured.command)}`' if r.measured.command else '—'
+        command = f'`{_cell(command_of(r))}`'
         lines.append(f'| `{r.item.id}` | {_cell(where)}: “{_cell(r.item.quote)}” | '
                      f'{_cell(r.item.shown())} | {_cell(r.measured.shown)} | '
                      f'{_MARK.get(r.verdict.verdict, r.verdict.verdict)} | {command} |')
