@@ -11,7 +11,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from spacecraft_nodes.core.model import AXES
-from spacecraft_nodes.plot_style import axis_colours, save_figure
+from spacecraft_nodes.plot_style import (axis_colours, draw_zero_floor,
+                                         log_values_with_zero_floor, save_figure)
 
 __all__ = ['plot_step_responses', 'plot_lc_sweep']
 
@@ -46,8 +47,9 @@ def plot_lc_sweep(sweep: dict, path: str | Path) -> Path:
     """Synchronisation time (left) and final error (right) against the coupling gain ``lc``.
 
     ``sweep`` is :func:`spacecraft_nodes.report.measure.lc_sweep`'s result; the worst-case
-    threshold ``alpha/7`` is drawn as a vertical line, and ``lc`` values whose error did not stay
-    below 1e-2 are marked at the top of the left panel.
+    threshold ``alpha/7`` is drawn as a vertical line, ``lc`` values whose error did not stay
+    below 1e-2 are marked at the top of the left panel, and a final error of exactly 0 lies on
+    the right panel's labelled floor.
     """
     lc = np.asarray(sweep['lc'], dtype=float)
     fig = Figure(figsize=(11.0, 4.0), layout='constrained')
@@ -55,15 +57,16 @@ def plot_lc_sweep(sweep: dict, path: str | Path) -> Path:
     top = sweep['duration_s']
     styles = {'pecora_carroll': ('o-', 'Pecora–Carroll drive + lc on x'),
               'x_only': ('s--', 'lc on x only')}
-    for key, (style, label) in styles.items():
+    finals, floor = log_values_with_zero_floor(*(sweep[key]['final_error'] for key in styles))
+    for (key, (style, label)), final in zip(styles.items(), finals):
         t_sync = np.asarray(sweep[key]['sync_from_s'], dtype=float)
         ok = np.isfinite(t_sync)
         line, = left.plot(lc[ok], t_sync[ok], style, label=label)
         if np.any(~ok):
             left.plot(lc[~ok], np.full((~ok).sum(), top), 'x', color=line.get_color(), ms=9,
                       label=f'{label}: not below 1e-2 in {top:g} s')
-        final = np.maximum(np.asarray(sweep[key]['final_error'], dtype=float), 1e-300)
         right.semilogy(lc, final, style, color=line.get_color(), label=label)
+    draw_zero_floor(right, floor)
     for ax in (left, right):
         ax.axvline(sweep['threshold'], color='red', ls=':', lw=1.2,
                    label=f"worst-case threshold α/7 = {sweep['threshold']:.2f}")
@@ -72,6 +75,6 @@ def plot_lc_sweep(sweep: dict, path: str | Path) -> Path:
         ax.legend(loc='best')
     left.set(ylabel='|ξ − ξ̂| below 1e-2 from (s)', ylim=(0, top * 1.08),
              title='Time to synchronise against lc')
-    right.set(ylabel=f"|ξ − ξ̂| at {top:g} s (exact 0 drawn at 1e-300)",
+    right.set(ylabel=f'|ξ − ξ̂| at {top:g} s',
               title='Final synchronisation error')
     return save_figure(fig, path)

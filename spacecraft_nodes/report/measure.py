@@ -297,9 +297,11 @@ def uio_all_scenarios(bench: Bench) -> Measured:
             isolated = all(s[ch.channel_name].isolated for _, _, s in rows)
             ok &= all(v is not None and v <= 2 for v in lags) and isolated \
                 and all(0.9 <= r <= 1.1 for r in ratio)
+            worst = int(np.argmax(ratio))
             parts.append(f'{name} {ch.channel_name}: lock <= '
                          f'{max((v for v in lags if v is not None), default="never")} samples, '
-                         f'RMSE {min(ratio):.2f}..{max(ratio):.2f} sigma, isolated {isolated}')
+                         f'RMSE {min(ratio):.2f}..{max(ratio):.2f} sigma (worst: seed '
+                         f'{rows[worst][0]}), isolated {isolated}')
         false = sum(s.false_alarms for _, _, s in rows)
         parts.append(f'{name}: {false} false alarm(s)')
         ok &= false == 0
@@ -622,16 +624,20 @@ _LC_COMMAND = 'spacecraft report  # measure.lc_sweep (the only sweep of lc)'
 @_measurement
 def lc_threshold(bench: Bench) -> Measured:
     d = bench.once('lc', lambda: _lc(bench))
-    zero = d['lc'][np.argmin(np.abs(d['lyapunov']))]
+    # lambda(lc) = -lc - alpha <1 + g'>: its zero is lambda(lc) + lc for any swept lc
+    zero = float(d['lyapunov'][0] + d['lc'][0])
     pc, xo = d['pecora_carroll']['sync_from_s'], d['x_only']['sync_from_s']
     first_xo = next((float(v) for v, s in zip(d['lc'], xo) if np.isfinite(s)), float('nan'))
     return Measured(d['threshold'], f"{d['threshold']:.3f} (alpha/7)",
                     f"worst-case bound alpha max(-(1+m0), -(1+m1)); sweep of lc "
                     f"{d['lc'].min():g}..{d['lc'].max():g} over {d['duration_s']:g} s: "
                     f"Pecora-Carroll below 1e-2 for "
-                    f"{int(np.isfinite(pc).sum())}/{len(pc)} lc values; x-only coupling first "
-                    f"synchronises at lc = {first_xo:g}; the attractor-averaged conditional "
-                    f"Lyapunov exponent changes sign near lc = {zero:g}", _LC_COMMAND)
+                    f"{int(np.isfinite(pc).sum())}/{len(pc)} lc values; "
+                    + (f"x-only coupling first synchronises at lc = {first_xo:g}"
+                       if math.isfinite(first_xo) else
+                       "x-only coupling (no Pecora-Carroll drive) synchronises for none")
+                    + f"; the attractor-averaged conditional Lyapunov exponent of the x-error "
+                    f"-lc - alpha <1 + g'> is negative for lc > {zero:.2f}", _LC_COMMAND)
 
 
 @_measurement
