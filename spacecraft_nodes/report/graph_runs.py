@@ -44,13 +44,22 @@ def graph_markdown(graph: dict | None) -> list[str]:
     if 'error' in graph:
         return lines + [f"Not run: {graph['error']}."]
     rows = graph['rows']
-    lines.append(f"`spacecraft campaign {CAMPAIGN_NAME} --out {graph['dir']}`: "
-                 f"{len(rows)} runs, {len(graph['failures'])} failed.")
-    if rows:
-        keys = list(rows[0])
-        lines += ['', '| ' + ' | '.join(keys) + ' |', '|' + '---|' * len(keys)]
-        for row in rows:
-            lines.append('| ' + ' | '.join('' if row.get(k) is None else
-                                           (f'{row[k]:.4g}' if isinstance(row[k], float)
-                                            else str(row[k])) for k in keys) + ' |')
+    lines.append(f"`spacecraft campaign {CAMPAIGN_NAME} --out {graph['dir']}` (the base scenario "
+                 f"as the in-process node graph, one run per seed): {len(rows)} runs, "
+                 f"{len(graph['failures'])} failed.")
+    if not rows:
+        return lines
+    keys = [k for k in rows[0] if k not in ('error',)]
+    lines += ['', '| ' + ' | '.join(k.split('.')[-1] for k in keys) + ' |', '|' + '---|' * len(keys)]
+    for row in rows:
+        lines.append('| ' + ' | '.join('' if row.get(k) is None else
+                                       (f'{row[k]:.4g}' if isinstance(row[k], float)
+                                        else str(row[k])) for k in keys) + ' |')
+    lines.append('')
+    for k in keys:
+        values = [row[k] for row in rows if isinstance(row.get(k), (int, float))
+                  and not isinstance(row.get(k), bool) and k not in ('run', 'seed')]
+        if values:
+            lines.append(f'* `{k}`: mean {sum(values) / len(values):.4g}, range '
+                         f'{min(values):.4g}..{max(values):.4g} over {len(values)} runs')
     return lines

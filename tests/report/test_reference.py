@@ -76,3 +76,16 @@ def test_the_reference_value_is_shown_as_the_report_states_it():
         '≈ 0.051 ± 0.004 deg/s'
     assert _item(check='at_most', value=0.3, unit='s').shown() == '≤ 0.3 s'
     assert _item(check='equal', value=[[1, 4], [2, 4]]).shown() == '{1,4}, {2,4}'
+
+
+def test_the_graph_section_summarises_the_campaign_rows():
+    from spacecraft_nodes.report.graph_runs import graph_markdown
+
+    assert graph_markdown(None) == []
+    assert 'Not run: no engine.' in graph_markdown({'error': 'no engine'})
+    rows = [{'run': i, 'seed': i + 1, 'status': 'ok', 'error': None,
+             'fault_diagnosis.channels.gyro_q.reconstruction_rmse': v}
+            for i, v in enumerate((0.048, 0.052))]
+    text = '\n'.join(graph_markdown({'dir': 'out/campaign', 'rows': rows, 'failures': []}))
+    assert '| run | seed | status | reconstruction_rmse |' in text
+    assert 'reconstruction_rmse`: mean 0.05, range 0.048..0.052 over 2 runs' in text
