@@ -437,7 +437,7 @@ def _sse_sweep(bench: Bench):
     return sweep_sse_bias(SSEBiasSweepConfig(loop=loop, cases=default_sweep_cases(rates, angles)))
 
 
-def _sse_cases(bench: Bench) -> list[dict]:
+def _sse_cases(bench: Bench) -> tuple[list[dict], Any]:
     result = bench.once('sse_sweep', lambda: _sse_sweep(bench))
     return result.cases(), result.config
 

@@ -233,8 +233,9 @@ def format_table(cells) -> str:
 
 
 def plot_matrix(cells, path: Path) -> None:
+    from spacecraft_nodes.plot_style import save_figure   # the one style and the Agg backend
+
     import matplotlib
-    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     defences = list(dict.fromkeys(c.defence for c in cells))
@@ -257,9 +258,9 @@ def plot_matrix(cells, path: Path) -> None:
     ax.set_xticks(range(len(defences)), defences)
     ax.set_yticks(range(len(attacks)), attacks)
     ax.set_title('attack surface: green blocked, yellow detected (delay), red undetected; final attitude error')
+    ax.grid(False)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def cmd_attack_matrix(args) -> int:
