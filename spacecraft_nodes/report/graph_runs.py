@@ -33,7 +33,7 @@ def run_graph_campaign(out_dir: str | Path, *, jobs: int | None = None,
     rows = [{k: (v if isinstance(v, (int, float, str, bool)) or v is None else str(v))
              for k, v in row.items()} for row in result.rows]
     return {'dir': str(out), 'rows': rows,
-            'failures': [str(f) for f in getattr(result, 'failures', [])]}
+            'failures': [f"run {f['run']}: {f.get('error')}" for f in result.failures]}
 
 
 def graph_markdown(graph: dict | None) -> list[str]:
@@ -46,7 +46,8 @@ def graph_markdown(graph: dict | None) -> list[str]:
     rows = graph['rows']
     lines.append(f"`spacecraft campaign {CAMPAIGN_NAME} --out {graph['dir']}` (the base scenario "
                  f"as the in-process node graph, one run per seed): {len(rows)} runs, "
-                 f"{len(graph['failures'])} failed.")
+                 f"{len(graph['failures'])} failed" + ''.join(f'; {f}' for f in graph['failures'])
+                 + '.')
     if not rows:
         return lines
     keys = [k for k in rows[0] if k not in ('error',)]
