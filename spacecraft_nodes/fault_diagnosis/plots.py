@@ -35,13 +35,13 @@ def plot_inertia_sweep(result: InertiaSweepResult, path: str | Path, axis: int =
         nominal = case.delta == 0
         left.plot(case.time_s, np.degrees(case.angles[:, axis]), color=colour,
                   lw=2.0 if nominal else 1.1, zorder=3 if nominal else 2,
-                  label=f'{100 * case.delta:+.0f} %' + (' (design)' if nominal else ''))
+                  label=f'{100 * case.delta:+.0f} %')
     band = result.config.settling_band
     left.axhspan(step * (1 - band), step * (1 + band), color='0.85', zorder=0,
                  label=f'±{100 * band:.0f} %')
     left.set(xlabel='time (s)', ylabel=f'{("roll", "pitch", "yaw")[axis]} angle (deg)',
              title='Step responses, I_true = (1 + δ) I_nom')
-    left.legend(fontsize=7, ncol=2, title='δ')
+    left.legend(fontsize=7, ncol=2, title='δ (black: design inertia)')
     def ratio(name):
         return np.array([np.max(getattr(c, name) / result.thresholds) for c in result.cases])
 
@@ -68,7 +68,7 @@ def plot_fault_reconstruction(time_s: ArrayLike, measured: ArrayLike, estimated:
     t = np.asarray(time_s, dtype=float)
     deg = np.degrees
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    top.plot(t, deg(np.asarray(measured)), color='0.65', lw=0.8, label='measured (faulty sensor)')
+    top.plot(t, deg(np.asarray(measured)), color='0.65', lw=0.8, label='measured')
     top.plot(t, deg(np.asarray(estimated)), color='tab:blue', lw=2.2, alpha=0.8,
              label='UIO estimate')
     if truth is not None:

@@ -81,7 +81,7 @@ def test_the_inertia_sweep_draws_the_design_inertia_black(tmp_path, captured):
                                               step_time_s=5.0))
     plots.plot_inertia_sweep(result, tmp_path / 'i.png')
     left = {line.get_label(): line for line in figures[0].axes[0].get_lines()}
-    assert mcolors.to_hex(left['+0 % (design)'].get_color()) == '#000000'
+    assert mcolors.to_hex(left['+0 %'].get_color()) == '#000000'
 
 
 def test_the_decoded_subset_is_drawn_as_dots_with_the_share_per_sensor(tmp_path, captured):
