@@ -91,7 +91,8 @@ def plot_decoder_case(t_s: ArrayLike, pi: ArrayLike, subset_labels: Sequence[str
     # one dot per sample, no connecting line: when sigma(k) switches every sample, a step line
     # fills the panel with vertical strokes; dots show which sensors are left out and when
     for m in range(ex.shape[1]):
-        ax2.plot(t[~tie], ex[~tie, m], ls='none', marker='.', ms=3, color='tab:blue',
+        decided = np.where(tie, np.nan, ex[:, m].astype(float))     # ties drawn apart
+        ax2.plot(t, decided, ls='none', marker='.', ms=3, color='tab:blue',
                  label=r'left out by $\sigma(k)$' if m == 0 else None)
         if tie.any():
             ax2.plot(t[tie], ex[tie, m], ls='none', marker='.', ms=2, color='0.7',
