@@ -14,6 +14,7 @@
     spacecraft replay BAG [--roles ...] [--set key=value ...]
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
+    spacecraft report [--out DIR] [--quick] [--graph]   (the source report, reproduced)
 
 Layers add subcommands (``Layer.register_cli``) and sweeps (``Layer.sweeps``: ``run(args) -> int``
 runs the sweep's shipped campaign(s) (:mod:`spacecraft_nodes.campaign`) into ``args.out``, then
@@ -240,6 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.campaign import cli as campaign_cli
     from spacecraft_nodes.layers import layers
     from spacecraft_nodes.live import cli as live_cli
+    from spacecraft_nodes.report import cli as report_cli
     from spacecraft_nodes.run import attack_matrix, inject, replay
     from spacecraft_nodes.run.hosts import HOSTS_MODES
 
@@ -320,6 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.register(sub)
     attack_matrix.register(sub)
     live_cli.register(sub)
+    report_cli.register(sub)
     for layer in layers():
         if layer.register_cli is not None:
             layer.register_cli(sub)
