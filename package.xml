@@ -11,8 +11,14 @@
   <maintainer email="spacecraft-nodes@example.org">spacecraft_nodes developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every module the package imports at run time (tests/ros/test_package_manifest.py checks
+       it against the source); the versions are pinned in requirements.txt (PyPI wheels of
+       ROS 2 Kilted).  The ROS packages by their names, the Python ones by their rosdep keys;
+       rosbags, mcap and cryptography's pinned versions come from PyPI (the -pip keys). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
@@ -23,8 +29,12 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>
   <exec_depend>python3-cryptography</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -9,10 +9,20 @@ summary and no ``metadata.yaml``.  :func:`recover_bag` rebuilds a valid rosbag2 
 chunks that reached the disk (read with the ``mcap`` library's stream reader, which stops cleanly at
 the first incomplete record, and written again with the ``rosbags`` writer); :func:`read_bag` does
 it by itself when it opens such a bag.  The damaged file is kept beside the rebuilt one.
+
+The nodes' log lines (``/rosout``) are kept apart from the data: :attr:`RunData.logs` holds them
+and :attr:`RunData.counts` counts only the data topics, which two runs of the same scenario and
+seed record alike.
+
+``spacecraft run`` names a bag ``bags/<scenario>-<YYYYmmdd-HHMMSS-ffffff>`` (:func:`default_bag_dir`,
+microseconds, so runs repeated in the same second do not collide, and the names sort in time
+order); :func:`resolve_bag` turns a scenario name into its newest bag there.
 """
 from __future__ import annotations
 
+import re
 import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,9 +30,68 @@ import numpy as np
 import yaml
 from spacecraft_nodes.errors import BagError
 
-__all__ = ['Series', 'RunData', 'read_bag', 'BagError', 'Recovery', 'needs_recovery', 'recover_bag']
+__all__ = ['Series', 'RunData', 'LogLine', 'read_bag', 'BagError', 'Recovery', 'needs_recovery',
+           'recover_bag', 'BAG_ROOT', 'default_bag_dir', 'bags_of', 'newest_bag', 'resolve_bag']
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: where ``spacecraft run`` writes its bags by default (relative to the working directory)
+BAG_ROOT = Path('bags')
+_STAMP = re.compile(r'-(\d{8}-\d{6}(?:-\d{6}(?:-\d+)?)?)$')
+#: rcl_interfaces/msg/Log levels by number
+LOG_LEVELS = {10: 'DEBUG', 20: 'INFO', 30: 'WARN', 40: 'ERROR', 50: 'FATAL'}
+
+
+def _safe_name(name: str) -> str:
+    return re.sub(r'[^A-Za-z0-9_.+-]', '_', name)[:80].lstrip('.') or 'run'
+
+
+def default_bag_dir(scenario_name: str, root: Path = BAG_ROOT, now: float | None = None) -> Path:
+    """``root/<scenario>-<YYYYmmdd-HHMMSS-ffffff>`` (local time): unique for runs that start at
+    least a microsecond apart; a name that exists anyway gets ``-2``, ``-3``, ..."""
+    now = time.time() if now is None else now
+    base = root / f'{_safe_name(scenario_name)}-{time.strftime("%Y%m%d-%H%M%S", time.localtime(now))}' \
+        f'-{int(round((now % 1) * 1e6)) % 1000000:06d}'
+    path, n = base, 1
+    while path.exists():
+        n += 1
+        path = base.with_name(f'{base.name}-{n}')
+    return path
+
+
+def _age_key(path: Path):
+    m = _STAMP.search(path.name)
+    return (m.group(1) if m else '', path.stat().st_mtime, path.name)
+
+
+def newest_bag(paths) -> Path:
+    """The newest of several bag directories: by the time stamps in their names when they all
+    have one (``spacecraft run``'s names), else by modification time."""
+    paths = [Path(p) for p in paths]
+    if all(_STAMP.search(p.name) for p in paths):
+        return max(paths, key=_age_key)
+    return max(paths, key=lambda p: (p.stat().st_mtime, p.name))
+
+
+def bags_of(scenario_name: str, root: Path = BAG_ROOT) -> list[Path]:
+    """The bag directories ``root/<scenario>-<stamp>`` of a scenario, oldest first (by the stamp in
+    the name; the older ``-YYYYmmdd-HHMMSS`` names sort before the ones with microseconds of the
+    same second)."""
+    prefix = _safe_name(scenario_name) + '-'
+    found = [item for item in (root.iterdir() if root.is_dir() else ())
+             if item.name.startswith(prefix) and _STAMP.match(item.name[len(prefix) - 1:]) and item.is_dir()]
+    return sorted(found, key=_age_key)
+
+
+def resolve_bag(arg: str | Path, root: Path = BAG_ROOT) -> Path:
+    """The bag an argument names: an existing directory, or else a scenario name, whose newest
+    bag under ``root`` it names.  Raises :class:`BagError` when neither exists."""
+    path = Path(arg)
+    if path.is_dir():
+        return path
+    found = bags_of(str(arg), root) if '/' not in str(arg) else []
+    if found:
+        return found[-1]
+    raise BagError(f'{arg}: no such bag directory, and no bag of a scenario of that name in {root}/')
 
 
 @dataclass
@@ -44,8 +113,9 @@ class Series:
 class RunData:
     path: Path
     series: dict = field(default_factory=dict)
-    counts: dict = field(default_factory=dict)
+    counts: dict = field(default_factory=dict)       # data topics only (module docstring)
     custom: dict = field(default_factory=dict)
+    logs: list = field(default_factory=list)          # LogLine of every /rosout message
 
     @property
     def scenario(self) -> dict:
@@ -76,6 +146,17 @@ def _row(msgtype: str, msg):
         labels = tuple(d.label for d in msg.layout.dim)
         return float('nan'), list(msg.data), labels
     return None
+
+
+@dataclass(frozen=True)
+class LogLine:
+    """One recorded ``/rosout`` line: the tick's simulation time it was logged at (s), the level
+    (``INFO``, ``WARN``, ...), the node's name and the text."""
+
+    log_s: float
+    level: str
+    node: str
+    text: str
 
 
 @dataclass(frozen=True)
@@ -149,7 +230,7 @@ def recover_bag(path: str | Path) -> Recovery:
     from rosbags.typesys import get_typestore
 
     from spacecraft_nodes.graph.contract import load_contract
-    from spacecraft_nodes.run.recorder import PENDING_CUSTOM_DATA, TYPESTORE
+    from spacecraft_nodes.run.recorder import PENDING_CUSTOM_DATA, TYPESTORE, stamp_ros_distro
 
     path = Path(path)
     mcap = _mcap_file(path) if path.is_dir() else None
@@ -190,6 +271,7 @@ def recover_bag(path: str | Path) -> Recovery:
                 kept += 1
                 last_ns = max(last_ns, msg.log_time)
         writer.close()
+        stamp_ros_distro(path)
         damaged = path / f'{mcap.name}.damaged'
         (aside / mcap.name).rename(damaged)
         for item in aside.iterdir():
@@ -209,7 +291,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore
 
-    from spacecraft_nodes.run.recorder import TYPESTORE
+    from spacecraft_nodes.run.recorder import ROSOUT, TYPESTORE
 
     path = Path(path)
     if recover and needs_recovery(path):
@@ -224,10 +306,15 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
         with AnyReader([path], default_typestore=get_typestore(TYPESTORE)) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             for conn in conns:
-                data.counts[conn.topic] = data.counts.get(conn.topic, 0) + conn.msgcount
+                if conn.topic != ROSOUT:
+                    data.counts[conn.topic] = data.counts.get(conn.topic, 0) + conn.msgcount
             # messages(connections=[]) would iterate every topic
             for conn, log_ns, raw in (reader.messages(connections=conns) if conns else ()):
                 msg = reader.deserialize(raw, conn.msgtype)
+                if conn.topic == ROSOUT:
+                    data.logs.append(LogLine(log_ns * 1e-9, LOG_LEVELS.get(int(msg.level), str(msg.level)),
+                                             msg.name, msg.msg))
+                    continue
                 row = _row(conn.msgtype, msg)
                 if row is not None:
                     rows.setdefault(conn.topic, []).append((row[0], log_ns * 1e-9, row[1], row[2]))

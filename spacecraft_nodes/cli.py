@@ -23,9 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
-import time
 from pathlib import Path
 
 from spacecraft_nodes.errors import SpacecraftNodesError
@@ -48,19 +46,16 @@ def _err(msg: str) -> int:
     return 2
 
 
-def _default_bag(name: str) -> Path:
-    safe = re.sub(r'[^A-Za-z0-9_.+-]', '_', name)[:80].lstrip('.') or 'run'
-    return Path('bags') / f'{safe}-{time.strftime("%Y%m%d-%H%M%S")}'
-
-
 def cmd_run(args) -> int:
     from spacecraft_nodes.analysis import analyze, format_text
     from spacecraft_nodes.run.orchestrator import BagDirError, prepare_bag_dir, run_scenario
     from spacecraft_nodes.run.pacing import check_realtime
     from spacecraft_nodes.scenario import ScenarioError, load_scenario
 
+    from spacecraft_nodes.bag import default_bag_dir
     from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
     from spacecraft_nodes.run.isolation import IsolationError, private_graph
+    from spacecraft_nodes.run.recorder import TopicSelection
 
     try:
         scenario = load_scenario(args.scenario, args.set, args.seed)
@@ -72,7 +67,8 @@ def cmd_run(args) -> int:
         check_realtime(args.realtime)
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
-        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(scenario.name))
+        selection = TopicSelection(tuple(args.topics) if args.topics else None, args.exclude)
+        bag = prepare_bag_dir(Path(args.bag) if args.bag else default_bag_dir(scenario.name))
     except (ScenarioError, BagDirError) as exc:
         return _err(str(exc))
     except ValueError as exc:
@@ -85,7 +81,8 @@ def cmd_run(args) -> int:
     print(f'[spacecraft] {isolation.describe()}', file=sys.stderr)
     try:
         result = run_scenario(scenario, bag, in_process=args.in_process, realtime=args.realtime,
-                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns')
+                              stall_timeout_s=args.stall_timeout, admit_only_run=isolation.mode != 'netns',
+                              selection=selection)
     except BagDirError as exc:
         return _err(f'error: {exc}')
     print(f'[spacecraft] {result.mode}: {result.ticks}/{result.n_ticks} ticks in {result.wall_s:.2f} s '
@@ -112,10 +109,15 @@ def _open_bag(path):
 
 def cmd_analyze(args) -> int:
     from spacecraft_nodes.analysis import analyze_run, format_text
-    from spacecraft_nodes.bag import BagError
+    from spacecraft_nodes.bag import BagError, newest_bag, resolve_bag
 
     try:
-        run = _open_bag(args.bag)
+        bags = [resolve_bag(b) for b in args.bag]
+        bag = newest_bag(bags)
+        if len(bags) > 1 or str(bag) != args.bag[0]:
+            print(f'[spacecraft] analysing {bag}' + (f' (the newest of {len(bags)})' if len(bags) > 1 else ''),
+                  file=sys.stderr)
+        run = _open_bag(bag)
     except BagError as exc:
         return _err(f'error: {exc}')
     doc = analyze_run(run)
@@ -192,7 +194,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('scenario', help='shipped scenario name (see `spacecraft scenarios`) or a YAML path')
     run.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                      help='override a scenario field, dotted path (repeatable), e.g. link.uplink.delay_ticks=2')
-    run.add_argument('--bag', help='output bag directory (default bags/<scenario>-<time>)')
+    run.add_argument('--bag', help='output bag directory (default bags/<scenario>-<time to the microsecond>)')
+    run.add_argument('--topics', nargs='+', metavar='TOPIC',
+                     help='record only these topics (like ros2 bag record --topics); default: every '
+                          'recorded topic and /rosout')
+    run.add_argument('--exclude', metavar='REGEX',
+                     help='leave out the topics matching REGEX (like ros2 bag record --exclude-regex), '
+                          "e.g. '^/rosout$' or 'chua|residual'")
     run.add_argument('--seed', type=int, help='override the scenario seed')
     run.add_argument('--in-process', action='store_true', help='run every node in this process (one executor)')
     run.add_argument('--realtime', type=float, metavar='X',
@@ -206,7 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=cmd_run)
 
     an = sub.add_parser('analyze', help='print the metrics of a recorded bag')
-    an.add_argument('bag', help='rosbag2 directory written by `spacecraft run`')
+    an.add_argument('bag', nargs='+', help='rosbag2 directory written by `spacecraft run`, or a scenario '
+                    'name (its newest bag in bags/); of several (a shell glob), the newest')
     an.add_argument('--json', action='store_true', help='print the analysis as JSON (schema in docs/analysis.md)')
     an.add_argument('--plots', metavar='DIR', help='write the figures into DIR')
     an.set_defaults(func=cmd_analyze)

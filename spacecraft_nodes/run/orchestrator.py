@@ -259,8 +259,10 @@ class _GraphRun:
     :meth:`run_to_end` drive it, :meth:`stop` takes down whatever :meth:`start` built."""
 
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
-                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False):
+                 stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False,
+                 selection=None):
         self.scenario = scenario
+        self.selection = selection
         self.admit_only_run = admit_only_run
         self.bag_dir = bag_dir
         self.in_process = in_process
@@ -316,6 +318,7 @@ class _GraphRun:
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
         try:
             self.recorder = Recorder(self.bag_dir, self.custom, topics=self.topics, roles=self.roles,
+                                     selection=self.selection,
                                      context=self.context, parameter_overrides=flags)
         except OSError as exc:
             raise BagDirError(f'bag directory {self.bag_dir}: cannot write it ({exc.strerror or exc})') from None
@@ -458,7 +461,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                  realtime: float | None = None, ready_timeout_s: float = 30.0,
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
                  roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
-                 admit_only_run: bool = False) -> RunResult:
+                 admit_only_run: bool = False, selection=None) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
 
     ``admit_only_run``: the graph shares its ROS domain with participants it did not start (the
@@ -469,15 +472,22 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     ``kill_after_ticks`` (``{role: tick}``, multi-process only) kills a node with SIGKILL once the
     run has reached that tick: the fault-injection hook of the failure tests.  ``roles`` and
     ``replay`` (a :class:`~spacecraft_nodes.run.replay.ReplaySource`) are used by :func:`replay_bag`.
+    ``selection`` (a :class:`~spacecraft_nodes.run.recorder.TopicSelection`) is what the bag keeps;
+    one that names a topic the run does not record raises :class:`~spacecraft_nodes.errors.BagError`.
     Ctrl-C, SIGTERM and SIGHUP end the run early with the bag closed (exit code
     :data:`EXIT_INTERRUPTED`); a bag directory that cannot be created raises :class:`BagDirError`.
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if selection is not None:
+        from spacecraft_nodes.run.recorder import ROSOUT
+
+        recorded = {t.name for t in load_contract().recorded()}
+        selection.check([t for t in scenario_topics(scenario) if t in recorded] + [ROSOUT])
     bag_dir = prepare_bag_dir(bag_dir)
     run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
-                    admit_only_run=admit_only_run)
+                    admit_only_run=admit_only_run, selection=selection)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):

@@ -1,4 +1,14 @@
-"""Recorder: writes every recorded topic of the contract to a rosbag2 directory (MCAP storage).
+"""Recorder: writes the recorded topics of the contract and ``/rosout`` to a rosbag2 directory (MCAP).
+
+What is written is a :class:`TopicSelection` (``spacecraft run --topics ... --exclude REGEX``,
+like ``ros2 bag record``): by default every recorded contract topic and ``/rosout``.  The recorder
+still subscribes to every recorded contract topic of the run, whatever is written, because it is
+one of the lockstep barrier's subscribers (the contract adds it to every recorded topic); an
+unselected topic's messages are counted and dropped.  ``/rosout`` (``rcl_interfaces/msg/Log``, the
+nodes' log lines) is not a contract topic: its messages are logged at the simulation time of the
+tick in progress when they arrive, after that tick's data; they are the only part of a bag that
+differs between two runs of the same scenario and seed, and :func:`~spacecraft_nodes.bag.read_bag`
+keeps them apart from the data (``RunData.logs``).
 
 Messages arrive serialised (``raw=True`` subscriptions) and go to the bag without being
 deserialised.  Each is logged at the simulation time of the tick it belongs to (the driver calls
@@ -17,7 +27,9 @@ background thread), and writes the bag's custom data (version, scenario) beside 
 from __future__ import annotations
 
 import os
+import re
 import threading
+from dataclasses import dataclass
 import time
 from pathlib import Path
 
@@ -27,16 +39,69 @@ from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from spacecraft_nodes.errors import BagError
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.lockstep import LockstepIO
 
-__all__ = ['Recorder', 'TYPESTORE', 'SYNC_PERIOD_S', 'PENDING_CUSTOM_DATA']
+__all__ = ['Recorder', 'TopicSelection', 'TYPESTORE', 'ROS_DISTRO', 'ROSOUT', 'SYNC_PERIOD_S',
+           'PENDING_CUSTOM_DATA', 'stamp_ros_distro']
 
 TYPESTORE = Stores.ROS2_KILTED
+#: the ROS distribution of the wheels (and of TYPESTORE), written to the bag's metadata
+ROS_DISTRO = 'kilted'
+#: the nodes' log topic (``rcl_interfaces/msg/Log``), recorded beside the data
+ROSOUT = '/rosout'
+ROSOUT_TYPE = 'rcl_interfaces/msg/Log'
 # wall time between two chunk ends + fsync of an open bag: at most this much is lost to a SIGKILL
 SYNC_PERIOD_S = 0.5
 # the custom data of a bag that is still open (metadata.yaml holds it once the bag is closed)
 PENDING_CUSTOM_DATA = 'custom_data.pending.yaml'
+
+
+def stamp_ros_distro(bag_dir: str | Path) -> None:
+    """Write :data:`ROS_DISTRO` into a closed bag's ``metadata.yaml`` (the ``rosbags`` writer puts
+    its own name there); only that one line changes."""
+    meta = Path(bag_dir) / 'metadata.yaml'
+    text = meta.read_text()
+    new = re.sub(r'^(\s*ros_distro:)\s*rosbags\s*$', rf'\g<1> {ROS_DISTRO}', text, count=1, flags=re.M)
+    if new != text:
+        meta.write_text(new)
+
+
+@dataclass(frozen=True)
+class TopicSelection:
+    """Which topics a bag keeps, like ``ros2 bag record --topics T ... --exclude-regex REGEX``.
+
+    ``topics`` (None: all) names the topics to keep; ``exclude`` is a regular expression
+    (:func:`re.search`) whose matches are left out of them.  :meth:`check` refuses a selection
+    that names a topic the run cannot record or that keeps nothing.
+    """
+
+    topics: tuple[str, ...] | None = None
+    exclude: str | None = None
+
+    def __post_init__(self):
+        if self.exclude is not None:
+            try:
+                re.compile(self.exclude)
+            except re.error as exc:
+                raise BagError(f'--exclude {self.exclude!r}: not a regular expression ({exc})') from None
+
+    def keeps(self, topic: str) -> bool:
+        if self.topics is not None and topic not in self.topics:
+            return False
+        return self.exclude is None or re.search(self.exclude, topic) is None
+
+    def check(self, recordable: list[str]) -> list[str]:
+        """The recordable topics kept (``recordable``: the run's, ``/rosout`` included)."""
+        unknown = [t for t in (self.topics or ()) if t not in recordable]
+        if unknown:
+            raise BagError(f'--topics: {", ".join(unknown)} not recorded in this run; recordable: '
+                           + ' '.join(recordable))
+        kept = [t for t in recordable if self.keeps(t)]
+        if not kept:
+            raise BagError('--topics/--exclude keep no topic: the bag would be empty')
+        return kept
 
 
 class _Fsyncer:
@@ -80,9 +145,22 @@ class _Fsyncer:
 
 
 class Recorder(Node):
+    """The bag writer of a run (module docstring).
+
+    Parameters
+    ----------
+    bag_dir : the rosbag2 directory to create
+    custom_data : the bag's custom data (version, scenario)
+    topics : the contract topics of this run (None: every contract topic)
+    roles : the roles running in this graph
+    selection : what is written (None: every recorded topic and ``/rosout``)
+    """
+
     def __init__(self, bag_dir: str | Path, custom_data: dict[str, str] | None = None,
-                 topics: list[str] | None = None, roles: list[str] | None = None, **node_kwargs):
+                 topics: list[str] | None = None, roles: list[str] | None = None,
+                 selection: TopicSelection | None = None, **node_kwargs):
         super().__init__('recorder', **node_kwargs)
+        self.selection = selection or TopicSelection()
         self.contract = load_contract()
         self.bag_dir = Path(bag_dir)
         typestore = get_typestore(TYPESTORE)
@@ -99,12 +177,24 @@ class Recorder(Node):
         self._order = {}
         recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
         for i, topic in enumerate(recorded):
-            self._connections[topic.name] = self.writer.add_connection(
-                topic.name, topic.type, typestore=typestore,
-                offered_qos_profiles=[topic.qos.rosbags_qos()])
             self._order[topic.name] = i
+            if self.selection.keeps(topic.name):
+                self._connections[topic.name] = self.writer.add_connection(
+                    topic.name, topic.type, typestore=typestore,
+                    offered_qos_profiles=[topic.qos.rosbags_qos()])
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
+        if self.selection.keeps(ROSOUT):
+            from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+            from rcl_interfaces.msg import Log
+
+            self._order[ROSOUT] = len(recorded)
+            self._connections[ROSOUT] = self.writer.add_connection(ROSOUT, ROSOUT_TYPE, typestore=typestore)
+            # volatile: the log lines from the moment the recorder joins (a node's transient-local
+            # history would put lines of before the run at its first tick)
+            self.create_subscription(Log, ROSOUT, lambda data: self._on_message(ROSOUT, data),
+                                     QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
+                                                durability=QoSDurabilityPolicy.VOLATILE), raw=True)
         self.t_ns = 0
         self._buffer: list[tuple[int, int, str, bytes]] = []
         self.counts = {t: 0 for t in self._connections}
@@ -115,7 +205,7 @@ class Recorder(Node):
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        if self._closed:
+        if self._closed or topic not in self._connections:
             return
         self._buffer.append((self._order[topic], len(self._buffer), topic, data))
         self.counts[topic] += 1
@@ -164,9 +254,11 @@ class Recorder(Node):
         self._closed = True
         self._sync_timer.cancel()
         self.writer.close()
+        stamp_ros_distro(self.bag_dir)
         self._fsyncer.close()
         (self.bag_dir / PENDING_CUSTOM_DATA).unlink(missing_ok=True)
 
     @property
     def total_messages(self) -> int:
-        return sum(self.counts.values())
+        """Data messages written (the log lines on ``/rosout`` not counted)."""
+        return sum(n for t, n in self.counts.items() if t != ROSOUT)

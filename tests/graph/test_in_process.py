@@ -57,7 +57,8 @@ def _raw_messages(path):
     from rosbags.highlevel import AnyReader
 
     with AnyReader([path]) as reader:
-        return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+        # the data, message for message (the nodes' log lines on /rosout carry wall-clock stamps)
+        return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages() if c.topic != '/rosout']
 
 
 def test_same_seed_gives_the_same_bag_message_for_message(tmp_path):

@@ -20,7 +20,8 @@ def _raw(path):
     from rosbags.highlevel import AnyReader
 
     with AnyReader([path]) as reader:
-        return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+        # the data, message for message (the nodes' log lines on /rosout carry wall-clock stamps)
+        return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages() if c.topic != '/rosout']
 
 
 def _run(tmp_path, name, scenario='step_response', overrides=(), **kw):
