@@ -20,26 +20,46 @@ sample (every channel carries the sample time in s) or command (zero torque): wh
 the probe, the attacker can only damage the frame (:func:`~spacecraft_nodes.graph.secure_link.tamper`);
 where it puts an earlier sample's values back (a replay), the network resends that sample's
 frame.  The receiver refuses both; the hooks' ground truth still records what they meant to add.
+
+Live parameters (:mod:`spacecraft_nodes.graph.live_parameters`): ``link.<d>.<field>`` and
+``sensor_attack.<name>`` change the link and the live sensor attacks (``ros2 param set``, rclpy
+``SetParameters``).  The parameter callback validates a change and sends it as the equivalent
+command on ``/sim/command``: it takes effect at the next tick boundary, through the same path as
+``spacecraft inject``, so it is as protected as that topic (open, validated by the driver, relayed
+only by the driver, recorded) and the lockstep stays deterministic.  Any other parameter is
+refused while the node runs.  The parameters follow what is in force: after any applied link or
+sensor-attack command (scheduled, injected or from a parameter) the node sets them to the values
+now used.  ``/network/active`` (``std_srvs/Trigger``) answers with what is in force: the link of
+both directions, the live items with their specs and the scenario's scheduled attacks.
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
+from spacecraft_nodes.errors import CommandError
 from spacecraft_nodes.graph.command_port import CommandPort
 from spacecraft_nodes.graph.common import run_node
-from spacecraft_nodes.graph.hooks import Host
+from spacecraft_nodes.graph.hooks import Host, entries_of
+from spacecraft_nodes.graph.live_parameters import (ATTACK_KIND, LINK_DIRECTIONS, LINK_FIELDS, ActiveItems,
+                                                    commands_for)
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, to_time, wrench, wrench_torque
 from spacecraft_nodes.graph.secure_link import frame_slot_time_ns, tamper
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
 
-__all__ = ['NetworkNode', 'main', 'LINK_STATS_NAMES']
+__all__ = ['NetworkNode', 'main', 'LINK_STATS_NAMES', 'ACTIVE_SERVICE']
 
 LINK_STATS_NAMES = [f'{d}_{k}' for d in ('uplink', 'downlink')
                     for k in ('offered', 'delivered', 'dropped', 'duplicated', 'reordered',
@@ -47,10 +67,39 @@ LINK_STATS_NAMES = [f'{d}_{k}' for d in ('uplink', 'downlink')
 
 _LINK_FIELDS = tuple(LinkParameters().as_dict())
 _CAPTURE_LIMIT = 200_000   # sensor frames the network keeps for replays (the newest)
+#: the status service: what is in force now (JSON in the Trigger response's message)
+ACTIVE_SERVICE = '/network/active'
+
+
+def _finite(value):
+    """``value`` with every non-finite float as None (strict JSON has no Infinity)."""
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+class _RecordingPort(CommandPort):
+    """The network's command port, which also notes what each applied command put in force."""
+
+    def __init__(self, node, io, topic, on_applied):
+        super().__init__(node, io, topic)
+        self._on_applied = on_applied
+
+    def register(self, kind, handler) -> None:
+        def applied(cmd, spec, tick, _handler=handler):
+            _handler(cmd, spec, tick)
+            self._on_applied(cmd, tick)
+        super().register(kind, applied)
 
 
 class NetworkNode(Node):
     def __init__(self, role: str = 'network', **kwargs):
+        # sensor_attack.<name> parameters are created by a SetParameters call (live_parameters)
+        kwargs.setdefault('allow_undeclared_parameters', True)
         super().__init__(kwargs.pop('node_name', role), **kwargs)
         p = {name: self.declare_parameter(name, default).value
              for name, default in default_node_parameters()[role].items()}
@@ -80,12 +129,83 @@ class NetworkNode(Node):
         if not self.frames:
             self.io.subscription('/plant/measurement', self.on_plant_measurement)
             self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
-        self.commands = CommandPort(self, self.io, '/network/command')
+        self.active = ActiveItems()
+        self.commands = _RecordingPort(self, self.io, '/network/command', self._on_command_applied)
         self.commands.register('link', self.on_link_command)
         self._scenario_link = {'uplink': self.uplink.params, 'downlink': self.downlink.params}
         host = Host(self, self.io, p, self.commands, slot_of=self.slot_of,
                     uplink_parameters=lambda: self.uplink.params)
         self.hooks = [make(host) for make in hooks_for(role)]
+        self._params = p
+        # live parameters (module docstring): registered after every declaration (a declaration
+        # runs the callbacks too)
+        command = self.io.contract.topic('/sim/command')
+        self._pub_command = self.create_publisher(String, command.name, command.qos.profile())
+        self._syncing = False
+        self._parameter_changes = 0
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_service(Trigger, ACTIVE_SERVICE, self._on_active_request)
+
+    # -- live parameters and what is in force ----------------------------------------------------
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Validate a parameter change and send it as the equivalent live command (module docstring)."""
+        if self._syncing:
+            return SetParametersResult(successful=True)
+        try:
+            commands = commands_for({q.name: q.value for q in params}, self.active.names(ATTACK_KIND))
+        except (CommandError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        for command in commands:
+            self._parameter_changes += 1
+            command['id'] = f'param-{self._parameter_changes}'
+            self._pub_command.publish(String(data=json.dumps(command, separators=(',', ':'))))
+        self.get_logger().info('parameter change sent as ' + ', '.join(
+            f"{c['kind']} {c['action']} {c['name']}" for c in commands) + ' (applies at the next tick)')
+        return SetParametersResult(successful=True)
+
+    def _on_command_applied(self, cmd, tick) -> None:
+        """Note what an applied command put in force and set the live parameters to it."""
+        self.active.applied(cmd, tick)
+        if cmd.kind == 'link':
+            values = [Parameter(f'link.{d}.{f}', value=getattr(getattr(self, d).params, f))
+                      for d in LINK_DIRECTIONS for f in LINK_FIELDS]
+        elif cmd.kind == ATTACK_KIND:
+            live = {i['name']: i['spec'] for i in self.active.items() if i['kind'] == ATTACK_KIND}
+            values = [Parameter(f'{ATTACK_KIND}.{cmd.name}', value=json.dumps(live[cmd.name])
+                                if cmd.name in live else '')]
+        else:
+            return
+        self._syncing = True
+        try:
+            self.set_parameters(values)
+        finally:
+            self._syncing = False
+
+    def active_now(self) -> dict:
+        """What is in force (the ``/network/active`` answer): the link of both directions, the live
+        items with their specs, and the scenario's scheduled attacks with their windows."""
+        scheduled = []
+        if int(self._params.get('sensor_attacks.count', 0)):
+            declared = {f'sensor_attacks.{k}': v.value
+                        for k, v in self.get_parameters_by_prefix('sensor_attacks').items()}
+            for i, entry in enumerate(entries_of(declared, 'sensor_attacks')):
+                scheduled.append({'kind': ATTACK_KIND, 'index': i, **entry})
+        if self._params.get('stealthy_attack.enabled'):
+            scheduled.append({'kind': 'stealthy_attack', **{k.split('.', 1)[1]: v for k, v in self._params.items()
+                                                             if k.startswith('stealthy_attack.')}})
+        t_s = max(self.slot, 0) * self.sample_time_s
+        for item in scheduled:
+            start, end = item.get('start_s'), item.get('end_s', float('inf'))
+            if start is not None:
+                item['active'] = bool(start <= t_s < (end if end is not None else float('inf')))
+        return {'slot': self.slot, 't_s': t_s,
+                'link': {d: getattr(self, d).params.as_dict() for d in LINK_DIRECTIONS},
+                'live': self.active.items(), 'scheduled': scheduled}
+
+    def _on_active_request(self, _request, response):
+        response.success = True
+        response.message = json.dumps(_finite(self.active_now()), separators=(',', ':'), default=str)
+        return response
 
     def on_link_command(self, cmd, spec, tick) -> None:
         """Live link change (kind ``link``): start/change apply the fields given, stop restores."""
