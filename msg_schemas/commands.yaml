@@ -23,7 +23,8 @@ roles:
 topics:
   /sim/command:
     type: std_msgs/msg/String
-    publishers: [commander]
+    # network: its live parameters, sent as the equivalent command (graph/live_parameters.py)
+    publishers: [commander, network]
     subscribers: []
     qos: infrastructure
     record: true

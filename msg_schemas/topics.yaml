@@ -182,11 +182,15 @@ topics:
     publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]
     subscribers: []
     qos: infrastructure
-    record: false
+    record: true
     lockstep: false
     infrastructure: true
     fields:
-      "*": "ROS logging (wall-clock stamps; not recorded, to keep bags deterministic)"
+      "*": >-
+        ROS logging, recorded beside the data at the simulation time of the tick in progress (only
+        the run's own participants' lines, like every recorded topic); wall-clock stamps, so the
+        one topic that differs between two runs of a scenario: spacecraft_nodes.bag.read_bag keeps
+        it apart (RunData.logs)
 
   /parameter_events:
     type: rcl_interfaces/msg/ParameterEvent

@@ -479,10 +479,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     if selection is not None:
-        from spacecraft_nodes.run.recorder import ROSOUT
-
         recorded = {t.name for t in load_contract().recorded()}
-        selection.check([t for t in scenario_topics(scenario) if t in recorded] + [ROSOUT])
+        selection.check([t for t in scenario_topics(scenario) if t in recorded])
     bag_dir = prepare_bag_dir(bag_dir)
     run = _GraphRun(scenario, bag_dir, in_process=in_process, realtime=realtime,
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,

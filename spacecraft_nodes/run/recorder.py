@@ -1,14 +1,14 @@
 """Recorder: writes the recorded topics of the contract and ``/rosout`` to a rosbag2 directory (MCAP).
 
 What is written is a :class:`TopicSelection` (``spacecraft run --topics ... --exclude REGEX``,
-like ``ros2 bag record``): by default every recorded contract topic and ``/rosout``.  The recorder
-still subscribes to every recorded contract topic of the run, whatever is written, because it is
-one of the lockstep barrier's subscribers (the contract adds it to every recorded topic); an
-unselected topic's messages are counted and dropped.  ``/rosout`` (``rcl_interfaces/msg/Log``, the
-nodes' log lines) is not a contract topic: its messages are logged at the simulation time of the
-tick in progress when they arrive, after that tick's data; they are the only part of a bag that
-differs between two runs of the same scenario and seed, and :func:`~spacecraft_nodes.bag.read_bag`
-keeps them apart from the data (``RunData.logs``).
+like ``ros2 bag record``): by default every recorded contract topic, ``/rosout`` included.  The
+recorder still subscribes to every recorded contract topic of the run, whatever is written,
+because it is one of the lockstep barrier's subscribers (the contract adds it to every recorded
+topic); an unselected topic's messages are dropped on arrival.  ``/rosout``
+(``rcl_interfaces/msg/Log``, the nodes' log lines) is not a lockstep topic: a line is logged at the
+simulation time of the tick in progress when it arrives; its stamps are wall-clock, so it is the
+only topic that differs between two runs of the same scenario and seed, and
+:func:`~spacecraft_nodes.bag.read_bag` keeps it apart from the data (``RunData.logs``).
 
 Messages arrive serialised (``raw=True`` subscriptions) and go to the bag without being
 deserialised.  Each is logged at the simulation time of the tick it belongs to (the driver calls
@@ -51,7 +51,6 @@ TYPESTORE = Stores.ROS2_KILTED
 ROS_DISTRO = 'kilted'
 #: the nodes' log topic (``rcl_interfaces/msg/Log``), recorded beside the data
 ROSOUT = '/rosout'
-ROSOUT_TYPE = 'rcl_interfaces/msg/Log'
 # wall time between two chunk ends + fsync of an open bag: at most this much is lost to a SIGKILL
 SYNC_PERIOD_S = 0.5
 # the custom data of a bag that is still open (metadata.yaml holds it once the bag is closed)
@@ -184,17 +183,6 @@ class Recorder(Node):
                     offered_qos_profiles=[topic.qos.rosbags_qos()])
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
-        if self.selection.keeps(ROSOUT):
-            from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
-            from rcl_interfaces.msg import Log
-
-            self._order[ROSOUT] = len(recorded)
-            self._connections[ROSOUT] = self.writer.add_connection(ROSOUT, ROSOUT_TYPE, typestore=typestore)
-            # volatile: the log lines from the moment the recorder joins (a node's transient-local
-            # history would put lines of before the run at its first tick)
-            self.create_subscription(Log, ROSOUT, lambda data: self._on_message(ROSOUT, data),
-                                     QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE,
-                                                durability=QoSDurabilityPolicy.VOLATILE), raw=True)
         self.t_ns = 0
         self._buffer: list[tuple[int, int, str, bytes]] = []
         self.counts = {t: 0 for t in self._connections}
