@@ -10,6 +10,7 @@
     spacecraft replay BAG [--roles ...] [--set key=value ...]
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
+    spacecraft link --proxy TOPIC:=SOURCE [...]      (the link and attacker in any ROS 2 graph)
 
 Layers add subcommands (``Layer.register_cli``) and sweeps (``Layer.sweeps``: ``run(args) -> int``
 prints a table, shows progress on stderr and writes its figure into ``args.out``) in their
@@ -184,6 +185,7 @@ def cmd_config(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.layers import layers
+    from spacecraft_nodes.proxy import cli as proxy_cli
     from spacecraft_nodes.run import attack_matrix, inject, replay
 
     known = sweeps()
@@ -244,6 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     inject.register(sub)
     replay.register(sub)
+    proxy_cli.register(sub)
     attack_matrix.register(sub)
     for layer in layers():
         if layer.register_cli is not None:
