@@ -161,7 +161,8 @@ class LogLine:
 
 @dataclass(frozen=True)
 class Recovery:
-    """What :func:`recover_bag` rebuilt: messages kept, their last log time, the damaged file."""
+    """What :func:`recover_bag` rebuilt: data messages kept (the ``/rosout`` lines are kept too, not
+    counted), their last log time, the damaged file."""
 
     path: Path
     messages: int
@@ -230,7 +231,7 @@ def recover_bag(path: str | Path) -> Recovery:
     from rosbags.typesys import get_typestore
 
     from spacecraft_nodes.graph.contract import load_contract
-    from spacecraft_nodes.run.recorder import PENDING_CUSTOM_DATA, TYPESTORE, stamp_ros_distro
+    from spacecraft_nodes.run.recorder import PENDING_CUSTOM_DATA, ROSOUT, TYPESTORE, stamp_ros_distro
 
     path = Path(path)
     mcap = _mcap_file(path) if path.is_dir() else None
@@ -268,7 +269,8 @@ def recover_bag(path: str | Path) -> Recovery:
         for msg in messages:
             if msg.channel_id in conns:
                 writer.write(conns[msg.channel_id], msg.log_time, msg.data)
-                kept += 1
+                if channels[msg.channel_id].topic != ROSOUT:   # data messages, as RunData.counts
+                    kept += 1
                 last_ns = max(last_ns, msg.log_time)
         writer.close()
         stamp_ros_distro(path)

@@ -18,11 +18,11 @@ stamps.  The document (schema ``spacecraft_nodes.encoding.compare/1``, see ``doc
   figure that was not produced, with the reason (a topic missing from a bag, no common stamps,
   runs that are not an encoded/unencoded pair).
 
-``--plots DIR`` writes ``trajectory_comparison.png`` whenever both runs have plant trajectories
-over common stamps (the three attitude angles of A and B and their difference B - A), and
-``encoding_comparison.png`` for two runs of the encoding layer under the same stealthy attack:
-the three panels residual (log, with ``mu``), true target angle and the deceived estimate,
-encoding off (the unencoded run, whichever of A and B it is) against on.  What it cannot draw it
+``--plots DIR`` writes ``encoding_comparison.png`` for two runs of the encoding layer under the
+same stealthy attack: the three panels residual (log, with ``mu``), true target angle and the
+deceived estimate, encoding off (the unencoded run, whichever of A and B it is) against on.  For
+any other pair it compares what is common: ``trajectory_comparison.png``, the three attitude
+angles of A and B over their common stamps and their difference B - A.  What it cannot draw it
 names in ``skipped``.
 """
 from __future__ import annotations
@@ -144,18 +144,15 @@ def compare_figures(run_a: RunData, run_b: RunData, doc: dict, out_dir) -> list[
     """The figures that apply (module docstring); each one that does not is named, with the
     reason, in ``doc['skipped']``."""
     skipped = doc.setdefault('skipped', {})
-    written = []
+    enc_fig = _encoding_figure(run_a, run_b, doc, out_dir)
+    if not isinstance(enc_fig, str):
+        return [enc_fig]
+    skipped['encoding_comparison.png'] = enc_fig
     traj = trajectory_figure(run_a, run_b, Path(out_dir) / 'trajectory_comparison.png')
     if traj is None:
         skipped['trajectory_comparison.png'] = _why_not(run_a, run_b, '/plant/state_truth')
-    else:
-        written.append(traj)
-    enc_fig = _encoding_figure(run_a, run_b, doc, out_dir)
-    if isinstance(enc_fig, str):
-        skipped['encoding_comparison.png'] = enc_fig
-    else:
-        written.append(enc_fig)
-    return written
+        return []
+    return [traj]
 
 
 def _encoding_figure(run_a: RunData, run_b: RunData, doc: dict, out_dir) -> Path | str:

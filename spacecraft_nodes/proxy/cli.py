@@ -30,7 +30,9 @@ def cmd_link(args) -> int:
         return 2
     routes = ', '.join(f'{r.source} -> {r.topic}' for r in config.routes)
     print(f'[spacecraft] link proxy: {routes}; {config.link}; slot {config.tick_s} s', file=sys.stderr)
-    return run_node(lambda: LinkProxy(config, node_name=args.node_name))
+    # ROS must not read this command line: rcl would take TOPIC:=SOURCE for a (legacy) remapping
+    # rule of the proxy's own topics
+    return run_node(lambda: LinkProxy(config, node_name=args.node_name), args=[sys.argv[0]])
 
 
 def register(subparsers) -> None:

@@ -170,3 +170,38 @@ def test_the_command_refuses_bad_input_with_exit_code_2(capfd):
     assert cli.main(['link', '--proxy', '/imu:=/imu_raw', '--field', 'angular_velocity.x',
                      '--attack', '{"kind": "bias"']) == 2
     assert 'not valid JSON' in capfd.readouterr().err
+
+
+def test_spacecraft_link_as_its_own_process_serves_the_topic_from_its_source():
+    """The command line: rcl must not take ``/imu:=/imu_raw`` for a remapping of the proxy itself."""
+    from tests.graph_process import GraphProcess
+
+    proxy = GraphProcess('link', '--proxy', '/imu:=/imu_raw', '--link', 'delay_ticks=2', '--field',
+                         'angular_velocity.z', '--attack',
+                         '{"kind": "bias", "channels": ["angular_velocity.z"], "start_s": 0, "magnitude": 0.25}')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('plain_driver', context=ctx)
+    got: list[Imu] = []
+    pub = node.create_publisher(Imu, '/imu_raw', 100)
+    sub = node.create_subscription(Imu, '/imu', got.append, 100)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        proxy.wait_for('/imu_raw -> link -> /imu')
+        deadline = time.monotonic() + 120     # a hung discovery only; progress is the messages
+        while not (pub.get_subscription_count() and sub.get_publisher_count()) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        for k in range(5):
+            msg = Imu()
+            msg.header.stamp.sec = k
+            msg.angular_velocity.z = 0.125 * k
+            pub.publish(msg)
+        while len(got) < 5 and time.monotonic() < deadline and proxy.alive():
+            ex.spin_once(timeout_sec=0.05)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        proxy.end()
+    assert [(m.header.stamp.sec, m.angular_velocity.z) for m in got] == [(k, 0.125 * k + 0.25) for k in range(5)]
