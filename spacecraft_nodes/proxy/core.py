@@ -42,12 +42,33 @@ from spacecraft_nodes.fault_diagnosis.core.faults import FaultSchedule, parse_fa
 from spacecraft_nodes.secure_estimation.core.sensor_attacks import SensorAttackSchedule, sensor_attack_from_dict
 
 __all__ = ['ProxyError', 'Route', 'parse_route', 'parse_link_settings', 'parse_spec', 'get_field',
-           'set_field', 'Corruption', 'ProxyConfig', 'truth_topic', 'stats_topic', 'STATS_NAMES']
+           'set_field', 'Corruption', 'ProxyConfig', 'truth_topic', 'stats_topic', 'STATS_NAMES',
+           'link_health', 'OK', 'WARN', 'ERROR', 'LOSS_WARN_FRACTION']
 
 _TOPIC = re.compile(r'^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
 _PATH = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$')
 STATS_NAMES = ('offered', 'delivered', 'dropped', 'duplicated', 'reordered', 'in_flight',
                'mean_latency_ticks', 'bad_state')
+
+
+#: diagnostic levels (diagnostic_msgs/DiagnosticStatus)
+OK, WARN, ERROR = 0, 1, 2
+#: a route's health is WARN when the link lost at least this fraction of a period's messages
+LOSS_WARN_FRACTION = 0.1
+
+
+def link_health(offered: int, delivered: int, dropped: int) -> tuple[int, str]:
+    """``(level, message)`` of a route over one diagnostics period, from the counts of messages
+    offered to its link, delivered and dropped in that period: ERROR when the source was silent or
+    nothing got through, WARN when at least :data:`LOSS_WARN_FRACTION` was lost, else OK."""
+    if offered == 0:
+        return ERROR, 'no message from the source in this period'
+    if delivered == 0:
+        return ERROR, f'nothing delivered ({dropped} of {offered} lost)'
+    loss = dropped / offered
+    if loss >= LOSS_WARN_FRACTION:
+        return WARN, f'{100 * loss:.0f} % lost ({dropped} of {offered})'
+    return OK, f'{delivered} delivered, {dropped} of {offered} lost'
 
 
 class ProxyError(SpacecraftNodesError):

@@ -9,7 +9,11 @@ offered in the current slot, and every slot releases what is due (a zero delay f
 Before the link, the fields it was told about (``--field``) get the attacks and faults of
 :class:`~spacecraft_nodes.proxy.core.Corruption`; ``/link_proxy<TOPIC>/attack_truth`` records the
 ground truth ``a`` of every message (one channel per field) and ``/link_proxy<TOPIC>/link_stats``
-the link's statistics every slot, for ``ros2 bag record`` beside the graph's own topics.
+the link's statistics every slot, for ``ros2 bag record`` beside the graph's own topics; every
+:data:`DIAGNOSTICS_PERIOD_S` the link health of each route goes to ``/diagnostics``
+(``diagnostic_msgs/DiagnosticArray``, level by :func:`~spacecraft_nodes.proxy.core.link_health`,
+the period's counts and the cumulative statistics as key-values), where Foxglove's diagnostics
+panel and ``rqt_runtime_monitor`` read it.
 
 Example (a camera-less robot's IMU through a lossy 50 ms link with a gyro bias from t = 20 s)::
 
@@ -22,18 +26,22 @@ from __future__ import annotations
 
 import importlib
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from spacecraft_nodes.core.link import LinkDirection
 from spacecraft_nodes.core.rng import stream
-from spacecraft_nodes.proxy.core import (STATS_NAMES, ProxyConfig, ProxyError, Route, get_field, set_field,
-                                         stats_topic, truth_topic)
+from spacecraft_nodes.proxy.core import (STATS_NAMES, ProxyConfig, ProxyError, Route, get_field, link_health,
+                                         set_field, stats_topic, truth_topic)
 
-__all__ = ['LinkProxy', 'message_class', 'DISCOVERY_PERIOD_S']
+__all__ = ['LinkProxy', 'message_class', 'DISCOVERY_PERIOD_S', 'DIAGNOSTICS_PERIOD_S', 'DIAGNOSTICS_TOPIC']
 
 DISCOVERY_PERIOD_S = 0.1
+DIAGNOSTICS_PERIOD_S = 1.0
+DIAGNOSTICS_TOPIC = '/diagnostics'
+
 _QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -61,6 +69,7 @@ class _RouteLink:
         self.link = LinkDirection(params=cfg.link, rng=stream(cfg.seed, f'proxy/link{route.topic}'))
         self.corruption = cfg.corruption()
         self.sub = self.pub = None
+        self._reported = (0, 0, 0)      # offered, delivered, dropped at the last diagnostics
         self.pub_truth = node.create_publisher(JointState, truth_topic(route), _QOS)
         self.pub_stats = node.create_publisher(JointState, stats_topic(route), _QOS)
 
@@ -113,6 +122,23 @@ class _RouteLink:
         self.pub_stats.publish(msg)
 
 
+    def diagnostic(self) -> DiagnosticStatus:
+        """The route's health over the period since the last call (module docstring)."""
+        s = self.link.stats
+        now = (s.offered, s.delivered, s.dropped)
+        offered, delivered, dropped = (a - b for a, b in zip(now, self._reported))
+        self._reported = now
+        level, message = link_health(offered, delivered, dropped) if self.wired else \
+            (2, f'waiting for a publisher on {self.route.source}')
+        values = {'period_offered': offered, 'period_delivered': delivered, 'period_dropped': dropped,
+                  **dict(zip(STATS_NAMES, (s.offered, s.delivered, s.dropped, s.duplicated, s.reordered,
+                                           self.link.in_flight, round(s.mean_latency_ticks, 3),
+                                           int(self.link.bad_state))))}
+        return DiagnosticStatus(level=bytes([level]), name=f'{self.node.get_name()}: {self.route.topic}',
+                                message=message, hardware_id=self.route.source,
+                                values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+
+
 class LinkProxy(Node):
     """The proxy node (module docstring); ``config`` is a :class:`~spacecraft_nodes.proxy.core.ProxyConfig`."""
 
@@ -128,6 +154,13 @@ class LinkProxy(Node):
         self._warned: set[str] = set()      # sources whose type cannot be forwarded
         self._discovery = self.create_timer(DISCOVERY_PERIOD_S, self._discover)
         self._slot_timer = self.create_timer(config.tick_s, self._next_slot)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics)
+
+    def publish_diagnostics(self) -> None:
+        msg = DiagnosticArray(status=[r.diagnostic() for r in self.routes])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diagnostics.publish(msg)
 
     def clock_s(self) -> float:
         """Seconds on the node's clock since the proxy started."""

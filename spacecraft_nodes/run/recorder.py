@@ -29,8 +29,8 @@ from __future__ import annotations
 import os
 import re
 import threading
-from dataclasses import dataclass
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml

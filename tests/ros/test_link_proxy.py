@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Imu, JointState
 
 from spacecraft_nodes import cli
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
 from spacecraft_nodes.core.rng import stream
-from spacecraft_nodes.proxy.core import (Corruption, ProxyConfig, ProxyError, Route, get_field, parse_link_settings,
-                                         parse_route, set_field)
+from spacecraft_nodes.proxy.core import (ERROR, OK, WARN, Corruption, ProxyConfig, ProxyError, Route, get_field,
+                                         link_health, parse_link_settings, parse_route, set_field)
 from spacecraft_nodes.proxy.link_proxy import LinkProxy
 
 N = 40
@@ -67,6 +68,13 @@ def test_corruption_applies_faults_then_attacks_with_their_ground_truth():
     np.testing.assert_allclose(out, [0.5 + BIAS, 0.4]) and np.testing.assert_allclose(a, [BIAS, -0.2])
 
 
+def test_link_health_levels():
+    assert link_health(0, 0, 0) == (ERROR, 'no message from the source in this period')
+    assert link_health(10, 0, 10)[0] == ERROR
+    assert link_health(10, 9, 1) == (WARN, '10 % lost (1 of 10)')
+    assert link_health(100, 95, 5) == (OK, '95 delivered, 5 of 100 lost')
+
+
 # -- two plain rclpy nodes and the proxy between them ----------------------------------------------
 
 class _Graph:
@@ -82,6 +90,8 @@ class _Graph:
         self.sub = self.listener.create_subscription(Imu, '/imu', self.received.append, 100)
         self.listener.create_subscription(JointState, '/link_proxy/imu/attack_truth', self.truth.append, 100)
         self.listener.create_subscription(JointState, '/link_proxy/imu/link_stats', self.stats.append, 100)
+        self.diagnostics: list[DiagnosticArray] = []
+        self.listener.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 100)
         self.proxy = LinkProxy(config, context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         for n in (self.talker, self.listener, self.proxy):
@@ -114,6 +124,20 @@ class _Graph:
         assert self.spin_until(lambda: link.stats.offered == N and link.in_flight == 0
                                and len(self.received) == link.stats.delivered and len(self.truth) == truths)
 
+    def final_diagnostic(self) -> dict:
+        """The route's diagnostic status once every message went through (as a dict)."""
+        def final():
+            for array in reversed(self.diagnostics):
+                status = array.status[0]
+                values = {kv.key: kv.value for kv in status.values}
+                if values.get('offered') == str(N):
+                    return {'level': status.level[0] if isinstance(status.level, bytes) else status.level,
+                            'name': status.name, 'message': status.message, **values}
+            return None
+        self.proxy.publish_diagnostics()
+        assert self.spin_until(lambda: final() is not None)
+        return final()
+
     def close(self) -> None:
         self.ex.shutdown()
         for n in (self.talker, self.listener, self.proxy):
@@ -127,8 +151,11 @@ def test_the_proxy_delays_and_attacks_what_a_plain_publisher_sends_a_plain_subsc
     g = _Graph(config)
     try:
         g.run()
+        health = g.final_diagnostic()
     finally:
         g.close()
+    assert health['name'] == 'link_proxy: /imu' and health['level'] == OK
+    assert health['delivered'] == str(N) and health['dropped'] == '0'
     assert [m.header.frame_id for m in g.received] == [f'imu_{k}' for k in range(N)]
     t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in g.received])
     x = np.array([m.angular_velocity.x for m in g.received])
@@ -151,8 +178,10 @@ def test_losses_are_the_seeded_link_models_own():
     g = _Graph(config)
     try:
         g.run()
+        health = g.final_diagnostic()
     finally:
         g.close()
+    assert health['dropped'] == str(g.proxy.routes[0].link.stats.dropped)
     # the same link direction, offline, from the same seed: which samples are lost or doubled
     # depends only on the draws per offered message (no jitter, so not on the slots)
     ref = LinkDirection(params=params, rng=stream(11, 'proxy/link/imu'))
