@@ -37,6 +37,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -45,6 +46,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
+from spacecraft_nodes.core.link_health import link_health
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.errors import CommandError
@@ -124,6 +126,11 @@ class NetworkNode(Node):
             self.pub_to_controller = self.io.publisher('/controller/measurement')
             self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.pub_link_stats = self.io.publisher('/network/link_stats')
+        # link health for live tools, once per second of simulation time (not lockstep, not recorded)
+        diagnostics = self.io.contract.topic('/diagnostics')
+        self._pub_diagnostics = self.create_publisher(DiagnosticArray, diagnostics.name, diagnostics.qos.profile())
+        self._diagnostics_every = max(1, int(round(1.0 / self.sample_time_s)))
+        self._reported = {d: (0, 0, 0) for d in ('uplink', 'downlink')}
         self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)
         self.io.subscription('/controller/command_frame', self.on_command_frame)
         if not self.frames:
@@ -234,6 +241,29 @@ class NetworkNode(Node):
         msg = JointState(name=LINK_STATS_NAMES, position=values)
         msg.header.stamp = stamp
         self.pub_link_stats.publish(msg)
+        if self.slot > 0 and self.slot % self._diagnostics_every == 0:
+            self.publish_diagnostics(stamp)
+
+    def publish_diagnostics(self, stamp) -> None:
+        """Both directions' health over the period since the last report, on ``/diagnostics``."""
+        status = []
+        for name in ('uplink', 'downlink'):
+            d = getattr(self, name)
+            s = d.stats
+            now = (s.offered, s.delivered, s.dropped)
+            period = [a - b for a, b in zip(now, self._reported[name])]
+            self._reported[name] = now
+            level, text = link_health(*period)
+            values = {'period_offered': period[0], 'period_delivered': period[1], 'period_dropped': period[2],
+                      'offered': s.offered, 'delivered': s.delivered, 'dropped': s.dropped,
+                      'duplicated': s.duplicated, 'reordered': s.reordered, 'in_flight': d.in_flight,
+                      'mean_latency_ticks': round(s.mean_latency_ticks, 3), 'bad_state': int(d.bad_state)}
+            status.append(DiagnosticStatus(level=bytes([level]), name=f'{self.get_name()}: {name}', message=text,
+                                           hardware_id='radio link',
+                                           values=[KeyValue(key=k, value=str(v)) for k, v in values.items()]))
+        msg = DiagnosticArray(status=status)
+        msg.header.stamp = stamp
+        self._pub_diagnostics.publish(msg)
 
     def on_plant_measurement(self, msg) -> None:
         self.slot = max(self.slot, self.slot_of(msg))

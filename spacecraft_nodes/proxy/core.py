@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from spacecraft_nodes.core.link import LinkParameters
+from spacecraft_nodes.core.link_health import ERROR, LOSS_WARN_FRACTION, OK, WARN, link_health
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import SensorSuite
 from spacecraft_nodes.errors import FaultError, SensorAttackError, SpacecraftNodesError
@@ -49,26 +50,6 @@ _TOPIC = re.compile(r'^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
 _PATH = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*)*$')
 STATS_NAMES = ('offered', 'delivered', 'dropped', 'duplicated', 'reordered', 'in_flight',
                'mean_latency_ticks', 'bad_state')
-
-
-#: diagnostic levels (diagnostic_msgs/DiagnosticStatus)
-OK, WARN, ERROR = 0, 1, 2
-#: a route's health is WARN when the link lost at least this fraction of a period's messages
-LOSS_WARN_FRACTION = 0.1
-
-
-def link_health(offered: int, delivered: int, dropped: int) -> tuple[int, str]:
-    """``(level, message)`` of a route over one diagnostics period, from the counts of messages
-    offered to its link, delivered and dropped in that period: ERROR when the source was silent or
-    nothing got through, WARN when at least :data:`LOSS_WARN_FRACTION` was lost, else OK."""
-    if offered == 0:
-        return ERROR, 'no message from the source in this period'
-    if delivered == 0:
-        return ERROR, f'nothing delivered ({dropped} of {offered} lost)'
-    loss = dropped / offered
-    if loss >= LOSS_WARN_FRACTION:
-        return WARN, f'{100 * loss:.0f} % lost ({dropped} of {offered})'
-    return OK, f'{delivered} delivered, {dropped} of {offered} lost'
 
 
 class ProxyError(SpacecraftNodesError):

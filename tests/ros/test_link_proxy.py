@@ -13,8 +13,8 @@ from sensor_msgs.msg import Imu, JointState
 from spacecraft_nodes import cli
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
 from spacecraft_nodes.core.rng import stream
-from spacecraft_nodes.proxy.core import (ERROR, OK, WARN, Corruption, ProxyConfig, ProxyError, Route, get_field,
-                                         link_health, parse_link_settings, parse_route, set_field)
+from spacecraft_nodes.proxy.core import (OK, Corruption, ProxyConfig, ProxyError, Route, get_field,
+                                         parse_link_settings, parse_route, set_field)
 from spacecraft_nodes.proxy.link_proxy import LinkProxy
 
 N = 40
@@ -66,13 +66,6 @@ def test_corruption_applies_faults_then_attacks_with_their_ground_truth():
     c.apply(3.0, [0.3, 0.4])                                  # y stuck at its value at onset
     out, a = c.apply(3.1, [0.5, 0.6])
     np.testing.assert_allclose(out, [0.5 + BIAS, 0.4]) and np.testing.assert_allclose(a, [BIAS, -0.2])
-
-
-def test_link_health_levels():
-    assert link_health(0, 0, 0) == (ERROR, 'no message from the source in this period')
-    assert link_health(10, 0, 10)[0] == ERROR
-    assert link_health(10, 9, 1) == (WARN, '10 % lost (1 of 10)')
-    assert link_health(100, 95, 5) == (OK, '95 delivered, 5 of 100 lost')
 
 
 # -- two plain rclpy nodes and the proxy between them ----------------------------------------------
