@@ -20,6 +20,7 @@ order); :func:`resolve_bag` turns a scenario name into its newest bag there.
 """
 from __future__ import annotations
 
+import fcntl
 import re
 import shutil
 import time
@@ -31,7 +32,7 @@ import yaml
 from spacecraft_nodes.errors import BagError
 
 __all__ = ['Series', 'RunData', 'LogLine', 'read_bag', 'BagError', 'Recovery', 'needs_recovery',
-           'recover_bag', 'BAG_ROOT', 'default_bag_dir', 'bags_of', 'newest_bag', 'resolve_bag']
+           'recover_bag', 'being_recorded', 'BAG_ROOT', 'default_bag_dir', 'bags_of', 'newest_bag', 'resolve_bag']
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 #: where ``spacecraft run`` writes its bags by default (relative to the working directory)
@@ -84,11 +85,12 @@ def bags_of(scenario_name: str, root: Path = BAG_ROOT) -> list[Path]:
 
 def resolve_bag(arg: str | Path, root: Path = BAG_ROOT) -> Path:
     """The bag an argument names: an existing directory, or else a scenario name, whose newest
-    bag under ``root`` it names.  Raises :class:`BagError` when neither exists."""
+    bag under ``root`` it names (of those no run is still recording).  Raises :class:`BagError`
+    when neither exists."""
     path = Path(arg)
     if path.is_dir():
         return path
-    found = bags_of(str(arg), root) if '/' not in str(arg) else []
+    found = [b for b in (bags_of(str(arg), root) if '/' not in str(arg) else []) if not being_recorded(b)]
     if found:
         return found[-1]
     raise BagError(f'{arg}: no such bag directory, and no bag of a scenario of that name in {root}/')
@@ -179,6 +181,30 @@ def _mcap_file(path: Path) -> Path | None:
     return files[0] if len(files) == 1 else None
 
 
+def being_recorded(path: str | Path) -> bool:
+    """Is a running recorder still writing the bag at ``path``?  It holds a lock on the bag's
+    pending custom-data file until it closes the bag; the OS drops the lock when the recording
+    process dies, so a killed run's bag is not "being recorded"."""
+    from spacecraft_nodes.run.recorder import PENDING_CUSTOM_DATA
+
+    pending = Path(path) / PENDING_CUSTOM_DATA
+    try:
+        with open(pending, 'rb') as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return True
+            fcntl.flock(fh, fcntl.LOCK_UN)
+    except OSError:
+        return False
+    return False
+
+
+def _refuse_if_recording(path: Path) -> None:
+    if being_recorded(path):
+        raise BagError(f'{path}: still being recorded by a running spacecraft run; read it when the run has ended')
+
+
 def needs_recovery(path: str | Path) -> bool:
     """A bag directory whose recording never closed: no ``metadata.yaml``, or an MCAP file that
     does not end with the MCAP magic (truncated)."""
@@ -237,6 +263,7 @@ def recover_bag(path: str | Path) -> Recovery:
     mcap = _mcap_file(path) if path.is_dir() else None
     if mcap is None:
         raise BagError(f'{path}: no MCAP file to recover')
+    _refuse_if_recording(path)
     try:
         schemas, channels, messages = _salvaged_records(mcap)
         custom = {}
@@ -296,8 +323,10 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
     from spacecraft_nodes.run.recorder import ROSOUT, TYPESTORE
 
     path = Path(path)
-    if recover and needs_recovery(path):
-        recover_bag(path)
+    if needs_recovery(path):
+        _refuse_if_recording(path)
+        if recover:
+            recover_bag(path)
     if not (path / 'metadata.yaml').is_file():
         raise BagError(f'{path}: not a rosbag2 directory (no metadata.yaml)')
     data = RunData(path)

@@ -26,6 +26,7 @@ background thread), and writes the bag's custom data (version, scenario) beside 
 """
 from __future__ import annotations
 
+import fcntl
 import os
 import re
 import threading
@@ -169,6 +170,10 @@ class Recorder(Node):
         self.writer.open()
         self._closed = False
         (self.bag_dir / PENDING_CUSTOM_DATA).write_text(yaml.safe_dump(dict(custom_data or {})))
+        # held while the bag is open (released by the OS if the process dies): a bag being recorded
+        # is never "recovered" under the recorder (spacecraft_nodes.bag.being_recorded)
+        self._recording_lock = open(self.bag_dir / PENDING_CUSTOM_DATA, 'rb')
+        fcntl.flock(self._recording_lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         self.io = LockstepIO(self, 'recorder', acks=False)
         if roles is not None:
             self.io.active_roles = set(roles) | {'sim_driver', 'recorder'}
@@ -245,6 +250,7 @@ class Recorder(Node):
         stamp_ros_distro(self.bag_dir)
         self._fsyncer.close()
         (self.bag_dir / PENDING_CUSTOM_DATA).unlink(missing_ok=True)
+        self._recording_lock.close()
 
     @property
     def total_messages(self) -> int:

@@ -121,3 +121,34 @@ def test_compare_of_non_encoding_runs_compares_what_is_common_and_says_what_not(
     assert 'not compared: encoding_comparison.png: neither A nor B is a run of the encoding layer' in out
     assert sorted(os.listdir(figs)) == ['trajectory_comparison.png']
     assert f'figure: {figs / "trajectory_comparison.png"}' in out
+
+
+def test_a_bag_still_being_recorded_is_never_recovered_under_its_recorder(tmp_path):
+    """``analyze`` of a bag whose run is still recording (no metadata.yaml yet) refuses, instead of
+    rebuilding it under the recorder; a scenario name skips it; once closed it reads as usual."""
+    import rclpy
+
+    from spacecraft_nodes.bag import being_recorded, needs_recovery
+    from spacecraft_nodes.run.recorder import Recorder
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        bag = default_bag_dir('step_response', tmp_path)
+        recorder = Recorder(bag, context=ctx)
+        try:
+            assert needs_recovery(bag) and being_recorded(bag)
+            with pytest.raises(BagError, match='still being recorded by a running spacecraft run'):
+                read_bag(bag)
+            with pytest.raises(BagError, match='no bag of a scenario of that name'):
+                resolve_bag('step_response', tmp_path)
+            assert cli.main(['bag', 'recover', str(bag)]) == 2
+            assert not (bag.parent / f'{bag.name}.recovering').exists()
+        finally:
+            recorder.close()
+            recorder.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert not being_recorded(bag) and not needs_recovery(bag)
+    assert resolve_bag('step_response', tmp_path) == bag
+    assert read_bag(bag).counts['/clock'] == 0
