@@ -59,18 +59,27 @@ def default_bag_dir(scenario_name: str, root: Path = BAG_ROOT, now: float | None
     return path
 
 
+def _mtime(path: Path) -> float:
+    try:
+        return path.stat().st_mtime
+    except OSError:
+        return float('-inf')        # not there: never the newest
+
+
 def _age_key(path: Path):
     m = _STAMP.search(path.name)
-    return (m.group(1) if m else '', path.stat().st_mtime, path.name)
+    return (m.group(1) if m else '', _mtime(path), path.name)
 
 
 def newest_bag(paths) -> Path:
     """The newest of several bag directories: by the time stamps in their names when they all
     have one (``spacecraft run``'s names), else by modification time."""
     paths = [Path(p) for p in paths]
+    if len(paths) == 1:
+        return paths[0]
     if all(_STAMP.search(p.name) for p in paths):
         return max(paths, key=_age_key)
-    return max(paths, key=lambda p: (p.stat().st_mtime, p.name))
+    return max(paths, key=lambda p: (_mtime(p), p.name))
 
 
 def bags_of(scenario_name: str, root: Path = BAG_ROOT) -> list[Path]:
@@ -84,16 +93,16 @@ def bags_of(scenario_name: str, root: Path = BAG_ROOT) -> list[Path]:
 
 
 def resolve_bag(arg: str | Path, root: Path = BAG_ROOT) -> Path:
-    """The bag an argument names: an existing directory, or else a scenario name, whose newest
-    bag under ``root`` it names (of those no run is still recording).  Raises :class:`BagError`
-    when neither exists."""
+    """The bag an argument names: a path as it is, or a bare scenario name (no ``/``, not a
+    directory here), whose newest bag under ``root`` it names (of those no run is still
+    recording).  Raises :class:`BagError` for a name with no bag."""
     path = Path(arg)
-    if path.is_dir():
+    if path.is_dir() or '/' in str(arg):
         return path
-    found = [b for b in (bags_of(str(arg), root) if '/' not in str(arg) else []) if not being_recorded(b)]
+    found = [b for b in bags_of(str(arg), root) if not being_recorded(b)]
     if found:
         return found[-1]
-    raise BagError(f'{arg}: no such bag directory, and no bag of a scenario of that name in {root}/')
+    raise BagError(f'{arg}: not a rosbag2 directory, and no bag of a scenario of that name in {root}/')
 
 
 @dataclass

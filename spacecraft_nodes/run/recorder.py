@@ -186,6 +186,9 @@ class Recorder(Node):
                 self._connections[topic.name] = self.writer.add_connection(
                     topic.name, topic.type, typestore=typestore,
                     offered_qos_profiles=[topic.qos.rosbags_qos()])
+            if topic.name == ROSOUT:
+                self._subscribe_rosout(topic)
+                continue
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
         self.t_ns = 0
@@ -196,6 +199,20 @@ class Recorder(Node):
         self._fsyncer = _Fsyncer(self.writer.storage.bio)
         self._sync_timer = self.create_timer(max(SYNC_PERIOD_S / 2, 0.01), self._sync_if_due,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _subscribe_rosout(self, topic) -> None:
+        """``/rosout`` outside the lockstep plumbing, so that readiness never waits for the log
+        publishers; when the run admits only its own participants, a line from anyone else is
+        dropped, as on every recorded topic (:mod:`spacecraft_nodes.graph.trust`)."""
+        roles = frozenset(topic.publishers)
+        if self.io.roster.enabled:
+            def take(data, info):
+                if self.io.roster.admits(roles, info):
+                    self._on_message(ROSOUT, data)
+        else:
+            def take(data):
+                self._on_message(ROSOUT, data)
+        self.create_subscription(topic.msg_class(), ROSOUT, take, topic.qos.profile(), raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self._closed or topic not in self._connections:

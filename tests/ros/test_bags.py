@@ -91,7 +91,7 @@ def test_default_bag_names_are_unique_and_sort_in_time_order(tmp_path):
     assert resolve_bag('uio_pitch_gyro_bias', tmp_path) == later
     assert resolve_bag(str(first), tmp_path) == first
     assert newest_bag([first, later, old_style]) == later
-    with pytest.raises(BagError, match='no bag of a scenario of that name'):
+    with pytest.raises(BagError, match='not a rosbag2 directory, and no bag of a scenario of that name'):
         resolve_bag('step_response', tmp_path)
 
 
@@ -140,7 +140,7 @@ def test_a_bag_still_being_recorded_is_never_recovered_under_its_recorder(tmp_pa
             assert needs_recovery(bag) and being_recorded(bag)
             with pytest.raises(BagError, match='still being recorded by a running spacecraft run'):
                 read_bag(bag)
-            with pytest.raises(BagError, match='no bag of a scenario of that name'):
+            with pytest.raises(BagError, match='not a rosbag2 directory, and no bag of a scenario of that name'):
                 resolve_bag('step_response', tmp_path)
             assert cli.main(['bag', 'recover', str(bag)]) == 2
             assert not (bag.parent / f'{bag.name}.recovering').exists()
