@@ -15,6 +15,7 @@
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
     spacecraft report [--out DIR] [--quick] [--graph]   (the source report, reproduced)
+    spacecraft link --proxy TOPIC:=SOURCE [...]      (the link and attacker in any ROS 2 graph)
 
 Layers add subcommands (``Layer.register_cli``) and sweeps (``Layer.sweeps``: ``run(args) -> int``
 runs the sweep's shipped campaign(s) (:mod:`spacecraft_nodes.campaign`) into ``args.out``, then
@@ -30,9 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import sys
-import time
 from pathlib import Path
 
 from spacecraft_nodes.errors import SpacecraftNodesError
@@ -55,11 +54,6 @@ def _err(msg: str) -> int:
     return 2
 
 
-def _default_bag(name: str) -> Path:
-    safe = re.sub(r'[^A-Za-z0-9_.+-]', '_', name)[:80].lstrip('.') or 'run'
-    return Path('bags') / f'{safe}-{time.strftime("%Y%m%d-%H%M%S")}'
-
-
 LINK_READY_TIMEOUT_S = 600.0   # --hosts link waits this long for the other hosts' segments
 
 
@@ -69,11 +63,13 @@ def cmd_run(args) -> int:
     from spacecraft_nodes.run.pacing import check_realtime
     from spacecraft_nodes.scenario import ScenarioError, load_scenario
 
+    from spacecraft_nodes.bag import default_bag_dir
     from spacecraft_nodes.core.sdls import KeyFileError, load_key_file
     from spacecraft_nodes.run import isolation
     from spacecraft_nodes.run import hosts as split_hosts
     from spacecraft_nodes.run.hosts import HostsError
     from spacecraft_nodes.run.isolation import IsolationError, private_graph
+    from spacecraft_nodes.run.recorder import TopicSelection
 
     try:
         scenario = load_scenario(args.scenario, args.set, args.seed)
@@ -86,7 +82,8 @@ def cmd_run(args) -> int:
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
         hosts = split_hosts.from_arguments(scenario, args)      # None: one host
-        bag = prepare_bag_dir(Path(args.bag) if args.bag else _default_bag(
+        selection = TopicSelection(tuple(args.topics) if args.topics else None, args.exclude)
+        bag = prepare_bag_dir(Path(args.bag) if args.bag else default_bag_dir(
             scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')))
         secrets = split_hosts.shared_secrets(scenario, args, log=lambda m: print(m, file=sys.stderr))
         if args.hosts in ('space', 'ground'):
@@ -132,7 +129,7 @@ def cmd_run(args) -> int:
                               stall_timeout_s=args.stall_timeout,
                               ready_timeout_s=LINK_READY_TIMEOUT_S if args.hosts == 'link' else 30.0,
                               admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts,
-                              secrets=secrets, observer=observer)
+                              secrets=secrets, observer=observer, selection=selection)
     except BagDirError as exc:
         return _err(f'error: {exc}')
     except HostsError as exc:
@@ -169,10 +166,15 @@ def _open_bag(path):
 
 def cmd_analyze(args) -> int:
     from spacecraft_nodes.analysis import analyze_run, format_text
-    from spacecraft_nodes.bag import BagError
+    from spacecraft_nodes.bag import BagError, newest_bag, resolve_bag
 
     try:
-        run = _open_bag(args.bag)
+        bags = [resolve_bag(b) for b in args.bag]
+        bag = newest_bag(bags)
+        if len(bags) > 1 or str(bag) != args.bag[0]:
+            print(f'[spacecraft] analysing {bag}' + (f' (the newest of {len(bags)})' if len(bags) > 1 else ''),
+                  file=sys.stderr)
+        run = _open_bag(bag)
     except BagError as exc:
         return _err(f'error: {exc}')
     doc = analyze_run(run)
@@ -242,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     from spacecraft_nodes.layers import layers
     from spacecraft_nodes.live import cli as live_cli
     from spacecraft_nodes.report import cli as report_cli
+    from spacecraft_nodes.proxy import cli as proxy_cli
     from spacecraft_nodes.run import attack_matrix, inject, replay
     from spacecraft_nodes.run.hosts import HOSTS_MODES
 
@@ -253,7 +256,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('scenario', help='shipped scenario name (see `spacecraft scenarios`) or a YAML path')
     run.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                      help='override a scenario field, dotted path (repeatable), e.g. link.uplink.delay_ticks=2')
-    run.add_argument('--bag', help='output bag directory (default bags/<scenario>-<time>)')
+    run.add_argument('--bag', help='output bag directory (default bags/<scenario>-<time to the microsecond>)')
+    run.add_argument('--topics', nargs='+', metavar='TOPIC',
+                     help='record only these topics (like ros2 bag record --topics); default: every '
+                          'recorded topic and /rosout')
+    run.add_argument('--exclude', metavar='REGEX',
+                     help='leave out the topics matching REGEX (like ros2 bag record --exclude-regex), '
+                          "e.g. '^/rosout$' or 'chua|residual'")
     run.add_argument('--seed', type=int, help='override the scenario seed')
     run.add_argument('--in-process', action='store_true', help='run every node in this process (one executor)')
     run.add_argument('--realtime', type=float, metavar='X',
@@ -288,7 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=cmd_run)
 
     an = sub.add_parser('analyze', help='print the metrics of a recorded bag')
-    an.add_argument('bag', help='rosbag2 directory written by `spacecraft run`')
+    an.add_argument('bag', nargs='+', help='rosbag2 directory written by `spacecraft run`, or a scenario '
+                    'name (its newest bag in bags/); of several (a shell glob), the newest')
     an.add_argument('--json', action='store_true', help='print the analysis as JSON (schema in docs/analysis.md)')
     an.add_argument('--plots', metavar='DIR', help='write the figures into DIR')
     an.set_defaults(func=cmd_analyze)
@@ -320,6 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     campaign_cli.register(sub)
     inject.register(sub)
     replay.register(sub)
+    proxy_cli.register(sub)
     attack_matrix.register(sub)
     live_cli.register(sub)
     report_cli.register(sub)
