@@ -15,6 +15,7 @@ from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.core.loop import simulate_loop
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.scenario import load_scenario, node_parameters
+from tests.bag_messages import data_messages
 
 
 def _run(tmp_path, name='bag', overrides=(), **kw):
@@ -53,13 +54,6 @@ def test_graph_equals_the_pure_core_loop_bit_for_bit(tmp_path):
     np.testing.assert_allclose(run.get('/plant/state_truth').stamp_s, ref.t_s, atol=1e-9)
 
 
-def _raw_messages(path):
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([path]) as reader:
-        # the data, message for message (the nodes' log lines on /rosout carry wall-clock stamps)
-        return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages() if c.topic != '/rosout']
-
 
 def test_same_seed_gives_the_same_bag_message_for_message(tmp_path):
     over = ['noise.enabled=true', 'duration_s=10', 'link.uplink.drop_probability=0.2',
@@ -67,7 +61,7 @@ def test_same_seed_gives_the_same_bag_message_for_message(tmp_path):
     _, a = _run(tmp_path, 'a', over)
     _, b = _run(tmp_path, 'b', over)
     _, c = _run(tmp_path, 'c', over + ['seed=99'])
-    ma, mb, mc = _raw_messages(a.bag_dir), _raw_messages(b.bag_dir), _raw_messages(c.bag_dir)
+    ma, mb, mc = data_messages(a.bag_dir), data_messages(b.bag_dir), data_messages(c.bag_dir)
     assert ma == mb
     assert ma != mc
 

@@ -22,6 +22,7 @@ from spacecraft_nodes.run.hosts import (ADDRESSES, HostsError, SplitHosts, disco
 from spacecraft_nodes.run.orchestrator import scenario_enables, scenario_flags, scenario_roles
 from spacecraft_nodes.scenario import load_scenario, shipped_scenarios
 from tests.graph_process import GraphProcess
+from tests.bag_messages import data_messages_by_topic
 
 
 
@@ -178,21 +179,11 @@ def _single(tmp_path, name, scenario, overrides):
     return tmp_path / name
 
 
-def _messages(path) -> dict:
-    """Every message of a bag, per topic: (log time, raw CDR octets), as compare_bags.py reads them."""
-    from rosbags.rosbag2 import Reader
-
-    out: dict = {}
-    with Reader(path) as reader:
-        for conn, t, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((t, bytes(raw)))
-    return out
-
 
 def _same_bag(a, b) -> str:
     """Assert that bags ``a`` and ``b`` are identical message for message (the check of
     /work/tools/compare_bags.py); return a one-line summary."""
-    ma, mb = _messages(a), _messages(b)
+    ma, mb = data_messages_by_topic(a), data_messages_by_topic(b)
     different = {t: (len(ma.get(t, [])), len(mb.get(t, []))) for t in set(ma) | set(mb) if ma.get(t) != mb.get(t)}
     assert not different, f'topics that differ (messages in a, b): {different}'
     return f'identical ({sum(map(len, ma.values()))} messages on {len(ma)} topics)'

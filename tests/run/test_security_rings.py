@@ -12,16 +12,10 @@ import numpy as np
 from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.scenario import load_scenario
+from tests.bag_messages import data_messages
 
 CLI = [sys.executable, '-m', 'spacecraft_nodes.cli']
 
-
-def _raw(path):
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([path]) as reader:
-        # the data, message for message (the nodes' log lines on /rosout carry wall-clock stamps)
-        return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages() if c.topic != '/rosout']
 
 
 def _run(tmp_path, name, scenario='step_response', overrides=(), **kw):
@@ -44,7 +38,7 @@ def _status(run, topic):
 def test_security_on_records_the_same_bag_as_security_off(tmp_path):
     off = _run(tmp_path, 'off', overrides=['duration_s=20', 'noise.enabled=true'])
     on = _run(tmp_path, 'on', overrides=['duration_s=20', 'noise.enabled=true', 'link.security.enabled=true'])
-    assert _raw(on.bag_dir) == _raw(off.bag_dir)
+    assert data_messages(on.bag_dir) == data_messages(off.bag_dir)
 
 
 def test_duplicates_and_reordering_are_refused_as_replays_without_changing_the_flight(tmp_path):
@@ -129,11 +123,11 @@ def test_a_rogue_participant_cannot_change_an_exposed_run(tmp_path):
     forged = int(summary.split('forged ')[1].split()[0])
     last_clock_s = float(summary.split('last /clock seen ')[1].split()[0])
     assert forged > 100 and last_clock_s >= 10.0, summary   # it struck during the run
-    exposed = _raw(tmp_path / 'exposed')
+    exposed = data_messages(tmp_path / 'exposed')
     # the bag equals the private run's, but for the nodes' answers to the stranger's commands
     answers = [m for m in exposed if m[0] == '/sim/command_status']
     assert answers and all(b"not relayed by this run's driver" in raw for _, _, raw in answers)
-    assert [m for m in exposed if m[0] != '/sim/command_status'] == _raw(clean.bag_dir)
+    assert [m for m in exposed if m[0] != '/sim/command_status'] == data_messages(clean.bag_dir)
     logs = ''.join(p.read_text() for p in (tmp_path / 'exposed' / 'logs').glob('*.log'))
     assert 'ignored a message from a publisher that is not part of this run' in logs
 
@@ -149,5 +143,5 @@ def test_two_runs_at_once_on_one_domain_both_complete_as_if_alone(tmp_path):
     errs = [p.communicate(timeout=300)[1] for p in both]
     assert [p.returncode for p in both] == [0, 0], errs
     assert 'private graph' in errs[0] and 'private graph' in errs[1]
-    reference = _raw(tmp_path / 'alone')
-    assert _raw(tmp_path / 'run1') == reference and _raw(tmp_path / 'run2') == reference
+    reference = data_messages(tmp_path / 'alone')
+    assert data_messages(tmp_path / 'run1') == reference and data_messages(tmp_path / 'run2') == reference
