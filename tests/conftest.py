@@ -80,6 +80,22 @@ def module_domain():
         lock.close()
 
 
+@pytest.fixture
+def test_domain(module_domain):
+    """A ROS domain of this one test's own, for a test that reads the ROS graph (endpoints, node
+    names), where the participants of the module's earlier tests may not have left yet."""
+    if os.environ.get('SPACECRAFT_TEST_DOMAIN_ID'):
+        yield module_domain
+        return
+    domain, lock = _claim_domain()
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    try:
+        yield domain
+    finally:
+        os.environ['ROS_DOMAIN_ID'] = str(module_domain)
+        lock.close()
+
+
 @pytest.fixture(autouse=True)
 def _graphs_end_with_their_test():
     before = started()

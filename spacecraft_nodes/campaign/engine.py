@@ -13,8 +13,7 @@ Resume: a campaign that was killed is started again with the same ``OUT``; compl
 ``run.json`` exists) are kept, incomplete ones run again.  ``OUT/campaign.yaml`` records the
 campaign; an ``OUT`` that holds a different one is refused.
 
-The table ``OUT/results.csv`` (and ``results.parquet`` where pyarrow is installed) has one row per
-run: ``run, seed, status, error``, the varied parameters, then the metrics.
+The table ``OUT/results.csv`` has one row per run: ``run, seed, status, error``, the varied parameters, then the metrics.
 """
 from __future__ import annotations
 
@@ -129,7 +128,7 @@ def _cell(v):
 
 
 def write_table(rows: list[dict], out: Path) -> Path:
-    """``out/results.csv`` (and ``results.parquet`` if pyarrow is importable)."""
+    """``out/results.csv``, written whole or not at all (a temporary file replaced)."""
     path = out / 'results.csv'
     tmp = path.with_name('results.csv.tmp')
     columns = list(rows[0]) if rows else ['run', 'seed', 'status', 'error']
@@ -139,12 +138,6 @@ def write_table(rows: list[dict], out: Path) -> Path:
         for row in rows:
             writer.writerow({k: _cell(v) for k, v in row.items()})
     os.replace(tmp, path)
-    with contextlib.suppress(ImportError):
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        pq.write_table(pa.Table.from_pylist([{k: _cell(v) for k, v in r.items()} for r in rows]),
-                       out / 'results.parquet')
     return path
 
 

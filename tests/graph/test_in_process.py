@@ -174,10 +174,11 @@ def test_realistic_link_jitter_burst_loss_duplication_with_published_statistics(
     assert np.all(np.diff(run.get('/controller/torque_cmd').stamp_s) > 0)
 
 
-def test_clock_has_only_the_subscriptions_the_contract_lists(tmp_path):
+def test_clock_has_only_the_subscriptions_the_contract_lists(tmp_path, test_domain):
     """The graph's nodes take simulation time from ``/clock`` and the stamps, never from a ROS
     clock: a hidden ``/clock`` subscription (sim time's TimeSource) would add a callback per node
-    and tick to the lockstep's work."""
+    and tick to the lockstep's work.  In a domain of its own, so that no participant of an earlier
+    test is still in the graph."""
     from spacecraft_nodes.run.orchestrator import _in_process_nodes, _role_parameters, scenario_roles
     from spacecraft_nodes.run.recorder import Recorder
 

@@ -14,6 +14,7 @@ PROVIDED_BY = {
     'matplotlib': 'python3-matplotlib', 'pydantic': 'python3-pydantic',
     'pydantic_core': 'python3-pydantic', 'cryptography': 'python3-cryptography',
     'tqdm': 'python3-tqdm', 'rosbags': 'python3-rosbags-pip', 'mcap': 'python3-mcap-pip',
+    'distributed': 'python3-distributed-pip', 'foxglove': 'python3-foxglove-sdk-pip',
 }
 
 
