@@ -223,32 +223,36 @@ def uio_collapses(bench: Bench) -> Measured:
                     'fault_diagnosis.core.uio.design_uio')
 
 
-_UIO_SCENARIOS = {
-    'uio_pitch_gyro_bias': [dict(kind='bias', channel='gyro_q', start_s=40.0, magnitude_deg=0.3)],
-    'uio_angle_sensor_bias': [dict(kind='bias', channel='angle_phi', start_s=40.0,
-                                   magnitude_deg=0.5)],
-    'uio_two_faults': [dict(kind='bias', channel='gyro_r', start_s=40.0, magnitude_deg=0.3),
-                       dict(kind='bias', channel='angle_theta', start_s=40.0, magnitude_deg=0.5)],
-}
+_UIO_SCENARIOS = ('uio_pitch_gyro_bias', 'uio_angle_sensor_bias', 'uio_two_faults')
 
 
 def _uio_runs(bench: Bench) -> dict:
-    """Per shipped UIO scenario and seed: the scores of the closed loop (120 s, fault at 40 s)."""
+    """Per shipped UIO scenario and seed: the scores of its numpy loop (120 s, fault at 40 s).
+
+    The loop is the one the graph reproduces sample for sample: the scenario's faults and its
+    known initial state for the UIO (``uio.known_initial_state``, without which an angle fault's
+    dead-reckoned reconstruction drifts off the noise floor).
+    """
     from spacecraft_nodes.core.sensors import sensor_suite
     from spacecraft_nodes.fault_diagnosis.core.faults import FaultSchedule
     from spacecraft_nodes.fault_diagnosis.core.metrics import score_faults
     from spacecraft_nodes.fault_diagnosis.core.robustness import simulate_closed_loop
     from spacecraft_nodes.fault_diagnosis.core.uio import channel_noise_sigma
+    from spacecraft_nodes.fault_diagnosis.scenario import uio_initial_state
+    from spacecraft_nodes.scenario import load_scenario
 
     suite = sensor_suite('six')
     sigma = channel_noise_sigma(suite)
-    duration = 80.0 if bench.quick else 120.0
-    out = {}
-    for name, specs in _UIO_SCENARIOS.items():
+    out, duration = {}, None
+    for name in _UIO_SCENARIOS:
+        s = load_scenario(name, ['duration_s=80'] if bench.quick else [])
+        duration = float(s.duration_s)
+        x0, x0_sigma = uio_initial_state(s) if s.uio.known_initial_state else (None, None)
+        schedule = FaultSchedule(tuple(f.to_fault(suite) for f in s.faults), suite.size)
         rows = []
         for seed in bench.seeds:
-            run = simulate_closed_loop(duration, schedule=FaultSchedule.from_specs(specs, suite),
-                                       seed=seed)
+            run = simulate_closed_loop(duration, schedule=schedule, seed=seed, uio_x0=x0,
+                                       uio_x0_sigma=x0_sigma)
             score = score_faults(run.time_s, run.a_true, run.a_hat, run.events, noise_sigma=sigma)
             rows.append((seed, run, score))
         out[name] = rows
@@ -256,7 +260,8 @@ def _uio_runs(bench: Bench) -> dict:
 
 
 def _uio_detail(bench, data) -> str:
-    return (f"numpy loop of the shipped scenario (noise 0.05 deg/s, 0.01 deg), "
+    return (f"numpy loop of the shipped scenario (noise 0.05 deg/s, 0.01 deg, the UIO from the "
+            f"known initial state), "
             f"{data['duration_s']:g} s, fault at 40 s, seeds {bench.seeds[0]}..{bench.seeds[-1]}")
 
 
@@ -872,10 +877,144 @@ def attack_magnitude_figure(bench: Bench) -> Measured:
                     'spacecraft sweep attack-magnitude', path)
 
 
+RECOVERY_BAND = 0.02
+"""Recovered once the attack's deviation stays within this fraction of its peak (the +/-2 % band
+of the report's settling time)."""
+
+
+def sampled_loop_matrix(A, B, C, K, L, link_period_s: float) -> np.ndarray:
+    """The un-attacked encoding loop over one link period as ``z_{n+1} = M z_n``, ``z = [x; x_hat]``.
+
+    Plant ``x' = A x + B u_n`` and observer ``x_hat' = A x_hat + B u_n + L nu_n`` with
+    ``u_n = -K x_hat_n`` and ``nu_n = C (x_n - x_hat_n)`` held over the period (the link
+    schedule of :mod:`~spacecraft_nodes.encoding.core.continuous_loop`; the encoding factors
+    cancel).  With ``(Phi, [Gamma, Gamma_L]) = zoh(A, [B, L], T)``::
+
+        M = [[Phi, -Gamma K], [Gamma_L C, Phi - Gamma K - Gamma_L C]].
+    """
+    from spacecraft_nodes.core.model import discretize_expm
+
+    A, B, C, K, L = (np.asarray(v, dtype=float) for v in (A, B, C, K, L))
+    Phi, G = discretize_expm(A, np.hstack([B, L]), link_period_s)
+    Gamma, Gamma_L = G[:, :B.shape[1]], G[:, B.shape[1]:]
+    return np.block([[Phi, -Gamma @ K], [Gamma_L @ C, Phi - Gamma @ K - Gamma_L @ C]])
+
+
+def back_within_s(t, deviation, band) -> float:
+    """First time after which ``|deviation| <= band`` for good (NaN if it ends outside)."""
+    outside = np.flatnonzero(np.abs(np.asarray(deviation)) > band)
+    if outside.size == 0:
+        return float(t[0])
+    return float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else float('nan')
+
+
+def recovery_run(attack_start_s: float, attack_end_s: float, duration_s: float,
+                 record_every: int = 10) -> dict:
+    """The stoppable Lemma-1 attack on the encoding layer's loop, and the loop's recovery after it.
+
+    One batch of four runs (encoding on / off, each without and with the attack
+    ``[attack_start_s, attack_end_s)``, 1 N m on pitch); the attack's effect is the deviation
+    ``dz = z_attacked - z_clean`` of ``z = [x; x_hat]``.  From the end on nothing is injected
+    and the loop is linear, so ``dz(t_e + n T) = M^n dz(t_e)`` (:func:`sampled_loop_matrix`):
+    the prediction the run is checked against, continued past the run's horizon to where the
+    pitch deviation stays within :data:`RECOVERY_BAND` of its peak.
+    """
+    from spacecraft_nodes.encoding.core.continuous_loop import ContinuousLoopConfig, simulate_batch
+    from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttackParameters
+    from spacecraft_nodes.core.control import DAMPING_RATIO, NATURAL_FREQUENCY_RAD_S
+    from spacecraft_nodes.core.model import continuous_model
+    from spacecraft_nodes.core.sensors import sensor_suite
+
+    base = ContinuousLoopConfig(duration_s=duration_s, record_every=record_every)
+    attack = StealthyAttackParameters(start_time_s=attack_start_s, end_time_s=attack_end_s)
+    res = simulate_batch([base, replace(base, attack=attack), replace(base, encoding_enabled=False),
+                          replace(base, encoding_enabled=False, attack=attack)])
+    A, B, _ = continuous_model(base.inertia_kg_m2)
+    C = np.asarray(sensor_suite(base.sensor_suite).C)
+    T = base.link_period_s
+    M_rec = np.linalg.matrix_power(sampled_loop_matrix(A, B, C, res.K, res.L, T), record_every)
+    tail_s = 1.0 / (DAMPING_RATIO * NATURAL_FREQUENCY_RAD_S)   # stays in the band this long
+    t = res.t
+    k_end = int(np.argmin(np.abs(t - attack_end_s)))
+    if abs(t[k_end] - attack_end_s) > 1e-9:
+        raise ValueError(f'the attack end {attack_end_s:g} s is not a recorded sample')
+    out = {'t': t, 'attack_start_s': attack_start_s, 'attack_end_s': attack_end_s,
+           'duration_s': duration_s, 'k_end': k_end}
+    for name, clean, hit in (('encoded', 0, 1), ('classical', 2, 3)):
+        dz = np.concatenate([res.x[:, hit] - res.x[:, clean],
+                             res.x_hat[:, hit] - res.x_hat[:, clean]], axis=1)
+        pred = [dz[k_end]]
+        n_more = len(t) - 1 - k_end
+        while True:                       # predict to the horizon, then on until recovered
+            pred.append(M_rec @ pred[-1])
+            if len(pred) > n_more:
+                p = np.array(pred)
+                peak = max(np.abs(dz[:, 4]).max(), np.abs(p[:, 4]).max())
+                n_tail = int(round(tail_s / (T * record_every)))
+                if len(p) > n_more + n_tail and np.all(np.abs(p[-n_tail:, 4]) <= RECOVERY_BAND * peak):
+                    break
+                if len(p) * T * record_every > 1e4:
+                    break
+        p = np.array(pred)
+        t_pred = attack_end_s + np.arange(len(p)) * T * record_every
+        peak = max(np.abs(dz[:, 4]).max(), np.abs(p[:, 4]).max())
+        after = slice(k_end, None)
+        gap = dz[after] - p[:len(t) - k_end]
+        out[name] = {
+            'dz': dz, 'dtheta': dz[:, 4], 'dtheta_hat': dz[:, 10], 'predicted_t': t_pred,
+            'predicted_dtheta': p[:, 4], 'peak_rad': float(peak),
+            'at_end_rad': float(dz[k_end, 4]),
+            'prediction_gap_rad': float(np.abs(gap).max()),
+            'observer_gap_rad': np.abs(dz[:, 4] - dz[:, 10]),
+            'recovered_after_s': back_within_s(t_pred, p[:, 4], RECOVERY_BAND * peak) - attack_end_s,
+            'measured_recovered_after_s': back_within_s(t[after], dz[after, 4],
+                                                        RECOVERY_BAND * peak) - attack_end_s}
+    return out
+
+
+def _recovery(bench: Bench) -> dict:
+    if bench.quick:
+        return recovery_run(3.5, 4.5, 8.0)
+    return recovery_run(ENCODING_ATTACK_S, ENCODING_DURATION_S, 100.0)
+
+
 @_measurement
 def recovery_after_attack(bench: Bench) -> Measured:
-    return Measured(None, 'not measured',
-                    'the stealthy attack of this testbed has no end: neither the scenario '
-                    '(stealthy_attack: enabled, start_s, r_a_n_m, target_axis) nor a live '
-                    'command stops it, so the recovery once the sensor mask disappears cannot '
-                    'be run')
+    """The loop once the attack stops (``stealthy_attack.end_s``): the observer sees the true
+    deviation again and the PD law brings the plant back to the un-attacked trajectory."""
+    d = bench.once('recovery', lambda: _recovery(bench))
+    T_rec = float(d['t'][1] - d['t'][0])
+    steps = int(round((d['duration_s'] - d['attack_end_s']) / 1e-3))
+    parts, ok = [], True
+    for name in ('encoded', 'classical'):
+        r = d[name]
+        # the loop after the end is the linear recursion: float64 rounding, ~64 eps per link
+        # period (encoder/decoder factor, RK4 sub-steps), accumulated over the steps
+        tol = 64 * np.finfo(float).eps * max(steps, 1) * r['peak_rad']
+        k = d['k_end']
+        gap = r['observer_gap_rad']
+        closed = back_within_s(d['t'][k:], gap[k:], 0.01 * gap[k]) - d['attack_end_s']
+        measured = r['measured_recovered_after_s']
+        agree = r['prediction_gap_rad'] <= tol
+        recovered = math.isfinite(r['recovered_after_s'])
+        ok &= agree and recovered and abs(r['predicted_dtheta'][-1]) <= RECOVERY_BAND * r['peak_rad']
+        parts.append(
+            f"{name}: pitch off the un-attacked run by {math.degrees(r['at_end_rad']):.1f} deg at "
+            f"the end (peak {math.degrees(r['peak_rad']):.1f} deg), the estimate's gap to it "
+            f"below 1 % {closed:.2f} s after the end, back within {RECOVERY_BAND:.0%} of the peak "
+            f"{r['recovered_after_s']:.1f} s after the end"
+            + (f" (in the run: {measured:.1f} s)" if math.isfinite(measured) else
+               f" (predicted past the run's {d['duration_s']:g} s)")
+            + f"; the run equals the linear recursion to {r['prediction_gap_rad']:.1e} rad "
+            f"(tolerance {tol:.1e})")
+    enc = d['encoded']
+    return Measured(ok, f"recovered {enc['recovered_after_s']:.1f} s after the end" if ok else
+                    'does not recover',
+                    f"continuous loop, 1 kHz link, x(0) = (5, -3, 2) deg, noise off, Lemma-1 "
+                    f"attack 1 N m on pitch from {d['attack_start_s']:g} s to "
+                    f"{d['attack_end_s']:g} s (stealthy_attack.end_s), run to "
+                    f"{d['duration_s']:g} s, recorded every {T_rec * 1e3:.0f} ms; deviation = "
+                    f"attacked - un-attacked run; after the end z(n+1) = M z(n) "
+                    f"(measure.sampled_loop_matrix) predicts it; " + '; '.join(parts),
+                    'spacecraft run stealthy_attack_encoded --in-process --set duration_s=100 '
+                    '--set stealthy_attack.end_s=10  (and encoding.enabled=false)')

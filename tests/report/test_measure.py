@@ -1,11 +1,12 @@
 """The report's measurements against independently derived values (spacecraft_nodes.report.measure)."""
 import math
+import re
 
 import numpy as np
 import pytest
 
-from spacecraft_nodes.report.measure import (Bench, attacker_copy, below_from_s, lc_sweep,
-                                             measure)
+from spacecraft_nodes.report.measure import (RECOVERY_BAND, Bench, attacker_copy, back_within_s,
+                                             below_from_s, lc_sweep, measure, recovery_run)
 
 
 @pytest.fixture
@@ -72,9 +73,88 @@ def test_the_attackers_copy_starts_at_r_a_and_settles_to_zero():
     assert envelope < np.abs(u_a[(t > 10.0) & (t < 40.0), 1]).max()
 
 
-def test_the_recovery_after_the_attack_is_reported_as_not_measured(bench):
-    m = measure('recovery_after_attack', bench)
-    assert m.value is None and 'no end' in m.detail
+@pytest.fixture(scope='module')
+def recovery():
+    """A short stoppable attack: 0.2 s from 3 s, run on to 4 s (recorded every 10 ms)."""
+    return recovery_run(3.0, 3.2, 4.0, record_every=10)
+
+
+def _independent_loop():
+    """``A_c`` (A_c^2 = 0), ``B_c``, ``C = I``, ``K = [2 zeta w_n I, w_n^2 I]`` and
+    ``L = A_c - diag(-5, -5, -5, -4, -4, -4)`` (so ``A_c - L C`` has the shipped observer poles)."""
+    from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
+
+    A, B, _ = continuous_model()
+    assert np.abs(A @ A).max() == 0.0
+    inertia, zeta, w_n = np.array(NOMINAL_INERTIA_KG_M2), 0.8, 0.1
+    K = np.hstack([np.diag(2 * zeta * w_n * inertia), np.diag(w_n ** 2 * inertia)])
+    L = A - np.diag([-5.0] * 3 + [-4.0] * 3)
+    return A, B, np.eye(6), K, L
+
+
+def test_after_the_end_the_loop_follows_the_closed_form_sampled_recursion(recovery):
+    """With A_c nilpotent the held-input map over T is Phi = I + A T, Gamma = (T I + T^2/2 A) B,
+    Gamma_L = (T I + T^2/2 A) L; the deviation from the un-attacked run obeys z+ = M z."""
+    A, B, C, K, L = _independent_loop()
+    T = 1e-3
+    G = T * np.eye(6) + T ** 2 / 2 * A
+    Phi = np.eye(6) + A * T
+    M = np.block([[Phi, -G @ B @ K], [G @ L @ C, Phi - G @ B @ K - G @ L @ C]])
+    M10 = np.linalg.matrix_power(M, 10)
+    k = recovery['k_end']
+    for name in ('encoded', 'classical'):
+        dz = recovery[name]['dz']
+        pred = [dz[k]]
+        for _ in range(len(dz) - k - 1):
+            pred.append(M10 @ pred[-1])
+        # float64 rounding over 800 link periods of a 0.08 rad deviation: ~1e-11, 1e-9 bounds it
+        np.testing.assert_allclose(dz[k:], np.array(pred), rtol=0,
+                                   atol=1e-9 * recovery[name]['peak_rad'])
+
+
+def test_the_mask_hides_the_deviation_until_the_end_and_the_observer_then_closes_the_gap(recovery):
+    t, r = recovery['t'], recovery['classical']
+    during = (t >= 3.0 - 1e-9) & (t < 3.2 - 1e-9)
+    # perfectly stealthy: the estimate does not move while the plant is pushed off
+    assert np.abs(r['dtheta_hat'][during]).max() < 1e-12
+    # dtheta(0.2 s) ~ r_a / I_yy * (0.2 s)^2 / 2 = 1/12 * 0.02 = 1.7e-3 rad (the copy barely reacts)
+    assert r['at_end_rad'] == pytest.approx(1.0 / 12.0 * 0.2 ** 2 / 2, rel=0.05)
+    gap = r['observer_gap_rad']
+    k = recovery['k_end']
+    assert gap[k] == pytest.approx(abs(r['at_end_rad']))
+    # slowest observer pole 4 rad/s: after 0.8 s the gap is below e^{-4 * 0.8} = 4 % (+ margin)
+    assert gap[-1] < 0.1 * gap[k]
+
+
+def test_the_recovery_time_is_that_of_the_continuous_closed_loop(recovery):
+    """The continuous observer-based loop z' = [[A, -BK], [LC, A - BK - LC]] z from the deviation
+    at the end: its time back within 2 % of the peak.  The held innovation shifts the observer
+    poles by O(lambda T) = 0.4 %, and the grid is 0.05 s, so the two agree within 0.25 s."""
+    from scipy.linalg import expm
+
+    A, B, C, K, L = _independent_loop()
+    A_cl = np.block([[A, -B @ K], [L @ C, A - B @ K - L @ C]])
+    ts = np.arange(0.0, 120.0, 0.05)
+    step = expm(A_cl * 0.05)
+    for name in ('encoded', 'classical'):
+        r = recovery[name]
+        z = [r['dz'][recovery['k_end']]]
+        for _ in range(len(ts) - 1):
+            z.append(step @ z[-1])
+        theta = np.array(z)[:, 4]
+        peak = max(np.abs(r['dtheta']).max(), np.abs(theta).max())
+        expected = back_within_s(ts, theta, RECOVERY_BAND * peak)
+        assert 30.0 < expected < 80.0                     # of the order of the 38 s settling
+        assert r['recovered_after_s'] == pytest.approx(expected, abs=0.25)
+
+
+def test_the_uio_runs_start_from_the_known_initial_state(tmp_path):
+    """Seed 4 of uio_angle_sensor_bias: with the first-sample fit its dead-reckoned angle drifts
+    (1.41 sigma); from the scenario's known initial state it stays at the noise floor."""
+    m = measure('uio_all_scenarios', Bench(tmp_path, quick=True, seeds=(4,)))
+    assert m.value is True and 'known initial state' in m.detail
+    ratio = float(re.search(r'uio_angle_sensor_bias angle_phi: .*?RMSE ([0-9.]+)\.\.', m.detail)[1])
+    assert 0.9 <= ratio <= 1.1
 
 
 def test_an_unknown_measurement_names_the_known_ones(bench):

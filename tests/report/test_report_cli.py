@@ -48,7 +48,8 @@ def test_known_values_and_verdicts(report):
     # r_a / K_p is 477 deg with the shipped r_a = 1 N m; the report's 2865 deg is r_a = 6 N m
     setpoint = items['pitch_setpoint_deg']
     assert setpoint['verdict'] == 'differs' and 'r_a = 6 N m' in setpoint['why']
-    assert items['recovery_after_attack']['verdict'] == 'not measured'
+    assert items['recovery_after_attack']['verdict'] == 'match'
+    assert items['uio_all_scenarios']['verdict'] == 'match'
 
 
 @pytest.mark.parametrize('argv, match', [
