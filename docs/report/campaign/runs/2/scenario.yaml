@@ -114,6 +114,7 @@ encoding:
 stealthy_attack:
   enabled: false
   start_s: 40.0
+  end_s: null
   r_a_n_m: 1.0
   target_axis: pitch
 encoding_detector:
