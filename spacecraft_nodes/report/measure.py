@@ -900,6 +900,19 @@ def sampled_loop_matrix(A, B, C, K, L, link_period_s: float) -> np.ndarray:
     return np.block([[Phi, -Gamma @ K], [Gamma_L @ C, Phi - Gamma @ K - Gamma_L @ C]])
 
 
+PREDICTION_LIMIT_S = 1e4
+"""How far past the run the recursion is followed, at most, looking for the recovery."""
+
+
+def _propagate(M, z0, n: int) -> np.ndarray:
+    """``z_0, M z_0, ..., M^n z_0`` as rows."""
+    z = np.empty((n + 1, len(z0)))
+    z[0] = z0
+    for i in range(n):
+        z[i + 1] = M @ z[i]
+    return z
+
+
 def back_within_s(t, deviation, band) -> float:
     """First time after which ``|deviation| <= band`` for good (NaN if it ends outside)."""
     outside = np.flatnonzero(np.abs(np.asarray(deviation)) > band)
@@ -933,29 +946,23 @@ def recovery_run(attack_start_s: float, attack_end_s: float, duration_s: float,
     C = np.asarray(sensor_suite(base.sensor_suite).C)
     T = base.link_period_s
     M_rec = np.linalg.matrix_power(sampled_loop_matrix(A, B, C, res.K, res.L, T), record_every)
-    tail_s = 1.0 / (DAMPING_RATIO * NATURAL_FREQUENCY_RAD_S)   # stays in the band this long
+    # recovered: in the band for one time constant of the PD loop, 1 / (zeta w_n)
+    n_tail = int(round(1.0 / (DAMPING_RATIO * NATURAL_FREQUENCY_RAD_S) / (T * record_every)))
     t = res.t
     k_end = int(np.argmin(np.abs(t - attack_end_s)))
     if abs(t[k_end] - attack_end_s) > 1e-9:
         raise ValueError(f'the attack end {attack_end_s:g} s is not a recorded sample')
     out = {'t': t, 'attack_start_s': attack_start_s, 'attack_end_s': attack_end_s,
-           'duration_s': duration_s, 'k_end': k_end}
+           'duration_s': duration_s, 'k_end': k_end, 'link_period_s': T}
     for name, clean, hit in (('encoded', 0, 1), ('classical', 2, 3)):
         dz = np.concatenate([res.x[:, hit] - res.x[:, clean],
                              res.x_hat[:, hit] - res.x_hat[:, clean]], axis=1)
-        pred = [dz[k_end]]
-        n_more = len(t) - 1 - k_end
-        while True:                       # predict to the horizon, then on until recovered
-            pred.append(M_rec @ pred[-1])
-            if len(pred) > n_more:
-                p = np.array(pred)
-                peak = max(np.abs(dz[:, 4]).max(), np.abs(p[:, 4]).max())
-                n_tail = int(round(tail_s / (T * record_every)))
-                if len(p) > n_more + n_tail and np.all(np.abs(p[-n_tail:, 4]) <= RECOVERY_BAND * peak):
-                    break
-                if len(p) * T * record_every > 1e4:
-                    break
-        p = np.array(pred)
+        p = _propagate(M_rec, dz[k_end], len(t) - 1 - k_end)    # to the run's horizon
+        while len(p) * T * record_every < PREDICTION_LIMIT_S:   # then on until recovered
+            peak = max(np.abs(dz[:, 4]).max(), np.abs(p[:, 4]).max())
+            if len(p) > n_tail and np.all(np.abs(p[-n_tail:, 4]) <= RECOVERY_BAND * peak):
+                break
+            p = np.vstack([p, _propagate(M_rec, p[-1], n_tail)[1:]])
         t_pred = attack_end_s + np.arange(len(p)) * T * record_every
         peak = max(np.abs(dz[:, 4]).max(), np.abs(p[:, 4]).max())
         after = slice(k_end, None)
@@ -984,7 +991,7 @@ def recovery_after_attack(bench: Bench) -> Measured:
     deviation again and the PD law brings the plant back to the un-attacked trajectory."""
     d = bench.once('recovery', lambda: _recovery(bench))
     T_rec = float(d['t'][1] - d['t'][0])
-    steps = int(round((d['duration_s'] - d['attack_end_s']) / 1e-3))
+    steps = int(round((d['duration_s'] - d['attack_end_s']) / d['link_period_s']))
     parts, ok = [], True
     for name in ('encoded', 'classical'):
         r = d[name]
