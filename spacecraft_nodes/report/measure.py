@@ -913,14 +913,6 @@ def _propagate(M, z0, n: int) -> np.ndarray:
     return z
 
 
-def back_within_s(t, deviation, band) -> float:
-    """First time after which ``|deviation| <= band`` for good (NaN if it ends outside)."""
-    outside = np.flatnonzero(np.abs(np.asarray(deviation)) > band)
-    if outside.size == 0:
-        return float(t[0])
-    return float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else float('nan')
-
-
 def recovery_run(attack_start_s: float, attack_end_s: float, duration_s: float,
                  record_every: int = 10) -> dict:
     """The stoppable Lemma-1 attack on the encoding layer's loop, and the loop's recovery after it.
@@ -973,9 +965,9 @@ def recovery_run(attack_start_s: float, attack_end_s: float, duration_s: float,
             'at_end_rad': float(dz[k_end, 4]),
             'prediction_gap_rad': float(np.abs(gap).max()),
             'observer_gap_rad': np.abs(dz[:, 4] - dz[:, 10]),
-            'recovered_after_s': back_within_s(t_pred, p[:, 4], RECOVERY_BAND * peak) - attack_end_s,
-            'measured_recovered_after_s': back_within_s(t[after], dz[after, 4],
-                                                        RECOVERY_BAND * peak) - attack_end_s}
+            'recovered_after_s': below_from_s(t_pred, np.abs(p[:, 4]), RECOVERY_BAND * peak) - attack_end_s,
+            'measured_recovered_after_s': below_from_s(t[after], np.abs(dz[after, 4]),
+                                                       RECOVERY_BAND * peak) - attack_end_s}
     return out
 
 
@@ -1000,7 +992,7 @@ def recovery_after_attack(bench: Bench) -> Measured:
         tol = 64 * np.finfo(float).eps * max(steps, 1) * r['peak_rad']
         k = d['k_end']
         gap = r['observer_gap_rad']
-        closed = back_within_s(d['t'][k:], gap[k:], 0.01 * gap[k]) - d['attack_end_s']
+        closed = below_from_s(d['t'][k:], gap[k:], 0.01 * gap[k]) - d['attack_end_s']
         measured = r['measured_recovered_after_s']
         agree = r['prediction_gap_rad'] <= tol
         recovered = math.isfinite(r['recovered_after_s'])

@@ -5,8 +5,8 @@ import re
 import numpy as np
 import pytest
 
-from spacecraft_nodes.report.measure import (RECOVERY_BAND, Bench, attacker_copy, back_within_s,
-                                             below_from_s, lc_sweep, measure, recovery_run)
+from spacecraft_nodes.report.measure import (RECOVERY_BAND, Bench, attacker_copy, below_from_s,
+                                             lc_sweep, measure, recovery_run)
 
 
 @pytest.fixture
@@ -143,7 +143,7 @@ def test_the_recovery_time_is_that_of_the_continuous_closed_loop(recovery):
             z.append(step @ z[-1])
         theta = np.array(z)[:, 4]
         peak = max(np.abs(r['dtheta']).max(), np.abs(theta).max())
-        expected = back_within_s(ts, theta, RECOVERY_BAND * peak)
+        expected = below_from_s(ts, np.abs(theta), RECOVERY_BAND * peak)
         assert 30.0 < expected < 80.0                     # of the order of the 38 s settling
         assert r['recovered_after_s'] == pytest.approx(expected, abs=0.25)
 
