@@ -10,8 +10,9 @@
 #
 # Usage: scripts/test_blas_kernels.sh [--all] [--kernels "Haswell Zen ..."] [-- PYTEST_ARGS...]
 #   --all      the whole suite instead of the numerically sensitive part: tests/core, every
-#              tests/*/core and tests/encoding (the chaotic circuits through the graph and
-#              `analyze`)
+#              tests/*/core, tests/encoding (the chaotic circuits through the graph and
+#              `analyze`), tests/report (the report's measurements against derived values) and
+#              tests/campaign (campaign results against the layers' own sweeps)
 #   --kernels  a subset of the kernels (the name "unset" leaves OPENBLAS_CORETYPE unset)
 #   PYTEST_ARGS  passed to pytest after the test paths (e.g. -x, -k sync)
 # Exit status: 0 if every covered kernel passed, 1 if one failed or was not honoured, 2 for bad
@@ -20,7 +21,7 @@ set -uo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 py="$here/.venv/bin/python"
 kernels=(Haswell SkylakeX Zen Prescott unset)
-sensitive=(tests/core tests/encoding tests/fault_diagnosis/core tests/secure_estimation/core)
+sensitive=(tests/core tests/encoding tests/fault_diagnosis/core tests/secure_estimation/core tests/report tests/campaign)
 targets=("${sensitive[@]}")
 pytest_args=()
 while [ $# -gt 0 ]; do
