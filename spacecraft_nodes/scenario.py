@@ -20,13 +20,13 @@ import copy
 import functools
 import json
 import math
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import yaml
 from pydantic import Field, ValidationError, create_model, model_validator
 
+from spacecraft_nodes.scenario_base import shipped_file, shipped_names
 from spacecraft_nodes.scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
                             ScenarioError, Strict, Vec3, one_line_error)
 from spacecraft_nodes.core.sdls import DEFAULT_REPLAY_WINDOW
@@ -189,20 +189,16 @@ Scenario = create_model(
 
 
 def shipped_scenarios() -> list[str]:
-    folder = resources.files('spacecraft_nodes') / 'scenarios'
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith('.yaml'))
+    return shipped_names('scenarios')
 
 
 def resolve_scenario_path(name_or_path: str) -> Path:
     """A path to an existing file, or the name of a shipped scenario (``step_response``)."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    shipped = resources.files('spacecraft_nodes') / 'scenarios' / f'{name_or_path}.yaml'
-    if shipped.is_file():
-        return Path(str(shipped))
-    raise ScenarioError(f'scenario error: {name_or_path}: no such file, and no shipped scenario of '
-                        f'that name (shipped: {", ".join(shipped_scenarios())})')
+    path = shipped_file('scenarios', name_or_path)
+    if path is None:
+        raise ScenarioError(f'scenario error: {name_or_path}: no such file, and no shipped scenario of '
+                            f'that name (shipped: {", ".join(shipped_scenarios())})')
+    return path
 
 
 _EVENT_TAGS = ('reference', 'command')

@@ -6,6 +6,8 @@ models derived from :class:`Strict`; :mod:`spacecraft_nodes.scenario` assembles 
 from __future__ import annotations
 
 import math
+from importlib import resources
+from pathlib import Path
 from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -45,3 +47,18 @@ def one_line_error(exc: ValidationError, prefix: str = '', skip=(), more: bool =
     extra = len(errors) - 1
     suffix = f' [and {extra} more error{"s" if extra > 1 else ""}]' if more and extra else ''
     return f'{prefix}{loc}: {msg}{got}{suffix}'
+
+
+def shipped_names(folder: str) -> list[str]:
+    """The names of the YAML files shipped in the package's ``folder`` (``scenarios``, ``campaigns``)."""
+    root = resources.files('spacecraft_nodes') / folder
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith('.yaml'))
+
+
+def shipped_file(folder: str, name_or_path) -> Path | None:
+    """``name_or_path`` if it is an existing file, else the shipped ``folder/<name>.yaml``, else None."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = resources.files('spacecraft_nodes') / folder / f'{name_or_path}.yaml'
+    return Path(str(shipped)) if shipped.is_file() else None

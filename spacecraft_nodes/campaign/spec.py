@@ -31,7 +31,6 @@ from __future__ import annotations
 import itertools
 import json
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -40,7 +39,7 @@ import yaml
 from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
 from spacecraft_nodes.errors import SpacecraftNodesError
-from spacecraft_nodes.scenario_base import Strict, one_line_error
+from spacecraft_nodes.scenario_base import Strict, one_line_error, shipped_file, shipped_names
 
 __all__ = ['CampaignError', 'CampaignSpec', 'RunSpec', 'SeedRange', 'Vary', 'RandomVary',
            'Retention', 'load_campaign', 'expand', 'shipped_campaigns', 'resolve_campaign_path',
@@ -267,20 +266,16 @@ def expand(spec: CampaignSpec) -> list[RunSpec]:
 
 
 def shipped_campaigns() -> list[str]:
-    folder = resources.files('spacecraft_nodes') / 'campaigns'
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith('.yaml'))
+    return shipped_names('campaigns')
 
 
 def resolve_campaign_path(name_or_path: str | Path) -> Path:
     """A path to an existing file, or the name of a shipped campaign (``sse_bias``)."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    shipped = resources.files('spacecraft_nodes') / 'campaigns' / f'{name_or_path}.yaml'
-    if shipped.is_file():
-        return Path(str(shipped))
-    raise CampaignError(f'campaign error: {name_or_path}: no such file, and no shipped campaign of '
-                        f'that name (shipped: {", ".join(shipped_campaigns())})')
+    path = shipped_file('campaigns', name_or_path)
+    if path is None:
+        raise CampaignError(f'campaign error: {name_or_path}: no such file, and no shipped campaign of '
+                            f'that name (shipped: {", ".join(shipped_campaigns())})')
+    return path
 
 
 def _plain(value):
