@@ -55,6 +55,31 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_campaign)
 
 
+def run_sweep_campaigns(campaigns, out: Path, jobs: int | None):
+    """Run the campaigns of a ``spacecraft sweep`` (names or specs) into ``out/<name>/``, no figures.
+
+    Returns their results, or the sweep's exit code after one line per problem on stderr: 2 for a
+    bad campaign or an ``out`` that cannot be created, 1 when a run failed."""
+    from spacecraft_nodes.campaign import CampaignError, load_campaign, run_campaign
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f'error: --out {out}: cannot create the directory ({exc.strerror})', file=sys.stderr)
+        return 2
+    try:
+        specs = [load_campaign(c) if isinstance(c, (str, Path)) else c for c in campaigns]
+        results = [run_campaign(spec, out / spec.name, jobs=jobs, figures=False) for spec in specs]
+    except CampaignError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    failures = [f"FAILED {res.spec.name} run {r['run']}: {r['error']}" for res in results for r in res.failures]
+    if failures:
+        print('\n'.join(failures), file=sys.stderr)
+        return 1
+    return results
+
+
 def print_summary(result, stream=None) -> None:
     stream = stream or sys.stdout
     rows = result.rows

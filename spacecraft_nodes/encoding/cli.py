@@ -16,7 +16,6 @@ table (or the JSON with ``--json``) and write the figure and the JSON into ``--o
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -48,20 +47,11 @@ def sweep_campaign(name: str, key: str, values, post_attack_s: float, default_po
 
 def _run(spec, args):
     """Run the campaign into ``--out/<name>``; its documents, or an exit code."""
-    from spacecraft_nodes.campaign import CampaignError, run_campaign
+    from spacecraft_nodes.campaign.cli import run_sweep_campaigns
     from spacecraft_nodes.campaign.experiments import run_documents
 
-    try:
-        result = run_campaign(spec, Path(args.out) / spec.name, jobs=getattr(args, 'jobs', None),
-                              figures=False)
-    except CampaignError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    if result.failures:
-        for r in result.failures:
-            print(f"FAILED run {r['run']}: {r['error']}", file=sys.stderr)
-        return 1
-    return run_documents(result)
+    results = run_sweep_campaigns([spec], Path(args.out), getattr(args, 'jobs', None))
+    return results if isinstance(results, int) else run_documents(results[0])
 
 
 def _write(out: Path, stem: str, doc: dict, plot, sweep) -> tuple[Path, Path]:

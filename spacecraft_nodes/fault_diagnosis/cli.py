@@ -22,7 +22,6 @@ residual / ``mu`` per ``delta``, with and without noise, against the threshold l
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 __all__ = ['inertia', 'sweep_document', 'table_text', 'INERTIA_CAMPAIGN']
@@ -83,26 +82,15 @@ INERTIA_CAMPAIGN = 'inertia'
 def inertia(args) -> int:
     """``spacecraft sweep inertia [--out DIR] [--json] [--jobs N]``: the campaign
     :data:`INERTIA_CAMPAIGN` (archived in ``--out/inertia/``), then the table, figure and JSON."""
-    from spacecraft_nodes.campaign import CampaignError, load_campaign, run_campaign
+    from spacecraft_nodes.campaign.cli import run_sweep_campaigns
     from spacecraft_nodes.campaign.experiments import inertia_result_from_documents, run_documents
     from spacecraft_nodes.fault_diagnosis.plots import plot_inertia_sweep
 
     out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        print(f'error: --out {out}: cannot create the directory ({exc.strerror})', file=sys.stderr)
-        return 2
-    try:
-        spec = load_campaign(INERTIA_CAMPAIGN)
-        campaign = run_campaign(spec, out / spec.name, jobs=getattr(args, 'jobs', None), figures=False)
-    except CampaignError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    if campaign.failures:
-        for r in campaign.failures:
-            print(f"FAILED run {r['run']}: {r['error']}", file=sys.stderr)
-        return 1
+    campaigns = run_sweep_campaigns([INERTIA_CAMPAIGN], out, getattr(args, 'jobs', None))
+    if isinstance(campaigns, int):
+        return campaigns
+    campaign = campaigns[0]
     result = inertia_result_from_documents(run_documents(campaign))
     fig = plot_inertia_sweep(result, out / 'inertia_sweep.png')
     doc = {**sweep_document(result), 'figure': str(fig), 'json': str(out / 'inertia_sweep.json'),

@@ -128,23 +128,13 @@ def sweep_result_from_rows(rows: list[dict]):
 def cmd_sweep_sse_bias(args) -> int:
     """``spacecraft sweep sse-bias``: the campaigns :data:`SSE_BIAS_CAMPAIGNS` (archived in
     ``--out/<campaign>/``), then the table, the figure and the JSON of the deterministic sweep."""
-    from spacecraft_nodes.campaign import run_campaign
-    from spacecraft_nodes.campaign.spec import CampaignError
+    from spacecraft_nodes.campaign.cli import run_sweep_campaigns
     from spacecraft_nodes.secure_estimation.plots import plot_sweep_result
 
     out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        results = [run_campaign(name, out / name, jobs=getattr(args, 'jobs', None), figures=False)
-                   for name in SSE_BIAS_CAMPAIGNS]
-    except OSError as exc:
-        return _err(f'error: --out {out}: cannot create the directory ({exc.strerror})')
-    except CampaignError as exc:
-        return _err(str(exc))
-    failures = [f"{res.spec.name} run {r['run']}: {r['error']}" for res in results for r in res.failures]
-    if failures:
-        print('\n'.join(f'FAILED {f}' for f in failures), file=sys.stderr)
-        return 1
+    results = run_sweep_campaigns(SSE_BIAS_CAMPAIGNS, out, getattr(args, 'jobs', None))
+    if isinstance(results, int):
+        return results
     result = sweep_result_from_rows([r for res in results for r in res.rows])
     fig = plot_sweep_result(result, out / 'sse_bias_sweep.png')
     doc = {**result.to_dict(), 'figure': str(fig), 'json': str(out / 'sse_bias_sweep.json'),
