@@ -18,6 +18,7 @@
 # (spacecraft_nodes/core/sdls.py, core/link_payload.py).
 topics:
   /diagnostics:
+    absolute: true
     type: diagnostic_msgs/msg/DiagnosticArray
     publishers: [network]
     subscribers: []

@@ -16,6 +16,10 @@
 #   record       written to the bag by the recorder
 #   lockstep     counted by the lockstep barrier (every data topic is; infrastructure is not)
 #   enabled_by   optional scenario path (e.g. encoding.enabled): the topic exists only when true
+#   absolute     the name is global, never prefixed by a node's namespace (what ROS defines
+#                globally: /rosout, /parameter_events, /diagnostics); every other name is created
+#                relative (plant/measurement), so a node in namespace /sc1 uses /sc1/plant/measurement
+#                (graph/contract.py resolve_name; the default namespace / gives the names below)
 #   fields       what each field carries, with its unit; every sample carries its sample time
 #                in header.stamp (simulation time, the /clock of the tick it was sampled in)
 schema_version: 1
@@ -178,6 +182,7 @@ topics:
         the participants proven for the topic's publisher roles
 
   /rosout:
+    absolute: true
     type: rcl_interfaces/msg/Log
     publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]
     subscribers: []
@@ -193,6 +198,7 @@ topics:
         it apart (RunData.logs)
 
   /parameter_events:
+    absolute: true
     type: rcl_interfaces/msg/ParameterEvent
     publishers: [sim_driver, recorder, plant, network, controller, secure_estimator, encoding_detector, uio, detector]
     subscribers: []

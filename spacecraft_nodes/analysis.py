@@ -93,6 +93,8 @@ def analyze_run(run: RunData) -> dict:
         'duration_s': float(truth.stamp_s[-1]) if truth is not None and len(truth) else 0.0,
         'messages': dict(sorted(run.counts.items())),
     }
+    if run.namespace != '/':   # a run in a ROS namespace (spacecraft run --namespace)
+        doc['namespace'] = run.namespace
     for key, build in sections():
         section = build(run)
         if section is not None:
@@ -103,7 +105,8 @@ def analyze_run(run: RunData) -> dict:
 def format_text(doc: dict) -> str:
     """Human-readable summary of an analysis document."""
     lines = [f"run {doc['scenario']!r} (seed {doc['seed']}, {doc['mode']}): "
-             f"{doc['samples']} samples, {doc['duration_s']:.1f} s  [{doc['bag']}]"]
+             f"{doc['samples']} samples, {doc['duration_s']:.1f} s  [{doc['bag']}]"
+             + (f" namespace {doc['namespace']}" if doc.get('namespace') else '')]
     ctrl = doc.get('control', {})
     if ctrl:
         lines.append(f"{'axis':<6} {'step_deg':>9} {'overshoot_pct':>14} {'settling_s':>11} {'final_error_deg':>16}")

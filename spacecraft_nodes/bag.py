@@ -17,6 +17,11 @@ seed record alike.
 ``spacecraft run`` names a bag ``bags/<scenario>-<YYYYmmdd-HHMMSS-ffffff>`` (:func:`default_bag_dir`,
 microseconds, so runs repeated in the same second do not collide, and the names sort in time
 order); :func:`resolve_bag` turns a scenario name into its newest bag there.
+
+A run in a ROS namespace (``spacecraft run --namespace sc1``) records its topics under their names
+in it (``/sc1/plant/measurement``; ``/rosout`` stays global).  :func:`read_bag` finds the namespace
+from the bag's topics (:func:`bag_namespace`), or takes it, and keys every :class:`Series` by the
+contract's name (``/plant/measurement``): the analyses read a namespaced bag as any other.
 """
 from __future__ import annotations
 
@@ -32,7 +37,7 @@ import yaml
 from spacecraft_nodes.errors import BagError
 
 __all__ = ['Series', 'RunData', 'LogLine', 'read_bag', 'BagError', 'Recovery', 'needs_recovery',
-           'recover_bag', 'being_recorded', 'BAG_ROOT', 'default_bag_dir', 'bags_of', 'newest_bag', 'resolve_bag']
+           'recover_bag', 'being_recorded', 'bag_namespace', 'BAG_ROOT', 'default_bag_dir', 'bags_of', 'newest_bag', 'resolve_bag']
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 #: where ``spacecraft run`` writes its bags by default (relative to the working directory)
@@ -127,6 +132,7 @@ class RunData:
     counts: dict = field(default_factory=dict)       # data topics only (module docstring)
     custom: dict = field(default_factory=dict)
     logs: list = field(default_factory=list)          # LogLine of every /rosout message
+    namespace: str = '/'                              # the ROS namespace the run was recorded in
 
     @property
     def scenario(self) -> dict:
@@ -297,7 +303,7 @@ def recover_bag(path: str | Path) -> Recovery:
             msgtype = schemas[channel.schema_id].name if channel.schema_id in schemas else None
             if msgtype is None:
                 continue
-            spec = contract.topics.get(channel.topic)
+            spec = next((contract.topics[n] for n in contract.topics if channel.topic.endswith(n)), None)
             qos = [spec.qos.rosbags_qos()] if spec is not None else []
             conns[cid] = writer.add_connection(channel.topic, msgtype, typestore=typestore,
                                                offered_qos_profiles=qos)
@@ -321,11 +327,48 @@ def recover_bag(path: str | Path) -> Recovery:
     return Recovery(path, kept, last_ns * 1e-9, damaged)
 
 
-def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = True) -> RunData:
-    """Load the tabular topics of the bag at ``path`` (all, or only ``topics``).
+def bag_namespace(topic_names, namespace: str | None = None) -> str:
+    """The ROS namespace in which the bag with these topics was recorded: ``namespace`` if given
+    (checked: some topic must be in it), else the one namespace whose names (contract names
+    expanded by :func:`~spacecraft_nodes.graph.contract.resolve_name`) the bag's non-global topics
+    are.  Raises :class:`BagError` when they are in several namespaces, or in none."""
+    from spacecraft_nodes.graph.contract import ContractError, contract_name, load_contract, validate_namespace
+
+    contract = load_contract()
+    relative = [t for t in topic_names if not (t in contract.topics and contract.topics[t].absolute)]
+    if namespace is not None:
+        try:
+            namespace = validate_namespace(namespace)
+        except ContractError as exc:
+            raise BagError(str(exc)) from None
+        if relative and not any(contract_name(t, namespace, contract) for t in relative):
+            raise BagError(f'no topic of namespace {namespace} in the bag (its topics: '
+                           f'{", ".join(sorted(relative)[:4])}...)')
+        return namespace
+    found = set()
+    for topic in relative:
+        for name, spec in contract.topics.items():
+            if not spec.absolute and (topic == name or topic.endswith(name)):
+                ns = topic[:len(topic) - len(name)] or '/'
+                if ns == '/' or contract_name(topic, ns, contract) == name:
+                    found.add(ns)
+                break
+    if len(found) > 1:
+        raise BagError(f'the bag holds the topics of several namespaces ({", ".join(sorted(found))}); '
+                       f'name one (--namespace)')
+    return found.pop() if found else '/'
+
+
+def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = True,
+             namespace: str | None = None) -> RunData:
+    """Load the tabular topics of the bag at ``path`` (all, or only ``topics``, contract names).
 
     A bag whose recording was killed is first rebuilt with :func:`recover_bag` (``recover=True``).
+    The topics of the run's namespace (``namespace``, or the bag's own, :func:`bag_namespace`) are
+    keyed by their contract names; other namespaces' topics are left out.
     """
+    from spacecraft_nodes.graph.contract import contract_name, load_contract
+
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore
 
@@ -344,20 +387,27 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
         meta = yaml.safe_load((path / 'metadata.yaml').read_text()) or {}
         data.custom = dict(meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {})
         with AnyReader([path], default_typestore=get_typestore(TYPESTORE)) as reader:
-            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            data.namespace = ns = bag_namespace([c.topic for c in reader.connections], namespace)
+            contract = load_contract()
+            # contract name of each connection in the run's namespace (a topic the contract does
+            # not know keeps its name when the run has none)
+            named = {c.id: contract_name(c.topic, ns, contract) or (c.topic if ns == '/' else None)
+                     for c in reader.connections}
+            conns = [c for c in reader.connections
+                     if named[c.id] is not None and (topics is None or named[c.id] in topics)]
             for conn in conns:
-                if conn.topic != ROSOUT:
-                    data.counts[conn.topic] = data.counts.get(conn.topic, 0) + conn.msgcount
+                if named[conn.id] != ROSOUT:
+                    data.counts[named[conn.id]] = data.counts.get(named[conn.id], 0) + conn.msgcount
             # messages(connections=[]) would iterate every topic
             for conn, log_ns, raw in (reader.messages(connections=conns) if conns else ()):
                 msg = reader.deserialize(raw, conn.msgtype)
-                if conn.topic == ROSOUT:
+                if named[conn.id] == ROSOUT:
                     data.logs.append(LogLine(log_ns * 1e-9, LOG_LEVELS.get(int(msg.level), str(msg.level)),
                                              msg.name, msg.msg))
                     continue
                 row = _row(conn.msgtype, msg)
                 if row is not None:
-                    rows.setdefault(conn.topic, []).append((row[0], log_ns * 1e-9, row[1], row[2]))
+                    rows.setdefault(named[conn.id], []).append((row[0], log_ns * 1e-9, row[1], row[2]))
     except Exception as exc:  # rosbags raises several reader errors; name the bag, keep one line
         if isinstance(exc, BagError):
             raise

@@ -83,7 +83,9 @@ def detector_events(run: RunData) -> list[dict]:
     if cached is not None:
         return cached
     events = []
-    for _, text in read_string_topic(run.path, '/detector/events'):
+    from spacecraft_nodes.graph.contract import resolve_name
+
+    for _, text in read_string_topic(run.path, resolve_name('/detector/events', getattr(run, 'namespace', '/'))):
         try:
             ev = json.loads(text)
         except ValueError:

@@ -24,7 +24,7 @@ class CommandPort:
         self.node = node
         self.handlers: dict[str, object] = {}
         spec = io.contract.topic('/sim/command_status')
-        self._status = node.create_publisher(String, spec.name, spec.qos.profile())
+        self._status = node.create_publisher(String, spec.ros_name, spec.qos.profile())
         io.subscription(topic, self._on_command, on_stranger=self._on_stranger)
 
     def register(self, kind: str, handler) -> None:

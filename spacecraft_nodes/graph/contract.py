@@ -2,19 +2,36 @@
 
 Every node, the recorder, the orchestrator and the tests read the contract through
 :func:`load_contract`; nothing else hard-codes a topic name, a type or a QoS.
+
+Names and namespaces: the contract spells each topic once, as it is named in the default namespace
+``/`` (``/plant/measurement``).  A node creates its endpoints with the *relative* name
+(:attr:`TopicSpec.ros_name`, ``plant/measurement``), so rclpy expands it against the node's
+namespace exactly as for any ROS node (``--ros-args -r __ns:=/sc1`` gives
+``/sc1/plant/measurement``); the topics marked ``absolute`` (``/rosout``, ``/parameter_events``,
+``/diagnostics``: global by ROS convention) keep their name in every namespace.
+:func:`resolve_name` is that expansion (the recorder's bag names, the tools that reach a namespaced
+graph), :func:`contract_name` its inverse (reading a namespaced bag).  ``/clock`` is relative: with
+``use_sim_time`` off (nodes read the time from ``/clock`` and the stamps, not from their ROS clock)
+each spacecraft's driver ticks its own ``<namespace>/clock``, so two spacecraft in one ROS domain are
+two independent lockstep graphs whose barriers never wait for each other.
 """
 from __future__ import annotations
 
 import dataclasses
 import functools
 import importlib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 from spacecraft_nodes.errors import ContractError
 
-__all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'RoleSpec', 'Contract', 'load_contract', 'schema_dir']
+__all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'RoleSpec', 'Contract', 'load_contract', 'schema_dir',
+           'DEFAULT_NAMESPACE', 'validate_namespace', 'resolve_name', 'contract_name']
+
+#: the namespace of a run started without --namespace: the contract's names unchanged
+DEFAULT_NAMESPACE = '/'
 
 
 def schema_dir() -> Path:
@@ -73,6 +90,13 @@ class TopicSpec:
     infrastructure: bool = False
     fields: dict = field(default_factory=dict, compare=False, hash=False)
     enabled_by: str | None = None  # scenario path; the topic exists only when it is true
+    absolute: bool = False  # global name (ROS infrastructure): never prefixed by a namespace
+
+    @property
+    def ros_name(self) -> str:
+        """The name a node creates the endpoint with: relative (``plant/measurement``), which
+        rclpy expands against the node's namespace, or the absolute name of a global topic."""
+        return self.name if self.absolute else self.name.lstrip('/')
 
     @property
     def barrier_subscribers(self) -> tuple[str, ...]:
@@ -206,6 +230,7 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                 infrastructure=bool(spec.get('infrastructure', False)),
                 fields=dict(spec.get('fields', {})),
                 enabled_by=spec.get('enabled_by'),
+                absolute=bool(spec.get('absolute', False)),
             )
             for role in topic.publishers + topic.subscribers:
                 if role not in roles:
@@ -232,6 +257,54 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
         return Contract(int(raw['schema_version']), roles, topics, hooks, overrides)
     except (KeyError, TypeError) as exc:
         raise ContractError(f'{source}: malformed contract ({exc})') from None
+
+
+_NS_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def validate_namespace(namespace: str) -> str:
+    """The fully qualified form of ``namespace`` (``sc1`` -> ``/sc1``; ``/`` stays), checked with the
+    rules of a ROS 2 namespace (rcl's ``rmw_validate_namespace``): ``/``-separated tokens of
+    letters, digits and underscores, none starting with a digit, no empty token, no trailing ``/``.
+    Raises :class:`ContractError` with one line."""
+    text = str(namespace)
+    if not text:
+        raise ContractError("namespace '' is not a valid ROS namespace: empty (the default is '/')")
+    full = text if text.startswith('/') else '/' + text
+    if full == DEFAULT_NAMESPACE:
+        return full
+    tokens = full[1:].split('/')
+    bad = next((t for t in tokens if not _NS_TOKEN.fullmatch(t)), None)
+    if bad is not None or len(full) > 200:
+        why = ('an empty token' if bad == '' else f'token {bad!r} is not letters, digits and '
+               f'underscores starting with a letter or underscore') if bad is not None else 'too long'
+        raise ContractError(f'namespace {text!r} is not a valid ROS namespace: {why}')
+    return full
+
+
+def resolve_name(name: str, namespace: str = DEFAULT_NAMESPACE, contract: 'Contract | None' = None) -> str:
+    """The fully qualified name of contract topic ``name`` for a node in ``namespace`` (rclpy's
+    expansion of the relative :attr:`TopicSpec.ros_name`: namespace + ``/`` + name)."""
+    namespace = validate_namespace(namespace)
+    spec = (contract or load_contract()).topics.get(name)
+    if namespace == DEFAULT_NAMESPACE or (spec is not None and spec.absolute):
+        return name
+    return namespace + '/' + name.lstrip('/')
+
+
+def contract_name(fq_name: str, namespace: str = DEFAULT_NAMESPACE, contract: 'Contract | None' = None) -> str | None:
+    """The contract topic whose name in ``namespace`` is ``fq_name`` (the inverse of
+    :func:`resolve_name`), or None when ``fq_name`` is not one of that namespace's topics."""
+    contract = contract or load_contract()
+    namespace = validate_namespace(namespace)
+    if fq_name in contract.topics and (namespace == DEFAULT_NAMESPACE or contract.topics[fq_name].absolute):
+        return fq_name
+    prefix = namespace + '/'
+    if namespace != DEFAULT_NAMESPACE and fq_name.startswith(prefix):
+        name = '/' + fq_name[len(prefix):]
+        if name in contract.topics and not contract.topics[name].absolute:
+            return name
+    return None
 
 
 @functools.lru_cache(maxsize=None)

@@ -28,6 +28,10 @@ lets publish the topic, before it is counted, acknowledged or handed to the node
 the same way for readiness.  Topics open to any publisher (role ``commander``) are exempt.
 The contract is resolved for the scenario flags of the run (parameter ``contract_flags``,
 comma-separated, e.g. ``link.security.enabled``).
+
+Endpoints are created with the contract's relative names (:attr:`TopicSpec.ros_name`), so they live
+in the node's namespace; the counts and acks keep the contract's spelling, which is the same for
+every node of one namespace.
 """
 from __future__ import annotations
 
@@ -102,7 +106,7 @@ class LockstepIO:
         self.strangers: dict[str, int] = {}   # messages refused per topic (publisher not of this run)
         if acks:
             ack = self.contract.topic('/sim/ack')
-            self._ack_pub = node.create_publisher(String, ack.name, ack.qos.profile())
+            self._ack_pub = node.create_publisher(String, ack.ros_name, ack.qos.profile())
             self._ack_msg = String()
             self._ready_timer = node.create_timer(READY_PERIOD_S, self._ready_tick,
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -115,7 +119,7 @@ class LockstepIO:
         allowed = spec.record and spec.lockstep if as_replayer else self.role in spec.publishers
         if not allowed:
             raise ContractError(f'the contract does not let role {self.role!r} publish {topic}')
-        pub = self.node.create_publisher(spec.msg_class(), topic, spec.qos.profile())
+        pub = self.node.create_publisher(spec.msg_class(), spec.ros_name, spec.qos.profile())
         self.pub_counts[topic] = 0
         self._pubs[topic] = _CountingPublisher(pub, self, topic)
         return self._pubs[topic]
@@ -153,7 +157,7 @@ class LockstepIO:
                 return
             counted(msg)
 
-        sub = self.node.create_subscription(spec.msg_class(), topic, checked if check else counted,
+        sub = self.node.create_subscription(spec.msg_class(), spec.ros_name, checked if check else counted,
                                             spec.qos.profile(),
                                             raw=raw)
         self._subs[topic] = sub
@@ -177,7 +181,8 @@ class LockstepIO:
             roles = self.contract.topic(topic).publishers
         if not self.roster.enabled or set(roles) & OPEN_ROLES:
             return count()
-        return sum(self.roster.roster.admits(bytes(i.endpoint_gid), roles) for i in infos(topic))
+        return sum(self.roster.roster.admits(bytes(i.endpoint_gid), roles)
+                   for i in infos(self.contract.topic(topic).ros_name))
 
     def ready(self) -> bool:
         """All publishers and subscriptions matched the running peers the contract promises."""

@@ -128,7 +128,7 @@ class NetworkNode(Node):
         self.pub_link_stats = self.io.publisher('/network/link_stats')
         # link health for live tools, once per second of simulation time (not lockstep, not recorded)
         diagnostics = self.io.contract.topic('/diagnostics')
-        self._pub_diagnostics = self.create_publisher(DiagnosticArray, diagnostics.name, diagnostics.qos.profile())
+        self._pub_diagnostics = self.create_publisher(DiagnosticArray, diagnostics.ros_name, diagnostics.qos.profile())
         self._diagnostics_every = max(1, int(round(1.0 / self.sample_time_s)))
         self._reported = {d: (0, 0, 0) for d in ('uplink', 'downlink')}
         self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)
@@ -147,7 +147,7 @@ class NetworkNode(Node):
         # live parameters (module docstring): registered after every declaration (a declaration
         # runs the callbacks too)
         command = self.io.contract.topic('/sim/command')
-        self._pub_command = self.create_publisher(String, command.name, command.qos.profile())
+        self._pub_command = self.create_publisher(String, command.ros_name, command.qos.profile())
         self._syncing = False
         self._parameter_changes = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)

@@ -43,8 +43,8 @@ class RosterIO:
         if not self.roster.enabled:
             return
         spec = contract.topic('/sim/roster')
-        self._pub = node.create_publisher(String, spec.name, spec.qos.profile())
-        self._sub = node.create_subscription(String, spec.name, self._on_announcement, spec.qos.profile())
+        self._pub = node.create_publisher(String, spec.ros_name, spec.qos.profile())
+        self._sub = node.create_subscription(String, spec.ros_name, self._on_announcement, spec.qos.profile())
         self._timer = node.create_timer(HELLO_PERIOD_S, self._say_hello,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._say_hello()

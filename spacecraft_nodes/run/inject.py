@@ -1,6 +1,6 @@
 """``spacecraft inject``: publish one live command to a running graph and report its fate.
 
-    spacecraft inject KIND ACTION NAME [--set field=value ...] [--spec JSON] [--timeout S]
+    spacecraft inject KIND ACTION NAME [--set field=value ...] [--spec JSON] [--timeout S] [--namespace NS]
     spacecraft inject --json '{"kind": "link", "action": "start", "name": "lossy", "spec": {...}}'
 
 The command is validated here first (same rules as the driver: a bad one exits 2 without
@@ -8,7 +8,8 @@ touching ROS), then published on ``/sim/command``; the driver answers ``accepted
 it takes effect) or ``rejected`` (with the reason), and the target node ``applied`` or
 ``failed``.  Exit codes: 0 applied (or accepted, with ``--no-wait-applied``), 1 rejected/failed,
 2 invalid command, 3 no running graph heard within ``--timeout`` or no final answer within
-``--timeout`` of sending.
+``--timeout`` of sending.  ``--namespace sc1`` reaches the graph started with
+``spacecraft run ... --namespace sc1`` (its ``/sc1/sim/command``; graph/contract.py).
 """
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ def build_command(kind, action, name, spec_json=None, sets=(), command_id=None) 
 def _driver_hears(node, pub) -> bool:
     """The driver's reader of /sim/command is discovered and every discovered reader matched
     ours (the count, not the names, tells a match: the recorder reads the topic too)."""
-    readers = node.get_subscriptions_info_by_topic('/sim/command')
+    readers = node.get_subscriptions_info_by_topic('sim/command')   # in the node's namespace
     return ('sim_driver' in {i.node_name for i in readers}
             and pub.get_subscription_count() >= max(len(readers), 1))
 
@@ -59,8 +60,10 @@ def _shown(status: dict) -> str:
     return json.dumps(status)
 
 
-def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, log=print) -> int:
-    """Publish ``text`` on /sim/command and wait for the answers; return the exit code.
+def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, log=print,
+                 namespace: str = '/') -> int:
+    """Publish ``text`` on /sim/command (in ROS ``namespace``) and wait for the answers; return the
+    exit code.
 
     Two waits of up to ``timeout_s`` each: for the driver to hear the command topic, then for
     the final answer after publishing.  The answers are published transient-local (the last
@@ -84,9 +87,10 @@ def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, 
     rclpy.init(context=ctx)
     answers: list[tuple[int, str]] = []   # (source timestamp in ns, JSON)
     try:
-        node = rclpy.create_node('commander', context=ctx, enable_rosout=False)
-        pub = node.create_publisher(String, '/sim/command', contract.topic('/sim/command').qos.profile())
-        node.create_subscription(String, '/sim/command_status',
+        node = rclpy.create_node('commander', context=ctx, namespace=namespace, enable_rosout=False)
+        command, status = contract.topic('/sim/command'), contract.topic('/sim/command_status')
+        pub = node.create_publisher(String, command.ros_name, command.qos.profile())
+        node.create_subscription(String, status.ros_name,
                                  lambda m, info: answers.append((info['source_timestamp'], m.data)),
                                  contract.topic('/sim/command_status').qos.profile())
         ex = SingleThreadedExecutor(context=ctx)   # (the EventsExecutor gives no message info)
@@ -96,7 +100,8 @@ def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, 
             ex.spin_once(timeout_sec=0.05)
         if not _driver_hears(node, pub):
             if pub.get_subscription_count() == 0:
-                log(f'error: no running graph heard on ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")} '
+                where = '' if namespace == '/' else f' in namespace {namespace}'
+                log(f'error: no running graph heard on ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}{where} '
                     f'within {timeout_s:g} s (start one with `spacecraft run ... --realtime 1.0 --expose`)',
                     file=sys.stderr)
                 return 3
@@ -124,6 +129,13 @@ def send_command(text: str, timeout_s: float = 10.0, wait_applied: bool = True, 
 
 
 def cmd_inject(args) -> int:
+    from spacecraft_nodes.graph.contract import ContractError, validate_namespace
+
+    try:
+        namespace = validate_namespace(args.namespace)
+    except ContractError as exc:
+        print(f'error: --namespace: {exc}', file=sys.stderr)
+        return 2
     try:
         if args.json:
             text = args.json
@@ -140,7 +152,7 @@ def cmd_inject(args) -> int:
               file=sys.stderr)
         return 2
     return send_command(text, args.timeout, not args.no_wait_applied,
-                        log=lambda m, file=sys.stdout: print(m, file=file, flush=True))
+                        log=lambda m, file=sys.stdout: print(m, file=file, flush=True), namespace=namespace)
 
 
 def register(subparsers) -> None:
@@ -155,5 +167,7 @@ def register(subparsers) -> None:
     p.add_argument('--json', metavar='JSON', help='the whole command envelope as JSON')
     p.add_argument('--id', help='command id (default: random)')
     p.add_argument('--timeout', type=float, default=10.0, help='seconds to wait for the graph, and again for the answers (10)')
+    p.add_argument('--namespace', default='/', metavar='NS',
+                   help='ROS namespace of the graph (spacecraft run --namespace NS; default /)')
     p.add_argument('--no-wait-applied', action='store_true', help='return once the driver accepted it')
     p.set_defaults(func=cmd_inject)

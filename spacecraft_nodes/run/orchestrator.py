@@ -17,6 +17,12 @@ modes this process runs the lockstep :class:`~spacecraft_nodes.run.sim_driver.Si
    :class:`RunResult` whose ``exit_code`` is 0 (completed), 1 (node failure, stall or no
    readiness), 130 (Ctrl-C), 143 (SIGTERM) or 129 (SIGHUP).
 
+``namespace`` (``spacecraft run --namespace sc1``) puts the whole graph in that ROS namespace: the
+node processes get ``-r __ns:=/sc1`` (in-process nodes, the driver and the recorder the node's
+``namespace``), so every contract topic but the global ones (graph/contract.py) is
+``/sc1/...``, ``/sc1/clock`` included, and runs in other namespaces of the same ROS domain are
+other graphs; the bag records the names in the namespace.
+
 If this process itself is killed (SIGKILL), the recorder has pushed its bag to the disk at least
 every :data:`~spacecraft_nodes.run.recorder.SYNC_PERIOD_S`; ``spacecraft bag recover`` (or the next
 ``analyze``) rebuilds it.
@@ -41,7 +47,7 @@ import yaml
 from spacecraft_nodes import __version__
 from spacecraft_nodes.errors import BagDirError
 from spacecraft_nodes.graph.common import graph_executor
-from spacecraft_nodes.graph.contract import load_contract
+from spacecraft_nodes.graph.contract import DEFAULT_NAMESPACE, load_contract, validate_namespace
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
 from spacecraft_nodes.run.run_secrets import prepare_run_secrets
 from spacecraft_nodes.scenario import Scenario, node_parameters
@@ -101,19 +107,22 @@ def _die_with_parent():  # runs in the child between fork and exec
 class _Processes:
     """The node processes of a multi-process run."""
 
-    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None):
+    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None,
+                 namespace: str = DEFAULT_NAMESPACE):
         contract = load_contract()
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         log_dir.mkdir(parents=True, exist_ok=True)
         for role in roles:
             pfile = workdir / f'{role}.params.yaml'
-            pfile.write_text(yaml.safe_dump({role: {'ros__parameters': params[role]}}))
+            # keyed by the node's fully qualified name: a bare 'plant' matches only /plant
+            key = role if namespace == DEFAULT_NAMESPACE else f'{namespace}/{role}'
+            pfile.write_text(yaml.safe_dump({key: {'ros__parameters': params[role]}}))
             self.logs[role] = log_dir / f'{role}.log'
             with open(self.logs[role], 'wb') as log:
                 self.procs[role] = subprocess.Popen(
                     [sys.executable, '-m', contract.roles[role].module, '--ros-args',
-                     '-r', f'__node:={role}', '--params-file', str(pfile)],
+                     '-r', f'__node:={role}', '-r', f'__ns:={namespace}', '--params-file', str(pfile)],
                     stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                     env=env if hosts is None else hosts.environment(role, env),
                     preexec_fn=_die_with_parent if hosts is None else hosts.preexec(role))
@@ -146,14 +155,15 @@ class _Processes:
                     pass
 
 
-def _in_process_nodes(params: dict, roles, context):
+def _in_process_nodes(params: dict, roles, context, namespace: str = DEFAULT_NAMESPACE):
     from rclpy.parameter import Parameter
 
     contract = load_contract()
     nodes = []
     for role in roles:
         overrides = [Parameter(k, value=v) for k, v in params[role].items()]
-        nodes.append(contract.roles[role].load_class()(parameter_overrides=overrides, context=context))
+        nodes.append(contract.roles[role].load_class()(parameter_overrides=overrides, context=context,
+                                                       namespace=namespace))
     return nodes
 
 
@@ -269,8 +279,9 @@ class _GraphRun:
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
                  stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False,
                  hosts=None, secrets=None, observer=None,
-                 selection=None):
+                 selection=None, namespace=DEFAULT_NAMESPACE):
         self.scenario = scenario
+        self.namespace = namespace
         self.hosts = hosts
         self.observer = observer
         self.selection = selection
@@ -291,6 +302,7 @@ class _GraphRun:
             'spacecraft_nodes.version': __version__,
             'spacecraft_nodes.scenario': scenario.to_yaml(),
             'spacecraft_nodes.mode': self.mode,
+            **({'spacecraft_nodes.namespace': namespace} if namespace != DEFAULT_NAMESPACE else {}),
             **(extra_custom or {}),
         }
         self.topics = scenario_topics(scenario)
@@ -335,16 +347,17 @@ class _GraphRun:
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
         try:
             self.recorder = Recorder(self.bag_dir, self.custom, topics=self.topics, roles=self.roles,
-                                     selection=self.selection,
+                                     selection=self.selection, namespace=self.namespace,
                                      context=self.context, parameter_overrides=flags)
         except OSError as exc:
             raise BagDirError(f'bag directory {self.bag_dir}: cannot write it ({exc.strerror or exc})') from None
         self.driver = SimDriver(self.scenario, self.recorder, self.realtime, self.roles, topics=self.topics,
-                                replay=self.replay, context=self.context, parameter_overrides=flags)
+                                replay=self.replay, context=self.context, parameter_overrides=flags,
+                                namespace=self.namespace)
         self.executor.add_node(self.driver)
         self.executor.add_node(self.recorder)
         if self.in_process:
-            self.nodes = _in_process_nodes(params, self.roles, self.context)
+            self.nodes = _in_process_nodes(params, self.roles, self.context, self.namespace)
             for n in self.nodes:
                 n.io.ack_sink = self.driver.take_local_ack   # acks by call, not over DDS
                 self.executor.add_node(n)
@@ -354,7 +367,7 @@ class _GraphRun:
                 self.hosts.start_discovery(self.bag_dir / 'logs')
             local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
             self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
-                                    self.hosts)
+                                    self.hosts, self.namespace)
         if self.observer is not None:
             self.observer.attach(self.context, self.topics)
         self._check_signals()
@@ -494,7 +507,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
                  roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
                  admit_only_run: bool = False, hosts=None, secrets=None, observer=None,
-                 selection=None) -> RunResult:
+                 selection=None, namespace: str = DEFAULT_NAMESPACE) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
 
     ``hosts``: a :class:`~spacecraft_nodes.run.hosts.SplitHosts` puts each node process in its
@@ -522,7 +535,11 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
     first tick), ``observer.detach()`` before it shuts down, and ``observer.end_requested()``
     between two spins; when it returns True the run ends as at its natural end (tick in progress
     completed, bag closed, exit 0).  It only reads the graph and may publish on ``/sim/command``.
+
+    ``namespace``: the ROS namespace of the whole graph (module docstring); raises
+    :class:`~spacecraft_nodes.errors.ContractError` when it is not a valid one.
     """
+    namespace = validate_namespace(namespace)
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     if hosts is not None and (in_process or not admit_only_run):
         raise ValueError('a split run needs separate node processes and the roster (admit_only_run)')
@@ -534,7 +551,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
                     admit_only_run=admit_only_run, hosts=hosts, secrets=secrets, observer=observer,
-                    selection=selection)
+                    selection=selection, namespace=namespace)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):
@@ -562,12 +579,17 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
 
 
 def _other_graph(driver) -> str:
-    """Another lockstep driver on this ROS domain would interleave its /clock with ours -- unless
-    the run's roster keeps strangers out (``admit_only_run``)."""
+    """Another lockstep driver in this run's namespace on this ROS domain would interleave its
+    clock with ours -- unless the run's roster keeps strangers out (``admit_only_run``).  A graph in
+    another namespace has a clock of its own (``/sc2/clock``) and is no concern."""
     if driver.io.roster.enabled:
         return ''
-    if driver.count_publishers('/clock') > 1:
-        return (f'another spacecraft graph (a second /clock publisher) is running on '
-                f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}; give this run its own domain, '
-                f'e.g. ROS_DOMAIN_ID=7 spacecraft run ...')
+    clock = driver.io.contract.topic('/clock').ros_name
+    if driver.count_publishers(clock) > 1:
+        where = driver.get_namespace()
+        return (f'another spacecraft graph (a second {driver.resolve_topic_name(clock)} publisher) is running '
+                f'on ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}'
+                + ('' if where == DEFAULT_NAMESPACE else f' in namespace {where}')
+                + '; give this run its own domain or namespace, e.g. ROS_DOMAIN_ID=7 spacecraft run ... '
+                  'or spacecraft run ... --namespace sc2')
     return ''

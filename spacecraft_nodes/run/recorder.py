@@ -11,7 +11,8 @@ only topic that differs between two runs of the same scenario and seed, and
 :func:`~spacecraft_nodes.bag.read_bag` keeps it apart from the data (``RunData.logs``).
 
 Messages arrive serialised (``raw=True`` subscriptions) and go to the bag without being
-deserialised.  Each is logged at the simulation time of the tick it belongs to (the driver calls
+deserialised.  A topic is written under its name in the recorder's namespace (``/sc1/plant/measurement``
+for ``--namespace sc1``, :func:`~spacecraft_nodes.graph.contract.resolve_name`).  Each is logged at the simulation time of the tick it belongs to (the driver calls
 :meth:`Recorder.set_time` before starting a tick), and the messages of one tick are written in a
 fixed order (contract topic order, then arrival order on the topic, which is publish order), so the
 same scenario and seed give the same bag, message for message.
@@ -41,7 +42,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from spacecraft_nodes.errors import BagError
-from spacecraft_nodes.graph.contract import load_contract
+from spacecraft_nodes.graph.contract import load_contract, resolve_name
 from spacecraft_nodes.graph.lockstep import LockstepIO
 
 __all__ = ['Recorder', 'TopicSelection', 'TYPESTORE', 'ROS_DISTRO', 'ROSOUT', 'SYNC_PERIOD_S',
@@ -183,8 +184,8 @@ class Recorder(Node):
         for i, topic in enumerate(recorded):
             self._order[topic.name] = i
             if self.selection.keeps(topic.name):
-                self._connections[topic.name] = self.writer.add_connection(
-                    topic.name, topic.type, typestore=typestore,
+                self._connections[topic.name] = self.writer.add_connection(  # the name in this namespace
+                    resolve_name(topic.name, self.get_namespace(), self.contract), topic.type, typestore=typestore,
                     offered_qos_profiles=[topic.qos.rosbags_qos()])
             if topic.name == ROSOUT:
                 self._subscribe_rosout(topic)

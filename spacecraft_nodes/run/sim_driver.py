@@ -83,12 +83,12 @@ class SimDriver(Node):
         self.commands_accepted = 0
         self.commands_rejected = 0
         status = self.contract.topic('/sim/command_status')
-        self.pub_status = self.create_publisher(String, status.name, status.qos.profile())
-        self.sub_command = self.create_subscription(String, '/sim/command', self._on_command,
+        self.pub_status = self.create_publisher(String, status.ros_name, status.qos.profile())
+        self.sub_command = self.create_subscription(String, self.contract.topic('/sim/command').ros_name, self._on_command,
                                                     self.contract.topic('/sim/command').qos.profile())
         # acks with their publisher's GID when the run admits only its own participants (the
         # EventsExecutor cannot call a callback with message info)
-        self.sub_ack = self.create_subscription(String, '/sim/ack', self._on_ack if self.io.roster.enabled
+        self.sub_ack = self.create_subscription(String, self.contract.topic('/sim/ack').ros_name, self._on_ack if self.io.roster.enabled
                                                 else (lambda msg: self._on_ack(msg, {})),
                                                 self.contract.topic('/sim/ack').qos.profile())
         if recorder is not None:
