@@ -14,7 +14,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/msg_schemas', glob('msg_schemas/*.yaml')),
     ],
-    package_data={package_name: ['scenarios/*.yaml', 'campaigns/*.yaml', 'config/*.yaml',
+    package_data={package_name: ['scenarios/*.yaml', 'formations/*.yaml', 'campaigns/*.yaml', 'config/*.yaml',
                                   'msg_schemas/*.yaml', 'live/static/*', 'report/*.yaml']},
     include_package_data=True,
     install_requires=['setuptools'],

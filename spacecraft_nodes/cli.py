@@ -2,15 +2,17 @@
 
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose] [--live]
                    [--hosts single|split|space|ground|link [--discovery MODE[=ADDRESSES]] [--secrets DIR]]
+                   [--namespace NS]                (the whole graph in ROS namespace NS: /NS/plant/...)
+    spacecraft run FORMATION [--bag DIR] [--seed N] [--in-process]   (spacecraft_nodes/formations/*.yaml)
     spacecraft live [--port P]                     (Foxglove WebSocket bridge of an --expose graph)
     spacecraft demo {sse,encoding} [--port P]      (the report's two demos in the browser)
-    spacecraft analyze BAG [--json] [--plots DIR]
+    spacecraft analyze BAG [--json] [--plots DIR] [--namespace NS]
     spacecraft bag recover BAG
     spacecraft scenarios
     spacecraft config [--write]                    (the shipped parameter files)
     spacecraft sweep NAME [--out DIR] [--json]     (NAME: see `spacecraft sweep --help`)
     spacecraft campaign FILE_OR_NAME [--out DIR] [--jobs N] [--scheduler tcp://H:P] [--rerun 17,42]
-    spacecraft inject KIND ACTION NAME [--set field=value ...]   (a running graph)
+    spacecraft inject KIND ACTION NAME [--set field=value ...] [--namespace NS]   (a running graph)
     spacecraft replay BAG [--roles ...] [--set key=value ...]
     spacecraft observability --sensors {6,9,compact} [--attacks M] [--json]
     spacecraft compare BAG_A BAG_B [--json] [--plots DIR]
@@ -70,7 +72,19 @@ def cmd_run(args) -> int:
     from spacecraft_nodes.run.hosts import HostsError
     from spacecraft_nodes.run.isolation import IsolationError, private_graph
     from spacecraft_nodes.run.recorder import TopicSelection
+    from spacecraft_nodes.graph.contract import ContractError, validate_namespace
+    from spacecraft_nodes.run import formation
 
+    if formation.formation_file(args.scenario) is not None:
+        return formation.cmd_run_formation(args)
+    try:
+        namespace = validate_namespace(args.namespace)
+        if namespace != '/' and args.hosts != 'single':
+            raise ValueError('--namespace runs the graph on one host (not with --hosts)')
+    except ContractError as exc:
+        return _err(f'error: --namespace: {exc}')
+    except ValueError as exc:
+        return _err(f'error: {exc}')
     try:
         scenario = load_scenario(args.scenario, args.set, args.seed)
         if scenario.link.security.enabled and scenario.link.security.key_file:
@@ -84,7 +98,8 @@ def cmd_run(args) -> int:
         hosts = split_hosts.from_arguments(scenario, args)      # None: one host
         selection = TopicSelection(tuple(args.topics) if args.topics else None, args.exclude)
         bag = prepare_bag_dir(Path(args.bag) if args.bag else default_bag_dir(
-            scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')))
+            scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')
+            + ('' if namespace == '/' else '-' + namespace.strip('/').replace('/', '-'))))
         secrets = split_hosts.shared_secrets(scenario, args, log=lambda m: print(m, file=sys.stderr))
         if args.hosts in ('space', 'ground'):
             return split_hosts.run_segment(scenario, hosts, secrets, bag / 'logs',
@@ -129,7 +144,7 @@ def cmd_run(args) -> int:
                               stall_timeout_s=args.stall_timeout,
                               ready_timeout_s=LINK_READY_TIMEOUT_S if args.hosts == 'link' else 30.0,
                               admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts,
-                              secrets=secrets, observer=observer, selection=selection)
+                              secrets=secrets, observer=observer, selection=selection, namespace=namespace)
     except BagDirError as exc:
         return _err(f'error: {exc}')
     except HostsError as exc:
@@ -155,26 +170,30 @@ def cmd_run(args) -> int:
     return result.exit_code
 
 
-def _open_bag(path):
-    """Read the bag at ``path``, rebuilding it first if its recording was killed."""
+def _open_bag(path, namespace=None):
+    """Read the bag at ``path`` (the topics of ROS ``namespace``, default the bag's own),
+    rebuilding it first if its recording was killed."""
     from spacecraft_nodes.bag import needs_recovery, read_bag, recover_bag
 
     if needs_recovery(path):
         print(f'[spacecraft] {recover_bag(path)}', file=sys.stderr)
-    return read_bag(path)
+    return read_bag(path, namespace=namespace)
 
 
 def cmd_analyze(args) -> int:
     from spacecraft_nodes.analysis import analyze_run, format_text
     from spacecraft_nodes.bag import BagError, newest_bag, resolve_bag
+    from spacecraft_nodes.run import formation
 
+    if len(args.bag) == 1 and formation.is_formation_bag(args.bag[0]):
+        return formation.cmd_analyze_formation(args)
     try:
         bags = [resolve_bag(b) for b in args.bag]
         bag = newest_bag(bags)
         if len(bags) > 1 or str(bag) != args.bag[0]:
             print(f'[spacecraft] analysing {bag}' + (f' (the newest of {len(bags)})' if len(bags) > 1 else ''),
                   file=sys.stderr)
-        run = _open_bag(bag)
+        run = _open_bag(bag, args.namespace)
     except BagError as exc:
         return _err(f'error: {exc}')
     doc = analyze_run(run)
@@ -290,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
                           'exist), the other hosts read a copy of it')
     run.add_argument('--stall-timeout', type=float, default=10.0, metavar='S',
                      help='end the run (exit 1) when the graph makes no progress for S seconds (default 10)')
+    run.add_argument('--namespace', default='/', metavar='NS',
+                     help='run the whole graph in ROS namespace NS (e.g. sc1: /sc1/plant/measurement, '
+                          '/sc1/clock); graphs in other namespaces of the same ROS domain run beside it')
     run.add_argument('--live', action='store_true',
                      help='serve the run live over a Foxglove WebSocket on 127.0.0.1 (with --realtime 1.0)')
     run.add_argument('--live-port', type=int, default=8765, metavar='P',
@@ -301,6 +323,8 @@ def build_parser() -> argparse.ArgumentParser:
                     'name (its newest bag in bags/); of several (a shell glob), the newest')
     an.add_argument('--json', action='store_true', help='print the analysis as JSON (schema in docs/analysis.md)')
     an.add_argument('--plots', metavar='DIR', help='write the figures into DIR')
+    an.add_argument('--namespace', metavar='NS',
+                    help="the ROS namespace whose topics to analyse (default: the bag's own)")
     an.set_defaults(func=cmd_analyze)
 
     bag = sub.add_parser('bag', help='bag maintenance: rebuild a bag whose recording was killed')
