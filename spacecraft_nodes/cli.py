@@ -79,8 +79,8 @@ def cmd_run(args) -> int:
         return formation.cmd_run_formation(args)
     try:
         namespace = validate_namespace(args.namespace)
-        if namespace != '/' and args.hosts != 'single':
-            raise ValueError('--namespace runs the graph on one host (not with --hosts)')
+        if namespace != '/' and (args.hosts != 'single' or args.live):
+            raise ValueError('--namespace: not with --hosts or --live (they reach the default namespace only)')
     except ContractError as exc:
         return _err(f'error: --namespace: {exc}')
     except ValueError as exc:
@@ -96,7 +96,10 @@ def cmd_run(args) -> int:
         if not 0.1 <= args.stall_timeout <= 3600:
             raise ValueError(f'--stall-timeout must be between 0.1 and 3600 s, got {args.stall_timeout!r}')
         hosts = split_hosts.from_arguments(scenario, args)      # None: one host
-        selection = TopicSelection(tuple(args.topics) if args.topics else None, args.exclude)
+        # --topics may name a topic as the contract spells it or as it is named in the namespace
+        from spacecraft_nodes.graph.contract import contract_name
+        topics = tuple(contract_name(t, namespace) or t for t in args.topics) if args.topics else None
+        selection = TopicSelection(topics, args.exclude)
         bag = prepare_bag_dir(Path(args.bag) if args.bag else default_bag_dir(
             scenario.name + ('' if args.hosts in ('single', 'split', 'link') else f'-{args.hosts}')
             + ('' if namespace == '/' else '-' + namespace.strip('/').replace('/', '-'))))
