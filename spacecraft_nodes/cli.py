@@ -3,7 +3,7 @@
     spacecraft run SCENARIO [--set key=value ...] [--bag DIR] [--seed N] [--in-process] [--realtime X] [--expose] [--live]
                    [--hosts single|split|space|ground|link [--discovery MODE[=ADDRESSES]] [--secrets DIR]]
                    [--namespace NS]                (the whole graph in ROS namespace NS: /NS/plant/...)
-    spacecraft run FORMATION [--bag DIR] [--seed N] [--in-process]   (spacecraft_nodes/formations/*.yaml)
+    spacecraft run FORMATION [--bag DIR] [--seed N]   (members in-process; spacecraft_nodes/formations/*.yaml)
     spacecraft live [--port P]                     (Foxglove WebSocket bridge of an --expose graph)
     spacecraft demo {sse,encoding} [--port P]      (the report's two demos in the browser)
     spacecraft analyze BAG [--json] [--plots DIR] [--namespace NS]

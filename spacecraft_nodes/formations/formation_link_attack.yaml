@@ -3,7 +3,7 @@
 # its own link, estimator and bag.  sc1's downlink carries the +5 deg roll-angle sensor attack
 # from t = 20 s (sse_roll_angle_attack: the decoder is fooled and the PD controller really rolls
 # the spacecraft by the bias); sc2's link is clean.  `spacecraft analyze BAG` shows the two
-# summaries one above the other: sc1's roll settles ~5 deg off, sc2's on the reference.
+# summaries one above the other: sc1 rolls away toward the -5 deg bias, sc2 holds its attitude.
 formation:
   name: formation_link_attack
   description: sc1 with a +5 deg roll-angle attack on its link from 20 s, sc2 clean - side by side

@@ -24,6 +24,14 @@ what a solo run in that namespace records (the analyses, replay and recovery wor
 and lets a member fail without touching the other's bag.  ``spacecraft analyze BAG`` prints each
 member's summary (``--json``: ``{"formation", "members": {name: analysis}}``).
 
+Members run in-process (``spacecraft run --in-process``: one DDS participant each).  Members as node
+processes (``run_formation(..., in_process=False)``) put ten or more participants on one domain,
+and Fast DDS's localhost discovery then leaves some pairs undiscovered (its initial peers cover a
+few participant ids, ``s_maximumInitialPeersRange`` = 4): measured here, both members of a
+two-member multi-process formation of ``step_response`` never became ready (30 s) in its private
+network namespace, while each member alone did (and each of twelve bare rclpy nodes saw between
+1 and 12 of the 12 node names after 25 s, on the host network as in a network namespace).
+
 Exit code: 0 when every member completed, else the first failing member's (1, or 130/143/129 when
 interrupted); 2 for a bad formation file (one line).
 """
@@ -209,7 +217,8 @@ def is_formation_bag(path) -> bool:
 
 def cmd_run_formation(args) -> int:
     """``spacecraft run FORMATION``: the flags that apply to a whole formation are --bag, --seed,
-    --in-process and --stall-timeout (the members' own fields come from the formation file)."""
+    --expose and --stall-timeout (the members' own fields come from the formation file); the
+    members run in-process (module docstring)."""
     from spacecraft_nodes.bag import default_bag_dir
     from spacecraft_nodes.run.isolation import IsolationError, private_graph
     from spacecraft_nodes.run.orchestrator import BagDirError, prepare_bag_dir
@@ -234,7 +243,7 @@ def cmd_run_formation(args) -> int:
         print(f'[spacecraft] FAILED: {exc}', file=sys.stderr)
         return 1
     print(f'[spacecraft] {graph.describe()}', file=sys.stderr)
-    codes = run_formation(formation, bag, in_process=args.in_process, stall_timeout_s=args.stall_timeout)
+    codes = run_formation(formation, bag, in_process=True, stall_timeout_s=args.stall_timeout)
     for name, code in codes.items():
         tail = (bag / f'{name}.out').read_text(errors='replace').strip().splitlines()
         print(f'[spacecraft] member {name}: exit {code}, bag {bag / name}')
