@@ -28,15 +28,18 @@ DYNAMICS_ROLES = ('plant', 'network', 'controller')
 class ReplaySource:
     """Recorded messages of ``topics`` grouped by the tick (log time, ns) they were logged at."""
 
-    def __init__(self, bag: Path, topics: list[str]):
+    def __init__(self, bag: Path, topics: list[str], namespace: str = '/'):
         from rosbags.highlevel import AnyReader
+
+        from spacecraft_nodes.graph.contract import resolve_name
 
         self.topics = list(topics)
         self._by_time: dict[int, list] = defaultdict(list)
+        recorded = {resolve_name(t, namespace): t for t in self.topics}   # a namespaced bag's names
         with AnyReader([Path(bag)]) as reader:
-            conns = [c for c in reader.connections if c.topic in self.topics]
+            conns = [c for c in reader.connections if c.topic in recorded]
             for conn, t_ns, raw in (reader.messages(connections=conns) if conns else ()):
-                self._by_time[int(t_ns)].append((conn.topic, bytes(raw)))
+                self._by_time[int(t_ns)].append((recorded[conn.topic], bytes(raw)))
         self.count = sum(len(v) for v in self._by_time.values())
 
     def messages_at(self, t_ns: int) -> list[tuple[str, bytes]]:
@@ -83,6 +86,15 @@ def replay_bag(bag: str | Path, out_bag: str | Path, *, roles: list[str] | None 
         raise ReplayError(f'{bag}: the recorded scenario ran no estimator or detector; name them with --roles')
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     in_bag = {t['topic_metadata']['name'] for t in meta['topics_with_message_count'] if t['message_count'] > 0}
+    # a bag recorded in a ROS namespace (spacecraft run --namespace) is replayed by its contract names
+    from spacecraft_nodes.bag import bag_namespace
+    from spacecraft_nodes.graph.contract import contract_name
+
+    try:
+        namespace = bag_namespace(in_bag)
+    except BagError as exc:
+        raise ReplayError(str(exc)) from None
+    in_bag = {contract_name(t, namespace, contract) or t for t in in_bag}
     # every recorded message of the absent roles: the inputs of the running roles, and the ground
     # truth (true state, injected faults and attacks) that the analysis of the new bag scores against
     topics = [t.name for t in contract.lockstep_topics()
@@ -90,7 +102,7 @@ def replay_bag(bag: str | Path, out_bag: str | Path, *, roles: list[str] | None 
               and not set(t.publishers) & set(roles)]
     if not any(set(contract.topic(t).subscribers) & set(roles) for t in topics):
         raise ReplayError(f'{bag}: nothing recorded that {roles} subscribe to')
-    source = ReplaySource(bag, topics)
+    source = ReplaySource(bag, topics, namespace)
     return run_scenario(scenario, out_bag, in_process=in_process, roles=roles, replay=source, log=log,
                         extra_custom={'spacecraft_nodes.replay_of': str(bag.resolve()),
                                       'spacecraft_nodes.replay_topics': json.dumps(topics)})

@@ -125,6 +125,16 @@ def test_a_namespaced_run_records_only_its_namespace_and_analyzes_as_the_plain_r
     out = subprocess.run(CLI + ['analyze', str(tmp_path / 'ns'), '--namespace', 'sc2'],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and 'no topic of namespace /sc2' in out.stderr
+    # replay reads the namespaced bag by its contract names: the estimator gets the same inputs
+    from spacecraft_nodes.run.replay import replay_bag
+
+    replays = {}
+    for name, bag in (('ns', tmp_path / 'ns'), ('solo', solo)):
+        res = replay_bag(bag, tmp_path / f'replay_{name}', log=lambda m: None)
+        assert res.ok, res.error
+        replays[name] = analyze(tmp_path / f'replay_{name}')
+    assert replays['ns']['secure_estimation']['samples'] == 41
+    _same(_comparable(replays['solo']), _comparable(replays['ns']))
 
 
 def test_graphs_in_two_namespaces_of_one_domain_run_side_by_side(tmp_path):
