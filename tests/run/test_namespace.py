@@ -137,6 +137,21 @@ def test_a_namespaced_run_records_only_its_namespace_and_analyzes_as_the_plain_r
     _same(_comparable(replays['solo']), _comparable(replays['ns']))
 
 
+def test_node_processes_take_the_namespace_and_their_parameters(tmp_path, solo):
+    """Multi-process: each node gets -r __ns:=/sc1 and its parameters file keyed by its fully
+    qualified name (with a bare key the nodes would run on their defaults: no attack, no estimator)."""
+    res = run_scenario(load_scenario(*SOLO), tmp_path / 'mp', log=lambda m: None, namespace='sc1')
+    assert res.ok, res.error
+    topics = _topics(tmp_path / 'mp')
+    assert {t for t in topics if not t.startswith('/sc1/')} == {'/rosout'}
+    doc, ref = analyze(tmp_path / 'mp'), analyze(solo)
+    assert doc['messages'] == ref['messages']
+    assert doc['secure_estimation']['attacked_sensors'] == [4]
+    for axis in ('roll', 'pitch', 'yaw'):
+        assert doc['control'][axis]['final_attitude_deg'] == pytest.approx(
+            ref['control'][axis]['final_attitude_deg'], abs=1e-6)
+
+
 def test_graphs_in_two_namespaces_of_one_domain_run_side_by_side(tmp_path):
     """No roster (admit_only_run off): the other-graph check sees only the run's own clock, and
     each graph's lockstep counts only its own topics (both overlap for their whole run: realtime)."""
