@@ -43,12 +43,18 @@ from spacecraft_nodes.errors import BagDirError
 from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
+from spacecraft_nodes.run import forkserver, isolation
 from spacecraft_nodes.run.run_secrets import prepare_run_secrets
 from spacecraft_nodes.scenario import Scenario, node_parameters
 
 __all__ = ['RunResult', 'run_scenario', 'BagDirError', 'prepare_bag_dir', 'EXIT_INTERRUPTED', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
 
 HEALTH_PERIOD_S = 0.1
+# Before its first tick a graph gives discovery this long (from its start) to reveal another
+# graph's /clock on the same ROS domain, so that a second graph is refused before it interleaves
+# its ticks with the first one's (``_other_graph``).  Only where another graph can be seen: not in
+# the run's own network namespace (isolation.enter_private_network: nothing outside reaches it),
+# nor when the run's roster admits only its own participants (the check is off then).
 DISCOVERY_SETTLE_S = 0.5
 # A graph refuses to run beside another on its ROS domain if it sees the other's /clock within
 # this long after it started (discovery between processes takes ~0.1 s, but 2.5-3 s in about a
@@ -99,24 +105,46 @@ def _die_with_parent():  # runs in the child between fork and exec
 
 
 class _Processes:
-    """The node processes of a multi-process run."""
+    """The node processes of a multi-process run, forked from this process where that is safe
+    (the node modules imported once here, :mod:`spacecraft_nodes.run.forkserver`), else spawned
+    as ``python -m <module> --ros-args ...``; ``method`` says which ('fork' or 'subprocess').
 
-    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None):
+    ``deferred``: fork them now (held at their gate) and let them run, or spawn them, only at
+    :meth:`start` -- the orchestrator forks before its ``rclpy.init`` (after it, forking is
+    unsafe) and starts them once the bag, which holds their log directory, exists."""
+
+    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None,
+                 deferred: bool = False):
         contract = load_contract()
-        self.procs: dict[str, subprocess.Popen] = {}
+        self.procs: dict = {}
         self.logs: dict[str, Path] = {}
-        log_dir.mkdir(parents=True, exist_ok=True)
+        self.log_dir = log_dir
+        self.fork_refusal = forkserver.fork_refusal()
+        self.method = 'subprocess' if self.fork_refusal else 'fork'
+        self._specs = {}
         for role in roles:
             pfile = workdir / f'{role}.params.yaml'
             pfile.write_text(yaml.safe_dump({role: {'ros__parameters': params[role]}}))
             self.logs[role] = log_dir / f'{role}.log'
-            with open(self.logs[role], 'wb') as log:
-                self.procs[role] = subprocess.Popen(
-                    [sys.executable, '-m', contract.roles[role].module, '--ros-args',
-                     '-r', f'__node:={role}', '--params-file', str(pfile)],
-                    stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                    env=env if hosts is None else hosts.environment(role, env),
-                    preexec_fn=_die_with_parent if hosts is None else hosts.preexec(role))
+            self._specs[role] = forkserver.ChildSpec(
+                contract.roles[role].module, ['--ros-args', '-r', f'__node:={role}', '--params-file', str(pfile)],
+                env=env if hosts is None else hosts.environment(role, env), log=self.logs[role],
+                preexec=_die_with_parent if hosts is None else hosts.preexec(role))
+        if self.method == 'fork':
+            forkserver.preload(spec.module for spec in self._specs.values())
+            self.procs = {role: forkserver.fork_gated(spec) for role, spec in self._specs.items()}
+        if not deferred:
+            self.start()
+
+    def start(self) -> None:
+        """Let the forked processes run, or spawn the processes (once)."""
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for role, spec in self._specs.items():
+            if role in self.procs:
+                self.procs[role].release()
+            else:
+                self.procs[role] = forkserver.spawn(spec)
+        self._specs = {}
 
     def dead(self) -> list[tuple[str, int]]:
         return [(r, p.returncode) for r, p in self.procs.items() if p.poll() is not None]
@@ -330,6 +358,11 @@ class _GraphRun:
         link_secrets = self.secrets if security.enabled else None
         params = _role_parameters(self.scenario, self.roles, link_secrets, self.hosts)
         flags = [Parameter('contract_flags', value=','.join(scenario_flags(self.scenario)))]
+        if not self.in_process:   # before rclpy.init here: the node processes may then be forked
+            self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
+            local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
+            self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
+                                    self.hosts, deferred=True)
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
@@ -348,13 +381,10 @@ class _GraphRun:
             for n in self.nodes:
                 n.io.ack_sink = self.driver.take_local_ack   # acks by call, not over DDS
                 self.executor.add_node(n)
-        else:
-            self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
+        else:   # the bag exists: their log directory can be made
             if self.hosts is not None:
                 self.hosts.start_discovery(self.bag_dir / 'logs')
-            local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
-            self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
-                                    self.hosts)
+            self.procs.start()
         if self.observer is not None:
             self.observer.attach(self.context, self.topics)
         self._check_signals()
@@ -371,11 +401,12 @@ class _GraphRun:
         return ''
 
     def wait_ready(self) -> None:
-        """Spin until every node reports its endpoints matched (and discovery had time to reveal
-        another graph on this domain)."""
+        """Spin until every node reports its endpoints matched (and, where another graph could
+        share the domain, discovery had ``DISCOVERY_SETTLE_S`` to reveal it)."""
         driver, t_start = self.driver, self.t_start
         deadline = time.monotonic() + self.ready_timeout_s
-        while not driver.graph_ready() or time.monotonic() - t_start < DISCOVERY_SETTLE_S:
+        settle_s = 0.0 if driver.io.roster.enabled or isolation.in_private_network() else DISCOVERY_SETTLE_S
+        while not driver.graph_ready() or time.monotonic() - t_start < settle_s:
             self.executor.spin_once(timeout_sec=0.02)
             self._check_signals()
             err = self._failed() or _other_graph(driver)
@@ -384,7 +415,11 @@ class _GraphRun:
             if time.monotonic() > deadline:
                 raise _RunFailure('graph not ready after {:.0f} s: {}'.format(
                     self.ready_timeout_s, '; '.join(driver.not_ready())))
-        self.log(f'[spacecraft] graph ready after {time.monotonic() - t_start:.2f} s ({self.mode}); '
+        started = ''
+        if self.procs is not None and self.procs.procs:
+            started = ('; node processes forked' if self.procs.method == 'fork'
+                       else f'; node processes spawned ({self.procs.fork_refusal})')
+        self.log(f'[spacecraft] graph ready after {time.monotonic() - t_start:.2f} s ({self.mode}{started}); '
                  f'running {self.scenario.name!r}: {self.scenario.n_ticks} ticks of {self.scenario.sample_time_s} s')
 
     def run_to_end(self) -> None:
