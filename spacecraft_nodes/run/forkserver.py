@@ -4,21 +4,24 @@ Why fork: a node process started as ``python -m spacecraft_nodes.graph.<role>_no
 0.5-0.6 s of CPU importing rclpy, numpy, scipy, the message types and the layers before it
 creates its node, and a run starts three or four of them at once (on two cores about a second of
 wall time, measured here).  The orchestrator has imported most of that already; it imports the
-node modules once more (:func:`preload`) and then forks each node process (:func:`fork_gated`),
-which starts creating its node within milliseconds of its release.  The child does what the command line would: the
+node modules once more (:func:`preload`) and then forks each node process (:func:`fork`), which
+starts creating its node within milliseconds.  The child does what the command line would: the
 same module's ``main`` with the same ``--ros-args`` (params file, ``__node`` remap), its
 standard output and error in its log file, the environment given, the ``preexec`` function
 (the death signal, a host segment's network namespace) called first, and it ends with
-``os._exit`` (never running the parent's ``atexit`` handlers or ``finally`` blocks).
+``os._exit`` (never running the parent's ``atexit`` handlers or ``finally`` blocks).  It shows
+its command line (``ps``, ``pgrep -f <module>``) as far as the orchestrator's is long.
 
 When not (:func:`fork_refusal` says why, and :func:`spawn` then starts the command line with
 ``subprocess.Popen``, as before):
 
-* the middleware has been initialised in this process (an ``rclpy.init``, even one shut down
-  since): Fast DDS keeps threads and sockets of its own past a shutdown, and a child forked
-  after that never matched any endpoint (measured here: ten of ten such children sent nothing).
+* the middleware has been initialised in this process (a node created under ``rclpy.init``,
+  even if destroyed and shut down since): Fast DDS keeps threads and sockets of its own past a
+  shutdown, and a child forked after that never matched any endpoint (measured here: none of
+  six such children, with the parent's context shut down or still open, was ever received).
   The orchestrator therefore forks before its own ``rclpy.init``; a second run in the same
-  process (the test suite) spawns.
+  process (the test suite) spawns.  Only ``rmw_fastrtps_cpp`` is forked: whether another
+  middleware was initialised is not known here.
 * another Python thread is running (the live view's server, a packet bridge): a lock that thread
   holds at the fork (the logging module's, an allocator's) stays held forever in the child.
 * ``os.fork`` does not exist, or ``SPACECRAFT_NODES_START_METHOD=subprocess`` asks for the
@@ -44,7 +47,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-__all__ = ['ChildSpec', 'ForkedChild', 'fork_gated', 'fork_refusal', 'preload', 'spawn', 'START_METHOD_ENV',
+__all__ = ['ChildSpec', 'ForkedChild', 'fork', 'fork_refusal', 'preload', 'spawn', 'START_METHOD_ENV',
            'START_METHODS']
 
 #: Environment variable choosing how node processes start: ``auto`` (fork where it is safe,
@@ -115,21 +118,10 @@ class ForkedChild:
     orchestrator uses: ``pid``, ``returncode`` (negative: killed by that signal), ``poll``,
     ``wait``, ``send_signal``, ``kill``, ``terminate``."""
 
-    def __init__(self, pid: int, args, gate: int | None = None):
+    def __init__(self, pid: int, args):
         self.pid = pid
         self.args = args
         self.returncode = None
-        self._gate = gate
-
-    def release(self) -> None:
-        """Let the child past its gate (:func:`fork_gated`); a second call does nothing."""
-        if self._gate is not None:
-            gate, self._gate = self._gate, None
-            try:
-                os.write(gate, b'g')
-            except OSError:   # the child has ended already: its exit is reported by poll
-                pass
-            os.close(gate)
 
     def poll(self):
         if self.returncode is None:
@@ -140,9 +132,6 @@ class ForkedChild:
                 return self.returncode
             if pid:
                 self.returncode = os.waitstatus_to_exitcode(status)
-                if self._gate is not None:
-                    os.close(self._gate)
-                    self._gate = None
         return self.returncode
 
     def wait(self, timeout: float | None = None):
@@ -175,25 +164,19 @@ def spawn(spec: ChildSpec):
                                 pass_fds=tuple(spec.pass_fds))
 
 
-def fork_gated(spec: ChildSpec) -> ForkedChild:
-    """Fork ``spec``'s process (after :func:`fork_refusal` said it may), held at a gate until
-    :meth:`ForkedChild.release`: the run forks before its own ``rclpy.init`` but the log
-    directory, inside the bag, exists only once the recorder has created the bag.  Held, the
-    child has run ``preexec`` and waits on a pipe; released, it opens its log and runs ``main``.
-    A stop signal while held ends it (default dispositions); so does its parent's death."""
+def fork(spec: ChildSpec) -> ForkedChild:
+    """Fork ``spec``'s process (after :func:`fork_refusal` said it may): the child runs
+    ``preexec``, opens its log and runs the module's ``main``; its parent's death ends it."""
     for stream in (sys.stdout, sys.stderr):   # nothing buffered here is written twice
         try:
             stream.flush()
         except (AttributeError, ValueError, OSError):
             pass
-    gate_r, gate_w = os.pipe()
     parent = os.getpid()
     pid = os.fork()
     if pid:
-        os.close(gate_r)
-        return ForkedChild(pid, spec.argv(), gate_w)
-    os.close(gate_w)
-    _child_main(spec, gate_r, parent)   # never returns
+        return ForkedChild(pid, spec.argv())
+    _child_main(spec, parent)   # never returns
 
 
 def _set_command_line(argv) -> None:
@@ -220,20 +203,20 @@ def _set_command_line(argv) -> None:
     ctypes.memmove(start, text.ljust(size, b'\0'), size)
 
 
-def _child_main(spec: ChildSpec, gate: int, parent: int) -> None:
+def _child_main(spec: ChildSpec, parent: int) -> None:
     code = 1
     try:
         _set_command_line(spec.argv())
+        # the signal dispositions of a fresh interpreter (the parent's handlers note stop
+        # signals in its own lists; the node's main installs its own)
         signal.set_wakeup_fd(-1)
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        for sig in (signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, signal.SIG_DFL)
         if spec.preexec is not None:
             spec.preexec()
         if os.getppid() != parent:   # the parent died before the death signal was armed
             os._exit(1)
-        if os.read(gate, 1) != b'g':   # the parent closed the gate without releasing it
-            os._exit(1)
-        os.close(gate)
         log_fd = os.open(spec.log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         null = os.open(os.devnull, os.O_RDONLY)
         os.dup2(null, 0)
@@ -245,7 +228,6 @@ def _child_main(spec: ChildSpec, gate: int, parent: int) -> None:
         sys.stdout = io.TextIOWrapper(io.FileIO(1, 'w', closefd=False), line_buffering=True)
         sys.stderr = io.TextIOWrapper(io.FileIO(2, 'w', closefd=False), line_buffering=True,
                                       errors='backslashreplace')
-        signal.signal(signal.SIGINT, signal.default_int_handler)   # as in a fresh interpreter
         os.environ.clear()
         os.environ.update(spec.env)
         for fd in spec.pass_fds:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -109,9 +110,13 @@ class _Processes:
     (the node modules imported once here, :mod:`spacecraft_nodes.run.forkserver`), else spawned
     as ``python -m <module> --ros-args ...``; ``method`` says which ('fork' or 'subprocess').
 
-    ``deferred``: fork them now (held at their gate) and let them run, or spawn them, only at
-    :meth:`start` -- the orchestrator forks before its ``rclpy.init`` (after it, forking is
-    unsafe) and starts them once the bag, which holds their log directory, exists."""
+    ``deferred``: the log directory ``log_dir`` (inside the bag) cannot be made yet.  Spawned
+    processes then start only at :meth:`start`; forked ones are forked here, at once -- the
+    orchestrator forks before its ``rclpy.init``, after which forking is unsafe, and they start
+    their nodes while it builds its own -- writing their logs in a staging directory beside the
+    bag (``.<bag>.logs-*``, same file system), which :meth:`start` renames into place (the files
+    stay open across the rename: nothing written is lost).  If this process is killed before
+    that, the staging directory is left beside the bag."""
 
     def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None,
                  deferred: bool = False):
@@ -121,30 +126,47 @@ class _Processes:
         self.log_dir = log_dir
         self.fork_refusal = forkserver.fork_refusal()
         self.method = 'subprocess' if self.fork_refusal else 'fork'
+        self._staging = None
+        if self.method == 'fork' and deferred:
+            self._staging = Path(tempfile.mkdtemp(prefix=f'.{log_dir.parent.name}.logs-',
+                                                  dir=log_dir.parent.parent))
         self._specs = {}
         for role in roles:
             pfile = workdir / f'{role}.params.yaml'
             pfile.write_text(yaml.safe_dump({role: {'ros__parameters': params[role]}}))
-            self.logs[role] = log_dir / f'{role}.log'
+            self.logs[role] = (self._staging or log_dir) / f'{role}.log'
             self._specs[role] = forkserver.ChildSpec(
                 contract.roles[role].module, ['--ros-args', '-r', f'__node:={role}', '--params-file', str(pfile)],
                 env=env if hosts is None else hosts.environment(role, env), log=self.logs[role],
                 preexec=_die_with_parent if hosts is None else hosts.preexec(role))
         if self.method == 'fork':
             forkserver.preload(spec.module for spec in self._specs.values())
-            self.procs = {role: forkserver.fork_gated(spec) for role, spec in self._specs.items()}
+            if not deferred:
+                log_dir.mkdir(parents=True, exist_ok=True)
+            self.procs = {role: forkserver.fork(spec) for role, spec in self._specs.items()}
+            self._specs = {}
         if not deferred:
             self.start()
 
     def start(self) -> None:
-        """Let the forked processes run, or spawn the processes (once)."""
+        """Move the forked processes' logs into ``log_dir``, or spawn the processes (once)."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
+        self._unstage()
         for role, spec in self._specs.items():
-            if role in self.procs:
-                self.procs[role].release()
-            else:
-                self.procs[role] = forkserver.spawn(spec)
+            self.procs[role] = forkserver.spawn(spec)
         self._specs = {}
+
+    def _unstage(self) -> None:
+        if self._staging is None:
+            return
+        staging, self._staging = self._staging, None
+        if self.log_dir.parent.is_dir():
+            for role, path in self.logs.items():
+                target = self.log_dir / path.name
+                with contextlib.suppress(FileNotFoundError):
+                    os.rename(path, target)
+                self.logs[role] = target
+        shutil.rmtree(staging, ignore_errors=True)
 
     def dead(self) -> list[tuple[str, int]]:
         return [(r, p.returncode) for r, p in self.procs.items() if p.poll() is not None]
@@ -157,6 +179,14 @@ class _Processes:
         return '\n'.join(text[-lines:])
 
     def stop(self, timeout_s: float = 3.0) -> None:
+        """End every process (SIGINT, then SIGTERM, then SIGKILL); logs still staged (the run
+        failed before :meth:`start`) go into ``log_dir`` if the bag exists, else are removed."""
+        self._end(timeout_s)
+        if self._staging is not None and self.log_dir.parent.is_dir():
+            self.log_dir.mkdir(exist_ok=True)
+        self._unstage()
+
+    def _end(self, timeout_s: float) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:

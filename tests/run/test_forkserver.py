@@ -12,7 +12,7 @@ import time
 import pytest
 
 from spacecraft_nodes.run import forkserver
-from spacecraft_nodes.run.forkserver import ChildSpec, fork_gated, fork_refusal
+from spacecraft_nodes.run.forkserver import ChildSpec, fork, fork_refusal
 
 MODULE = 'tests.run.fork_child'
 
@@ -26,11 +26,8 @@ def _wait_exit(child, timeout_s=30.0):
     return child.wait(timeout_s)
 
 
-def test_a_forked_child_runs_main_with_its_arguments_environment_and_log_once_released(tmp_path):
-    child = fork_gated(_spec(tmp_path, FORK_TEST_CODE='3'))
-    time.sleep(0.3)
-    assert child.poll() is None and not (tmp_path / 'child.log').exists()   # held at its gate
-    child.release()
+def test_a_forked_child_runs_main_with_its_arguments_environment_and_log(tmp_path):
+    child = fork(_spec(tmp_path, FORK_TEST_CODE='3'))
     assert _wait_exit(child) == 3
     log = (tmp_path / 'child.log').read_text()
     assert 'args --ros-args -r __node:=plant argv --ros-args -r __node:=plant' in log
@@ -38,19 +35,17 @@ def test_a_forked_child_runs_main_with_its_arguments_environment_and_log_once_re
 
 
 def test_an_exception_in_main_is_logged_and_exits_with_code_1(tmp_path):
-    child = fork_gated(_spec(tmp_path, FORK_TEST_MODE='raise'))
-    child.release()
+    child = fork(_spec(tmp_path, FORK_TEST_MODE='raise'))
     assert _wait_exit(child) == 1
     log = (tmp_path / 'child.log').read_text()
     assert 'Traceback' in log and 'RuntimeError: broken node' in log
 
 
-def test_signals_reach_held_and_running_children_and_their_exit_says_which(tmp_path):
-    held = fork_gated(_spec(tmp_path))
-    held.send_signal(signal.SIGTERM)
-    assert _wait_exit(held) == -signal.SIGTERM
-    running = fork_gated(_spec(tmp_path, FORK_TEST_MODE='sleep'))
-    running.release()
+def test_a_signalled_child_reports_the_signal_and_wait_times_out_while_it_runs(tmp_path):
+    term = fork(_spec(tmp_path, FORK_TEST_MODE='sleep'))
+    term.send_signal(signal.SIGTERM)
+    assert _wait_exit(term) == -signal.SIGTERM
+    running = fork(_spec(tmp_path, FORK_TEST_MODE='sleep'))
     with pytest.raises(subprocess.TimeoutExpired):
         running.wait(0.2)
     running.kill()
@@ -64,8 +59,7 @@ def test_pass_fds_reach_the_forked_child_under_their_numbers(tmp_path):
     try:
         spec = _spec(tmp_path, FORK_TEST_MODE='fd', FORK_TEST_FD=str(w))
         spec.pass_fds = (w,)
-        child = fork_gated(spec)
-        child.release()
+        child = fork(spec)
         assert _wait_exit(child) == 0
         assert os.read(r, 100) == b'through the fd'
     finally:
@@ -129,3 +123,4 @@ def test_a_killed_forked_node_is_reported_and_its_log_is_in_the_bag(tmp_path, te
     run = read_bag(tmp_path / 'bag')
     assert len(run.get('/plant/state_truth')) >= 150
     assert {p.name for p in (tmp_path / 'bag' / 'logs').iterdir()} >= {'plant.log', 'network.log', 'controller.log'}
+    assert [p.name for p in tmp_path.iterdir()] == ['bag']   # no staging directory left beside it
