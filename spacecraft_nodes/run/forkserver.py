@@ -166,7 +166,8 @@ def spawn(spec: ChildSpec):
 
 def fork(spec: ChildSpec) -> ForkedChild:
     """Fork ``spec``'s process (after :func:`fork_refusal` said it may): the child runs
-    ``preexec``, opens its log and runs the module's ``main``; its parent's death ends it."""
+    ``preexec`` (the orchestrator's arms the death signal), opens its log and runs the module's
+    ``main``, then exits with ``os._exit``."""
     for stream in (sys.stdout, sys.stderr):   # nothing buffered here is written twice
         try:
             stream.flush()

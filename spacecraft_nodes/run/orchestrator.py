@@ -4,7 +4,8 @@ Multi-process mode (default) starts each graph node as its own process with the 
 parameters: forked from this process where that is safe, else spawned as
 ``python -m spacecraft_nodes.graph.<role>_node --ros-args --params-file ...``
 (:mod:`spacecraft_nodes.run.forkserver`); ``in_process=True`` builds the same node classes in
-this process's executor.  In both modes this process runs the lockstep :class:`~spacecraft_nodes.run.sim_driver.SimDriver` and the
+this process's executor.  In both modes this process runs the lockstep
+:class:`~spacecraft_nodes.run.sim_driver.SimDriver` and the
 :class:`~spacecraft_nodes.run.recorder.Recorder` in one executor, and:
 
 1. waits until every node reports its endpoints matched (deadline ``ready_timeout_s``);
