@@ -1,9 +1,11 @@
 """Orchestrator: runs a scenario as a graph of ROS 2 nodes and records it (ROS launch stand-in).
 
-Multi-process mode (default) starts each graph node as its own process
-(``python -m spacecraft_nodes.graph.<role>_node --ros-args --params-file ...``) with the scenario's
-parameters; ``in_process=True`` builds the same node classes in this process's executor.  In both
-modes this process runs the lockstep :class:`~spacecraft_nodes.run.sim_driver.SimDriver` and the
+Multi-process mode (default) starts each graph node as its own process with the scenario's
+parameters: forked from this process where that is safe, else spawned as
+``python -m spacecraft_nodes.graph.<role>_node --ros-args --params-file ...``
+(:mod:`spacecraft_nodes.run.forkserver`); ``in_process=True`` builds the same node classes in
+this process's executor.  In both modes this process runs the lockstep
+:class:`~spacecraft_nodes.run.sim_driver.SimDriver` and the
 :class:`~spacecraft_nodes.run.recorder.Recorder` in one executor, and:
 
 1. waits until every node reports its endpoints matched (deadline ``ready_timeout_s``);
@@ -32,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -49,12 +52,18 @@ from spacecraft_nodes.errors import BagDirError
 from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import DEFAULT_NAMESPACE, load_contract, validate_namespace
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
+from spacecraft_nodes.run import forkserver, isolation
 from spacecraft_nodes.run.run_secrets import prepare_run_secrets
 from spacecraft_nodes.scenario import Scenario, node_parameters
 
 __all__ = ['RunResult', 'run_scenario', 'BagDirError', 'prepare_bag_dir', 'EXIT_INTERRUPTED', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
 
 HEALTH_PERIOD_S = 0.1
+# Before its first tick a graph gives discovery this long (from its start) to reveal another
+# graph's /clock on the same ROS domain, so that a second graph is refused before it interleaves
+# its ticks with the first one's (``_other_graph``).  Only where another graph can be seen: not in
+# the run's own network namespace (isolation.enter_private_network: nothing outside reaches it),
+# nor when the run's roster admits only its own participants (the check is off then).
 DISCOVERY_SETTLE_S = 0.5
 # A graph refuses to run beside another on its ROS domain if it sees the other's /clock within
 # this long after it started (discovery between processes takes ~0.1 s, but 2.5-3 s in about a
@@ -105,27 +114,70 @@ def _die_with_parent():  # runs in the child between fork and exec
 
 
 class _Processes:
-    """The node processes of a multi-process run."""
+    """The node processes of a multi-process run, forked from this process where that is safe
+    (the node modules imported once here, :mod:`spacecraft_nodes.run.forkserver`), else spawned
+    as ``python -m <module> --ros-args ...``; ``method`` says which ('fork' or 'subprocess').
+
+    ``deferred``: the log directory ``log_dir`` (inside the bag) cannot be made yet.  Spawned
+    processes then start only at :meth:`start`; forked ones are forked here, at once -- the
+    orchestrator forks before its ``rclpy.init``, after which forking is unsafe, and they start
+    their nodes while it builds its own -- writing their logs in a staging directory beside the
+    bag (``.<bag>.logs-*``, same file system), which :meth:`start` renames into place (the files
+    stay open across the rename: nothing written is lost).  If this process is killed before
+    that, the staging directory is left beside the bag."""
 
     def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None,
-                 namespace: str = DEFAULT_NAMESPACE):
+                 deferred: bool = False, namespace: str = DEFAULT_NAMESPACE):
         contract = load_contract()
-        self.procs: dict[str, subprocess.Popen] = {}
+        self.procs: dict = {}
         self.logs: dict[str, Path] = {}
-        log_dir.mkdir(parents=True, exist_ok=True)
+        self.log_dir = log_dir
+        self.fork_refusal = forkserver.fork_refusal()
+        self.method = 'subprocess' if self.fork_refusal else 'fork'
+        self._staging = None
+        if self.method == 'fork' and deferred:
+            self._staging = Path(tempfile.mkdtemp(prefix=f'.{log_dir.parent.name}.logs-',
+                                                  dir=log_dir.parent.parent))
+        self._specs = {}
         for role in roles:
             pfile = workdir / f'{role}.params.yaml'
             # keyed by the node's fully qualified name: a bare 'plant' matches only /plant
             key = role if namespace == DEFAULT_NAMESPACE else f'{namespace}/{role}'
             pfile.write_text(yaml.safe_dump({key: {'ros__parameters': params[role]}}))
-            self.logs[role] = log_dir / f'{role}.log'
-            with open(self.logs[role], 'wb') as log:
-                self.procs[role] = subprocess.Popen(
-                    [sys.executable, '-m', contract.roles[role].module, '--ros-args',
-                     '-r', f'__node:={role}', '-r', f'__ns:={namespace}', '--params-file', str(pfile)],
-                    stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                    env=env if hosts is None else hosts.environment(role, env),
-                    preexec_fn=_die_with_parent if hosts is None else hosts.preexec(role))
+            self.logs[role] = (self._staging or log_dir) / f'{role}.log'
+            self._specs[role] = forkserver.ChildSpec(
+                contract.roles[role].module, ['--ros-args', '-r', f'__node:={role}', '-r', f'__ns:={namespace}',
+                                             '--params-file', str(pfile)],
+                env=env if hosts is None else hosts.environment(role, env), log=self.logs[role],
+                preexec=_die_with_parent if hosts is None else hosts.preexec(role))
+        if self.method == 'fork':
+            forkserver.preload(spec.module for spec in self._specs.values())
+            if not deferred:
+                log_dir.mkdir(parents=True, exist_ok=True)
+            self.procs = {role: forkserver.fork(spec) for role, spec in self._specs.items()}
+            self._specs = {}
+        if not deferred:
+            self.start()
+
+    def start(self) -> None:
+        """Move the forked processes' logs into ``log_dir``, or spawn the processes (once)."""
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self._unstage()
+        for role, spec in self._specs.items():
+            self.procs[role] = forkserver.spawn(spec)
+        self._specs = {}
+
+    def _unstage(self) -> None:
+        if self._staging is None:
+            return
+        staging, self._staging = self._staging, None
+        if self.log_dir.parent.is_dir():
+            for role, path in self.logs.items():
+                target = self.log_dir / path.name
+                with contextlib.suppress(FileNotFoundError):
+                    os.rename(path, target)
+                self.logs[role] = target
+        shutil.rmtree(staging, ignore_errors=True)
 
     def dead(self) -> list[tuple[str, int]]:
         return [(r, p.returncode) for r, p in self.procs.items() if p.poll() is not None]
@@ -138,6 +190,14 @@ class _Processes:
         return '\n'.join(text[-lines:])
 
     def stop(self, timeout_s: float = 3.0) -> None:
+        """End every process (SIGINT, then SIGTERM, then SIGKILL); logs still staged (the run
+        failed before :meth:`start`) go into ``log_dir`` if the bag exists, else are removed."""
+        self._end(timeout_s)
+        if self._staging is not None and self.log_dir.parent.is_dir():
+            self.log_dir.mkdir(exist_ok=True)
+        self._unstage()
+
+    def _end(self, timeout_s: float) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:
@@ -342,6 +402,11 @@ class _GraphRun:
         link_secrets = self.secrets if security.enabled else None
         params = _role_parameters(self.scenario, self.roles, link_secrets, self.hosts)
         flags = [Parameter('contract_flags', value=','.join(scenario_flags(self.scenario)))]
+        if not self.in_process:   # before rclpy.init here: the node processes may then be forked
+            self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
+            local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
+            self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
+                                    self.hosts, deferred=True, namespace=self.namespace)
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
@@ -361,13 +426,10 @@ class _GraphRun:
             for n in self.nodes:
                 n.io.ack_sink = self.driver.take_local_ack   # acks by call, not over DDS
                 self.executor.add_node(n)
-        else:
-            self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
+        else:   # the bag exists: their log directory can be made
             if self.hosts is not None:
                 self.hosts.start_discovery(self.bag_dir / 'logs')
-            local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
-            self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
-                                    self.hosts, self.namespace)
+            self.procs.start()
         if self.observer is not None:
             self.observer.attach(self.context, self.topics)
         self._check_signals()
@@ -384,11 +446,12 @@ class _GraphRun:
         return ''
 
     def wait_ready(self) -> None:
-        """Spin until every node reports its endpoints matched (and discovery had time to reveal
-        another graph on this domain)."""
+        """Spin until every node reports its endpoints matched (and, where another graph could
+        share the domain, discovery had ``DISCOVERY_SETTLE_S`` to reveal it)."""
         driver, t_start = self.driver, self.t_start
         deadline = time.monotonic() + self.ready_timeout_s
-        while not driver.graph_ready() or time.monotonic() - t_start < DISCOVERY_SETTLE_S:
+        settle_s = 0.0 if driver.io.roster.enabled or isolation.in_private_network() else DISCOVERY_SETTLE_S
+        while not driver.graph_ready() or time.monotonic() - t_start < settle_s:
             self.executor.spin_once(timeout_sec=0.02)
             self._check_signals()
             err = self._failed() or _other_graph(driver)
@@ -397,7 +460,11 @@ class _GraphRun:
             if time.monotonic() > deadline:
                 raise _RunFailure('graph not ready after {:.0f} s: {}'.format(
                     self.ready_timeout_s, '; '.join(driver.not_ready())))
-        self.log(f'[spacecraft] graph ready after {time.monotonic() - t_start:.2f} s ({self.mode}); '
+        started = ''
+        if self.procs is not None and self.procs.procs:
+            started = ('; node processes forked' if self.procs.method == 'fork'
+                       else f'; node processes spawned ({self.procs.fork_refusal})')
+        self.log(f'[spacecraft] graph ready after {time.monotonic() - t_start:.2f} s ({self.mode}{started}); '
                  f'running {self.scenario.name!r}: {self.scenario.n_ticks} ticks of {self.scenario.sample_time_s} s')
 
     def run_to_end(self) -> None:
