@@ -44,7 +44,8 @@ from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, Ste
 from spacecraft_nodes.encoding.scenario import NO_END_S
 from spacecraft_nodes.graph.commands import CommandError
 from spacecraft_nodes.graph.hooks import Hook
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns, wrench, wrench_torque
+from spacecraft_nodes.graph.messages import (joint_state, joint_state_cdr, joint_values, stamp_ns, tick_time_ns, wrench,
+                                             wrench_torque)
 
 __all__ = ['ContinuousPlant', 'PlantEncoding', 'NetworkEncoding', 'ControllerEncoding']
 
@@ -133,7 +134,7 @@ class PlantEncoding(Hook):
         self._xi_by_stamp[t_ns] = xi
         if len(self._xi_by_stamp) > _MAX_XI_HISTORY:   # no command for that long: forget the oldest
             self._xi_by_stamp.popitem(last=False)
-        self.pub_sync.publish(joint_state(t_ns, ('xi',), (xi,), 'chua'))
+        self.pub_sync.publish(joint_state_cdr(t_ns, ('xi',), (xi,), 'chua'))
 
     def decode_command(self, t_ns: int, u):
         """``u_rx = u / (1 + eps xi(t_cmd))`` for a command stamped ``t_ns`` (None: reject it)."""
@@ -271,7 +272,7 @@ class NetworkEncoding(Hook):
             t_ns = tick_time_ns(self._slot, self.period_s)
             a.inject(t_ns / 1e9)
             active = float(bool(a.is_active(t_ns / 1e9)))
-            self.pub_truth.publish(joint_state(
+            self.pub_truth.publish(joint_state_cdr(
                 t_ns, self._names, np.concatenate([[active], a.u_a, a.y_a, a.x_a]),
                 self.params.target_axis))
 
@@ -360,5 +361,5 @@ class ControllerEncoding(Hook):
                 _report_guard(self.host, self.pub_guard, 'encoder', t_ns, sample.xi_hat,
                               self.core.encoder)
         self.host.publish_command(t_ns, sample.u_tx)
-        self.pub_residual.publish(joint_state(t_ns, ('residual',), (sample.residual,), 'observer'))
-        self.pub_estimate.publish(joint_state(t_ns, self.names, values, 'body'))
+        self.pub_residual.publish(joint_state_cdr(t_ns, ('residual',), (sample.residual,), 'observer'))
+        self.pub_estimate.publish(joint_state_cdr(t_ns, self.names, values, 'body'))

@@ -30,7 +30,8 @@ from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, vector3_values, wrench, wrench_torque
+from spacecraft_nodes.graph.messages import (joint_state, joint_values, stamp_ns, vector3_values, wrench, wrench_cdr,
+                                             wrench_torque)
 from spacecraft_nodes.graph.secure_link import SealingPublisher, SecureLinkEnd, frame_slot_time_ns
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
@@ -67,11 +68,15 @@ class ControllerNode(Node):
                                   status_topic='/controller/link_security', receive_values=self.suite.size,
                                   receive_topic='/controller/sensor_frame', on_opened=self.on_sensor_frame)
         self._newest_opened_ns = 0
+        # commands go out serialised (messages.wrench_cdr), except to the sealing publisher, which
+        # reads the torque back from the message
+        self._command_msg = wrench_cdr
         if self.link.enabled:
             self.pub_cmd = SealingPublisher(self.pub_cmd, self.link, wrench_torque)
             self.pub_opened = self.io.publisher('/controller/measurement')
+            self._command_msg = wrench
         host = Host(self, self.io, p, suite=self.suite, K=self.K,
-                    publish_command=lambda t_ns, u: self.pub_cmd.publish(wrench(t_ns, u)))
+                    publish_command=lambda t_ns, u: self.pub_cmd.publish(self._command_msg(t_ns, u)))
         self.hooks = [make(host) for make in hooks_for(role)]
 
     def on_sensor_frame(self, msg) -> None:
@@ -110,7 +115,7 @@ class ControllerNode(Node):
                                     f'{size} finite values, got {v.tolist()}')
             return
         self._last_stamp_ns = t_ns
-        self.pub_cmd.publish(wrench(t_ns, pd_torque(self.K, to_state(v), self.x_ref)))
+        self.pub_cmd.publish(self._command_msg(t_ns, pd_torque(self.K, to_state(v), self.x_ref)))
 
 
 def main(args=None):

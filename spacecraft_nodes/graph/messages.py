@@ -1,16 +1,29 @@
 """Conversions between contract messages and numpy arrays (no algorithms here).
 
 Times are integer nanoseconds of simulation time; see ``msg_schemas/topics.yaml`` for fields.
+
+Serialised forms (``*_cdr``): the hot topics' messages as the CDR bytes rclpy would send for the
+message built by the function of the same name (a publisher sends ``bytes`` as they are), without
+building a Python message and having rclpy convert it field by field, which costs several times
+more than the packing.  The bytes come from a template built once per layout (message type,
+names, frame, number of values; :class:`_Form` says how); each message copies the template and
+packs its stamp and values into it.  A subscriber (and the bag) reads the same message either way.
+The readers ``*_of_cdr`` take the few fields a hot callback uses straight from the bytes of a raw
+subscription (other encodings than little-endian CDR go through rclpy's deserialiser).
 """
 from __future__ import annotations
+
+import struct
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 __all__ = ['NS', 'stamp_ns', 'to_time', 'tick_time_ns', 'joint_state', 'joint_values',
-           'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values']
+           'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values',
+           'joint_state_cdr', 'wrench_cdr', 'clock_cdr', 'clock_ns_of_cdr', 'wrench_of_cdr']
 
 NS = 1_000_000_000
 
@@ -64,3 +77,140 @@ def vector3_stamped(t_ns: int, values, frame_id: str = 'body') -> Vector3Stamped
 
 def vector3_values(msg: Vector3Stamped) -> np.ndarray:
     return np.array([msg.vector.x, msg.vector.y, msg.vector.z])
+
+
+# -- serialised forms (module docstring) ----------------------------------------------------------
+_STAMP = struct.Struct('<iI')       # builtin_interfaces/Time: int32 sec, uint32 nanosec
+_FORMS_MAX = 512                    # layouts kept (a run has a few dozen)
+
+
+class _Form:
+    """The CDR (little-endian, XCDR1) bytes of one layout, with room for a stamp and n float64.
+
+    Built field by field in message order: a primitive is aligned to its size counted from the end
+    of the 4-byte encapsulation header, a string is its uint32 length (NUL included), its bytes and
+    the NUL, a sequence its uint32 count and its elements (no alignment when empty).  Padding is
+    zero (rclpy's own serialiser leaves it undefined; readers skip it).
+    """
+    __slots__ = ('_buf', 'stamp_at', 'values_at', 'values', '_pieces')
+
+    def __init__(self):
+        self._buf = bytearray(b'\x00\x01\x00\x00')
+        self.stamp_at = self.values_at = 0
+        self._pieces = None
+        self.values = struct.Struct('<0d')
+
+    # -- building the template
+    def _align(self, n: int) -> None:
+        self._buf += bytes(-(len(self._buf) - 4) % n)
+
+    def uint32(self, v: int) -> _Form:
+        self._align(4)
+        self._buf += struct.pack('<I', v)
+        return self
+
+    def stamp(self) -> _Form:
+        self._align(4)
+        self.stamp_at = len(self._buf)
+        self._buf += bytes(_STAMP.size)
+        return self
+
+    def string(self, s: str) -> _Form:
+        raw = s.encode()
+        self.uint32(len(raw) + 1)
+        self._buf += raw + b'\x00'
+        return self
+
+    def strings(self, items) -> _Form:
+        self.uint32(len(items))
+        for s in items:
+            self.string(s)
+        return self
+
+    def float64s(self, n: int, *, sequence: bool, values: bool = False) -> _Form:
+        """``n`` float64 (a sequence: with its count); ``values``: the ones :meth:`encode` fills."""
+        if sequence:
+            self.uint32(n)
+        if n:
+            self._align(8)
+        if values:
+            self.values_at, self.values = len(self._buf), struct.Struct(f'<{n}d')
+        self._buf += bytes(8 * n)
+        return self
+
+    # -- one message
+    def encode(self, t_ns: int, values=()) -> bytes:
+        if self._pieces is None:   # the template around the stamp and the values (the stamp first)
+            buf, s = bytes(self._buf), self.stamp_at
+            v = self.values_at if self.values_at else len(buf)     # (no values: all after the stamp)
+            self._pieces = (buf[:s], buf[s + _STAMP.size:v], buf[v + self.values.size:])
+        before, between, after = self._pieces
+        if type(values) is np.ndarray:
+            values = values.tolist()
+        return b''.join((before, _STAMP.pack(*divmod(int(t_ns), NS)), between,
+                         self.values.pack(*values), after))
+
+
+_forms: dict[tuple, _Form] = {}
+
+
+def _form(key: tuple, build) -> _Form:
+    form = _forms.get(key)
+    if form is None:
+        if len(_forms) >= _FORMS_MAX:
+            _forms.clear()
+        form = _forms[key] = build()
+    return form
+
+
+def joint_state_cdr(t_ns: int, names, values, frame_id: str = '') -> bytes:
+    """The serialised :func:`joint_state` (same arguments): ``sensor_msgs/JointState``
+    {header {stamp, frame_id}, name[], position[], velocity[] (empty), effort[] (empty)}."""
+    names = tuple(names)
+    if not hasattr(values, '__len__'):
+        values = list(values)
+    n = len(values)
+    form = _form(('JointState', names, frame_id, n), lambda: (
+        _Form().stamp().string(frame_id).strings(names).float64s(n, sequence=True, values=True)
+        .float64s(0, sequence=True).float64s(0, sequence=True)))
+    return form.encode(t_ns, values)
+
+
+def wrench_cdr(t_ns: int, torque, frame_id: str = 'body') -> bytes:
+    """The serialised :func:`wrench` (same arguments): ``geometry_msgs/WrenchStamped``
+    {header {stamp, frame_id}, wrench {force (zero), torque}}."""
+    form = _forms.get(('WrenchStamped', frame_id)) or _form(('WrenchStamped', frame_id), lambda: (
+        _Form().stamp().string(frame_id).float64s(3, sequence=False)
+        .float64s(3, sequence=False, values=True)))
+    return form.encode(t_ns, torque)
+
+
+def clock_cdr(t_ns: int) -> bytes:
+    """The serialised ``rosgraph_msgs/Clock`` of simulation time ``t_ns``."""
+    return (_forms.get(('Clock',)) or _form(('Clock',), lambda: _Form().stamp())).encode(t_ns)
+
+
+_LITTLE_ENDIAN_CDR = b'\x00\x01\x00\x00'
+_TORQUE = struct.Struct('<3d')
+
+
+def clock_ns_of_cdr(raw: bytes) -> int:
+    """The time (ns) of a serialised ``rosgraph_msgs/Clock``."""
+    if raw[:4] != _LITTLE_ENDIAN_CDR:
+        from rclpy.serialization import deserialize_message
+        return stamp_ns(deserialize_message(raw, Clock).clock)
+    sec, nanosec = _STAMP.unpack_from(raw, 4)
+    return sec * NS + nanosec
+
+
+def wrench_of_cdr(raw: bytes) -> tuple[int, np.ndarray]:
+    """(stamp in ns, torque) of a serialised ``geometry_msgs/WrenchStamped`` (:func:`wrench_torque`)."""
+    if raw[:4] != _LITTLE_ENDIAN_CDR:
+        from rclpy.serialization import deserialize_message
+        msg = deserialize_message(raw, WrenchStamped)
+        return stamp_ns(msg.header.stamp), wrench_torque(msg)
+    sec, nanosec = _STAMP.unpack_from(raw, 4)
+    (frame_octets,) = struct.unpack_from('<I', raw, 12)
+    force_at = 16 + frame_octets
+    force_at += -(force_at - 4) % 8
+    return sec * NS + nanosec, np.array(_TORQUE.unpack_from(raw, force_at + 24))

@@ -41,7 +41,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -56,7 +55,8 @@ from spacecraft_nodes.graph.hooks import Host, entries_of
 from spacecraft_nodes.graph.live_parameters import (ATTACK_KIND, LINK_DIRECTIONS, LINK_FIELDS, ActiveItems,
                                                     commands_for)
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, to_time, wrench, wrench_torque
+from spacecraft_nodes.graph.messages import (joint_state, joint_state_cdr, joint_values, stamp_ns, to_time, wrench,
+                                             wrench_torque)
 from spacecraft_nodes.graph.secure_link import frame_slot_time_ns, tamper
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
@@ -238,9 +238,7 @@ class NetworkNode(Node):
             s = d.stats
             values += [s.offered, s.delivered, s.dropped, s.duplicated, s.reordered, d.in_flight,
                        s.mean_latency_ticks, float(d.bad_state)]
-        msg = JointState(name=LINK_STATS_NAMES, position=values)
-        msg.header.stamp = stamp
-        self.pub_link_stats.publish(msg)
+        self.pub_link_stats.publish(joint_state_cdr(stamp_ns(stamp), LINK_STATS_NAMES, values))
         if self.slot > 0 and self.slot % self._diagnostics_every == 0:
             self.publish_diagnostics(stamp)
 

@@ -29,7 +29,8 @@ from spacecraft_nodes.graph.command_port import CommandPort
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns, wrench, wrench_torque
+from spacecraft_nodes.graph.messages import (clock_ns_of_cdr, joint_state, joint_state_cdr, joint_values,
+                                             tick_time_ns, wrench, wrench_cdr, wrench_of_cdr)
 from spacecraft_nodes.graph.secure_link import SealingPublisher, SecureLinkEnd
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
@@ -54,17 +55,22 @@ class PlantNode(Node):
         self.pub_truth = self.io.publisher('/plant/state_truth')
         self.pub_meas = self.io.publisher('/plant/measurement')
         self.pub_applied = self.io.publisher('/plant/torque_applied')
-        self.io.subscription('/plant/torque_cmd', self.on_torque)
-        self.io.subscription('/clock', self.on_clock)
+        # serialised (raw) subscriptions: the callbacks read the stamp and torque from the bytes
+        self.io.subscription('/plant/torque_cmd', self.on_torque, raw=True)
+        self.io.subscription('/clock', self.on_clock, raw=True)
         self.commands = CommandPort(self, self.io, '/plant/command')
         # the authenticated link: seal each sample, open each command frame
         self.link = SecureLinkEnd(self, self.io, p, send='uplink', receive='downlink',
                                   frame_topic='/plant/sensor_frame', status_topic='/plant/link_security',
                                   receive_values=3, receive_topic='/plant/command_frame',
                                   on_opened=self.on_command_frame)
+        # samples go out serialised (messages.joint_state_cdr), except to the sealing publisher,
+        # which reads the values back from the message
+        self._sample_msg = joint_state_cdr
         if self.link.enabled:
             self.pub_meas = SealingPublisher(self.pub_meas, self.link, joint_values)
             self.pub_opened_cmd = self.io.publisher('/plant/torque_cmd')
+            self._sample_msg = joint_state
         host = Host(self, self.io, p, self.commands, suite=self.suite)
         self.hooks = [make(host) for make in hooks_for(role)]
         provided = [m for m in (h.plant_model() for h in self.hooks) if m is not None]
@@ -73,9 +79,8 @@ class PlantNode(Node):
             p['plant.model'], p['plant.inertia_kg_m2'], self.sample_time_s, x0,
             int(p['plant.integration_substeps']))
 
-    def on_torque(self, msg) -> None:
-        t_ns = stamp_ns(msg.header.stamp)
-        u = wrench_torque(msg)
+    def on_torque(self, raw: bytes) -> None:
+        t_ns, u = wrench_of_cdr(raw)
         if t_ns < self._u_stamp_ns:
             return  # stale (reordered) command: keep the newer one
         if not np.isfinite(u).all():
@@ -93,8 +98,8 @@ class PlantNode(Node):
         if opened is not None:
             self.pub_opened_cmd.publish(wrench(*opened))
 
-    def on_clock(self, msg) -> None:
-        t_ns = stamp_ns(msg.clock)
+    def on_clock(self, raw: bytes) -> None:
+        t_ns = clock_ns_of_cdr(raw)
         tick = int(round(t_ns / (self.sample_time_s * 1e9)))
         if tick <= self._tick:
             self.get_logger().warning(f'ignored /clock going back to tick {tick}')
@@ -102,7 +107,7 @@ class PlantNode(Node):
         while self._tick >= 0 and self._tick < tick:
             # advance over [t_{k-1}, t_k) under the held torque (ticks are never skipped by the
             # driver; the loop only makes a skipped tick explicit rather than silently wrong)
-            self.pub_applied.publish(wrench(tick_time_ns(self._tick, self.sample_time_s), self.u_held))
+            self.pub_applied.publish(wrench_cdr(tick_time_ns(self._tick, self.sample_time_s), self.u_held))
             self.plant.step(self.u_held)
             for hook in self.hooks:
                 hook.advance()
@@ -112,8 +117,8 @@ class PlantNode(Node):
         y = self.suite.C @ x + self.noise.sample()
         for hook in self.hooks:
             y = hook.corrupt_sample(t_ns, y)
-        self.pub_truth.publish(joint_state(t_ns, STATE_NAMES, x))
-        self.pub_meas.publish(joint_state(t_ns, self.suite.channel_names, y, self.suite.name))
+        self.pub_truth.publish(joint_state_cdr(t_ns, STATE_NAMES, x))
+        self.pub_meas.publish(self._sample_msg(t_ns, self.suite.channel_names, y, self.suite.name))
         for hook in self.hooks:
             hook.after_sample(t_ns)
 

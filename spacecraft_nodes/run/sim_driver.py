@@ -19,13 +19,12 @@ import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.commands import KINDS, CommandError, parse_command
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import tick_time_ns, to_time
+from spacecraft_nodes.graph.messages import clock_cdr, tick_time_ns
 from spacecraft_nodes.run.barrier import Barrier
 from spacecraft_nodes.run.events import command_message, schedule_events
 from spacecraft_nodes.run.pacing import LATE_SLACK_S, Pacer
@@ -99,7 +98,6 @@ class SimDriver(Node):
         self.on_finished = None
         self.last_progress = time.monotonic()
         self._pace_timer = None
-        self._clock_msg = ClockMsg()
         self._held_by: list[str] = []
         self._last_late_warning = -float('inf')
 
@@ -253,8 +251,7 @@ class SimDriver(Node):
 
     def _publish_clock(self) -> None:
         self._phase = 'clock'
-        self._clock_msg.clock = to_time(tick_time_ns(self.tick, self.sample_time_s))
-        self.pub_clock.publish(self._clock_msg)
+        self.pub_clock.publish(clock_cdr(tick_time_ns(self.tick, self.sample_time_s)))
 
     def _finish(self) -> None:
         self.stop()

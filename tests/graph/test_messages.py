@@ -1,0 +1,53 @@
+"""The serialised message forms and readers: rclpy reads what they write, they read what rclpy writes."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from spacecraft_nodes.graph.messages import (clock_cdr, clock_ns_of_cdr, joint_state, joint_state_cdr,
+                                             to_time, wrench, wrench_cdr, wrench_of_cdr)
+
+# stamps: zero, below a second, exactly a second, a long run; names and frames of every length
+# modulo 4, so that every padding of the layout occurs
+STAMPS_NS = (0, 1, 999_999_999, 1_000_000_000, 123_456_789_012)
+LAYOUTS = ((('gyro_p', 'gyro_q', 'gyro_r', 'angle_phi', 'angle_theta', 'angle_psi'), 'six'),
+           (('xi',), 'chua'), ((), ''), (('alarm', 'a', 'bb', 'ccc'), 'obs'), (('x', 'y'), 'body'))
+
+
+@pytest.mark.parametrize('names, frame_id', LAYOUTS)
+def test_joint_state_cdr_reads_back_as_the_message_it_stands_for(names, frame_id):
+    rng = np.random.default_rng(3)
+    for t_ns in STAMPS_NS:
+        values = rng.normal(size=len(names)) * 10.0 ** rng.integers(-300, 300, size=len(names))
+        for v in (values, list(values), [float('inf'), -0.0, 5, 1e308, -1e-320][:len(names)]):
+            got = deserialize_message(joint_state_cdr(t_ns, names, v, frame_id), JointState)
+            assert got == joint_state(t_ns, names, v, frame_id)
+
+
+def test_joint_state_cdr_takes_any_number_of_values_and_an_iterable():
+    got = deserialize_message(joint_state_cdr(5, ['a'], (x for x in (1.0, 2.0, 3.0))), JointState)
+    assert got == joint_state(5, ['a'], [1.0, 2.0, 3.0])
+
+
+@pytest.mark.parametrize('frame_id', ['', 'b', 'body', 'abcde', 'abcdefgh'])
+def test_wrench_and_clock_forms_and_readers(frame_id):
+    rng = np.random.default_rng(4)
+    for t_ns in STAMPS_NS:
+        u = rng.normal(size=3)
+        assert deserialize_message(wrench_cdr(t_ns, u, frame_id), WrenchStamped) == wrench(t_ns, u, frame_id)
+        for raw in (wrench_cdr(t_ns, u, frame_id), serialize_message(wrench(t_ns, u, frame_id))):
+            got_ns, got_u = wrench_of_cdr(raw)
+            assert got_ns == t_ns
+            np.testing.assert_array_equal(got_u, u)
+        assert deserialize_message(clock_cdr(t_ns), Clock) == Clock(clock=to_time(t_ns))
+        assert clock_ns_of_cdr(clock_cdr(t_ns)) == t_ns
+        assert clock_ns_of_cdr(serialize_message(Clock(clock=to_time(t_ns)))) == t_ns
+
+
+def test_a_wrong_number_of_torque_components_is_refused():
+    with pytest.raises(Exception):
+        wrench_cdr(0, [1.0, 2.0])
