@@ -22,6 +22,8 @@ frames are reported on ``/controller/link_security``.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from rclpy.node import Node
 
@@ -110,7 +112,7 @@ class ControllerNode(Node):
         v = joint_values(msg)
         if t_ns <= self._last_stamp_ns:
             return
-        if v.shape != (size,) or not np.isfinite(v).all():
+        if v.shape != (size,) or not all(map(math.isfinite, v.tolist())):
             self.get_logger().error(f'rejected {what} at t={t_ns * 1e-9:.3f} s: expected '
                                     f'{size} finite values, got {v.tolist()}')
             return

@@ -17,6 +17,8 @@ plant's own subscription takes as above.  Refused frames are reported on ``/plan
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from rclpy.node import Node
 
@@ -83,7 +85,7 @@ class PlantNode(Node):
         t_ns, u = wrench_of_cdr(raw)
         if t_ns < self._u_stamp_ns:
             return  # stale (reordered) command: keep the newer one
-        if not np.isfinite(u).all():
+        if not all(map(math.isfinite, u.tolist())):
             self.get_logger().error(f'rejected torque command with non-finite value {u.tolist()}')
             return
         for hook in self.hooks:

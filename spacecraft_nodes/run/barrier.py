@@ -90,18 +90,35 @@ class Barrier:
                 if got < published:  # '>' only if an outsider published on our topic: no stall
                     yield name, r, got, published
 
+    #: index in :attr:`plan` of the topic found unbalanced last (:meth:`quiescent` tries it first)
+    _last_unbalanced = 0
+
     def quiescent(self) -> bool:
         """Every message published on a lockstep topic has reached every subscriber (the test of
-        :meth:`_unbalanced`, written out: it runs after every ack and recorded message)."""
-        pub, sub = self._pub, self._sub
-        for name, pubs, subs in self.plan:
-            published = 0
-            for r in pubs:
-                published += pub[r].get(name, 0)
-            for r in subs:
-                if sub[r].get(name, 0) < published:
-                    return False
+        :meth:`_unbalanced`, written out: it runs after every ack and recorded message).
+
+        The topic found unbalanced last is tested first: within a tick it usually still is (its
+        messages are in flight), and then one topic answers instead of the whole plan."""
+        plan = self.plan
+        if self._last_unbalanced < len(plan) and self._holds(plan[self._last_unbalanced]):
+            return False
+        for i, entry in enumerate(plan):
+            if self._holds(entry):
+                self._last_unbalanced = i
+                return False
         return True
+
+    def _holds(self, entry) -> bool:
+        """Has a subscriber of this plan entry received fewer messages than were published?"""
+        name, pubs, subs = entry
+        pub, sub = self._pub, self._sub
+        published = 0
+        for r in pubs:
+            published += pub[r].get(name, 0)
+        for r in subs:
+            if sub[r].get(name, 0) < published:
+                return True
+        return False
 
     def imbalances(self) -> list[str]:
         """Lockstep topics whose published and received counts differ (for diagnostics)."""
