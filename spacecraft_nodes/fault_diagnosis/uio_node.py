@@ -49,7 +49,7 @@ from spacecraft_nodes.core.noise import channel_sigmas
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.fault_diagnosis.core.uio import UIOError, UIOParameters, UnknownInputObserver
 from spacecraft_nodes.fault_diagnosis.core.stream import UIOStream
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, wrench_torque
+from spacecraft_nodes.graph.messages import joint_state_cdr, joint_values, stamp_ns, wrench_torque
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.scenario import default_node_parameters
@@ -113,9 +113,9 @@ class UioNode(Node):
         frame = self.suite.name
         for out in outputs:
             step, t_ns = out.step, out.t_ns
-            self.pub_state.publish(joint_state(t_ns, STATE_NAMES, step.x_hat, 'body'))
-            self.pub_fault.publish(joint_state(t_ns, self.channels, step.a_hat, frame))
-            self.pub_residual.publish(joint_state(t_ns, self.channels, step.residual, frame))
+            self.pub_state.publish(joint_state_cdr(t_ns, STATE_NAMES, step.x_hat, 'body'))
+            self.pub_fault.publish(joint_state_cdr(t_ns, self.channels, step.a_hat, frame))
+            self.pub_residual.publish(joint_state_cdr(t_ns, self.channels, step.residual, frame))
             if np.any(step.hypothesis != self._hypothesis):
                 self._hypothesis = step.hypothesis.copy()
                 hyp = [c for c, h in zip(self.channels, step.hypothesis) if h]
