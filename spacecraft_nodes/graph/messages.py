@@ -90,7 +90,8 @@ class _Form:
     Built field by field in message order: a primitive is aligned to its size counted from the end
     of the 4-byte encapsulation header, a string is its uint32 length (NUL included), its bytes and
     the NUL, a sequence its uint32 count and its elements (no alignment when empty).  Padding is
-    zero (rclpy's own serialiser leaves it undefined; readers skip it).
+    zero, as on the publish path (``rclpy.serialization.serialize_message`` leaves it undefined and
+    may add trailing octets; readers skip both).
     """
     __slots__ = ('_buf', 'stamp_at', 'values_at', 'values', '_pieces')
 
