@@ -17,23 +17,6 @@
 # number, big-endian | AES-256-GCM ciphertext of the values (float64 big-endian) | MAC (16)
 # (spacecraft_nodes/core/sdls.py, core/link_payload.py).
 topics:
-  /diagnostics:
-    type: diagnostic_msgs/msg/DiagnosticArray
-    publishers: [network]
-    subscribers: []
-    qos: infrastructure
-    # for live tools (Foxglove's diagnostics panel, rqt_runtime_monitor); the bag has the same
-    # numbers every slot on /network/link_stats
-    record: false
-    lockstep: false
-    fields:
-      header.stamp: "sample time t_k of the slot that ended the period (one period = 1 s of simulation time)"
-      status: >-
-        one DiagnosticStatus per direction, name "network: uplink" / "network: downlink":
-        level ERROR when no message was offered or none delivered in the period, WARN when at least
-        10 % were lost, else OK (spacecraft_nodes/core/link_health.py); values: period_offered,
-        period_delivered, period_dropped and the cumulative /network/link_stats counts
-
   /network/link_stats:
     type: sensor_msgs/msg/JointState
     publishers: [network]

@@ -202,3 +202,38 @@ topics:
     infrastructure: true
     fields:
       "*": "ROS parameter changes"
+
+  /diagnostics:
+    type: diagnostic_msgs/msg/DiagnosticArray
+    publishers: [network, detector, encoding_detector, secure_estimator]
+    subscribers: []
+    qos: lockstep
+    # the standard aggregated status topic (absolute name, ROS convention), for generic tools
+    # (Foxglove's diagnostics panel, rqt_runtime_monitor) and `spacecraft analyze`'s diagnostics
+    # section; lockstep and recorded, so the bag holds every report.  A node publishes all of its
+    # statuses on every change of a level or message and otherwise once per second of simulation
+    # time (spacecraft_nodes/core/diagnostics.py), never per sample: the per-sample values stay on
+    # the JointState topics (/network/link_stats, /detector/alarm, /encoding_detector/alarm,
+    # /secure_estimator/*), which the analysis and the plots read
+    record: true
+    lockstep: true
+    fields:
+      header.stamp: "sample time t_k of the sample that triggered the report"
+      status: >-
+        one DiagnosticStatus per thing reported, name "<role>: <what>", level OK/WARN/ERROR,
+        key-values with the unit in the key (spacecraft_nodes/core/diagnostics.py, link_health.py).
+        network (every 1 s of simulation time, at the slot that ends the period): "network: uplink"
+        / "network: downlink", ERROR when no message was offered or none delivered in the period,
+        WARN when at least 10 % were lost, else OK; values period_offered, period_delivered,
+        period_dropped and the cumulative /network/link_stats counts.
+        detector: "detector: <source>/<channel>" (e.g. "detector: uio/gyro_q"), hardware_id the
+        channel, ERROR while its alarm is active, WARN while |r| > mu unconfirmed, else OK; values
+        residual_<unit>, mu_<unit> (unit rad_s for gyro_*, rad otherwise), first_alarm_s (s, nan
+        before the first alarm).
+        encoding_detector: "encoding_detector: residual", ERROR once latched, WARN while mu is
+        being calibrated, else OK; values residual_si, mu_si (2-norm over rad and rad/s
+        channels), armed (0/1), alarm_s.
+        secure_estimator: "secure_estimator: verdict", ERROR while a sensor is suspected, WARN
+        while the smallest score is a tie, else OK; values trusted_subset, suspected_sensors,
+        residual_flagged (channel names, space-separated); and "secure_estimator: <channel>" per
+        sensor, ERROR while suspected; value residual_flagged (0/1)

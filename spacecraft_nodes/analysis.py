@@ -3,7 +3,8 @@
 The JSON document (``--json``) has a stable schema, ``spacecraft_nodes.analysis/1``, documented
 in ``docs/analysis.md``; fields are only ever added.  Units are in the field names.
 
-After the base ``control`` section, each layer contributes its sections (``Layer.analysis`` in its
+After the base ``control`` and ``diagnostics`` sections (the latter from the ``/diagnostics`` reports
+in the bag, :func:`diagnostics_section`), each layer contributes its sections (``Layer.analysis`` in its
 ``layer.py``: ``(key, section(run) -> dict | None)``, ``None``: not applicable to this run, the
 key is then left out) and the lines of the human summary (``Layer.text``).
 """
@@ -14,13 +15,16 @@ import math
 import numpy as np
 
 from spacecraft_nodes.bag import RunData, read_bag
+from spacecraft_nodes.core.diagnostics import LEVEL_NAMES, level_timeline
 from spacecraft_nodes.core.model import AXES
 from spacecraft_nodes.core.step_metrics import step_metrics
 from spacecraft_nodes.layers import layers
 
-__all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'format_text', 'json_number', 'sections']
+__all__ = ['SCHEMA', 'DIAGNOSTICS_TOPIC', 'analyze', 'analyze_run', 'control_metrics', 'diagnostics_reports',
+           'diagnostics_section', 'diagnostics_text', 'format_text', 'json_number', 'sections']
 
 SCHEMA = 'spacecraft_nodes.analysis/1'
+DIAGNOSTICS_TOPIC = '/diagnostics'
 _ANGLE_COLUMNS = ('phi', 'theta', 'psi')
 _REF_COLUMNS = ('x', 'y', 'z')
 
@@ -69,6 +73,60 @@ def control_metrics(run: RunData, band: float = 0.02) -> dict:
     return out
 
 
+def diagnostics_reports(run: RunData) -> list[tuple[float, list[tuple[str, int, str]]]]:
+    """``(stamp_s, [(name, level, message), ...])`` of every ``/diagnostics`` message in the bag, in
+    recorded order (empty for a bag without the topic)."""
+    cached = getattr(run, '_diagnostics_reports', None)
+    if cached is not None:
+        return cached
+    out = []
+    if (run.path / 'metadata.yaml').is_file():
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import get_typestore
+
+        from spacecraft_nodes.run.recorder import TYPESTORE
+
+        with AnyReader([run.path], default_typestore=get_typestore(TYPESTORE)) as reader:
+            conns = [c for c in reader.connections if c.topic == DIAGNOSTICS_TOPIC]
+            for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+                msg = reader.deserialize(raw, conn.msgtype)
+                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                out.append((stamp, [(s.name, int(s.level), s.message) for s in msg.status]))
+    out.sort(key=lambda r: r[0])   # stable: the order of reports of one stamp is kept
+    run._diagnostics_reports = out
+    return out
+
+
+def diagnostics_section(run: RunData) -> dict | None:
+    """Per status name on ``/diagnostics`` (core/diagnostics.py): the first ERROR time, the time at
+    each level (until the last sample of the run), the last level and message; None without reports."""
+    reports = diagnostics_reports(run)
+    if not reports:
+        return None
+    truth = run.get('/plant/state_truth')
+    end_s = float(truth.stamp_s[-1]) if truth is not None and len(truth) else None
+    if end_s is not None:
+        end_s = max(end_s, reports[-1][0])
+    return {'reports': len(reports), 'statuses': level_timeline(reports, end_s)}
+
+
+def diagnostics_text(doc: dict) -> list[str]:
+    """The summary line of the ``diagnostics`` section."""
+    d = doc.get('diagnostics')
+    if not d:
+        return []
+    statuses = d['statuses']
+    errors = [(v['first_error_s'], name) for name, v in statuses.items() if v['first_error_s'] is not None]
+    last = {}
+    for v in statuses.values():
+        last[v['last_level']] = last.get(v['last_level'], 0) + 1
+    now = ', '.join(f'{last[k]} {k}' for k in LEVEL_NAMES.values() if k in last)
+    first = ', '.join(f'{name} at {t:.3f} s' for t, name in sorted(errors)[:4]) + \
+        (f' (+{len(errors) - 4} more)' if len(errors) > 4 else '')
+    return [f"diagnostics: {len(statuses)} statuses in {d['reports']} reports; first ERROR: "
+            f"{first or 'none'}; at the end: {now}"]
+
+
 def analyze(bag_path) -> dict:
     """The analysis document of the bag at ``bag_path``."""
     return analyze_run(read_bag(bag_path))
@@ -76,7 +134,8 @@ def analyze(bag_path) -> dict:
 
 def sections() -> list[tuple]:
     """``(key, section(run))`` of every analysis section, in document order."""
-    return [('control', control_metrics)] + [item for layer in layers() for item in layer.analysis]
+    return [('control', control_metrics), ('diagnostics', diagnostics_section)] + \
+        [item for layer in layers() for item in layer.analysis]
 
 
 def analyze_run(run: RunData) -> dict:
@@ -114,6 +173,7 @@ def format_text(doc: dict) -> str:
                              f"{m['final_error_deg']:>16.2e}")
             else:
                 lines.append(f"{axis:<6} (no reference step)  final attitude {m['final_attitude_deg']:.3f} deg")
+    lines.extend(diagnostics_text(doc))
     for layer in layers():
         if layer.text is not None:
             lines.extend(layer.text(doc))

@@ -364,6 +364,11 @@ class Detector:
         return self._latched.copy()
 
     @property
+    def confirming(self) -> NDArray[np.bool_]:
+        """Channels over their threshold on a run that has not (yet) completed the confirmation."""
+        return (self._over > 0) & ~self._active
+
+    @property
     def isolated(self) -> tuple[int, ...]:
         """0-based indices of the channels isolated as faulty now (active alarms)."""
         return tuple(int(i) for i in np.flatnonzero(self._active))

@@ -7,10 +7,10 @@ least :data:`LOSS_WARN_FRACTION` was lost, else OK.
 """
 from __future__ import annotations
 
+from spacecraft_nodes.core.diagnostics import ERROR, OK, WARN
+
 __all__ = ['OK', 'WARN', 'ERROR', 'LOSS_WARN_FRACTION', 'link_health']
 
-#: diagnostic levels (diagnostic_msgs/DiagnosticStatus)
-OK, WARN, ERROR = 0, 1, 2
 #: a direction is WARN when its link lost at least this fraction of a period's messages
 LOSS_WARN_FRACTION = 0.1
 

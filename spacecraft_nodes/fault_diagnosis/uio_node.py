@@ -52,6 +52,7 @@ from spacecraft_nodes.fault_diagnosis.core.stream import UIOStream
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, wrench_torque
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.graph.read_only import refuse_parameter_changes
 from spacecraft_nodes.scenario import default_node_parameters
 
 __all__ = ['UioNode', 'main']
@@ -86,6 +87,7 @@ class UioNode(Node):
             + (' (known initial state)' if x0 is not None else ' (initialised from the first sample)'))
 
         self.io = LockstepIO(self, role)
+        refuse_parameter_changes(self)   # read only while running (graph/read_only.py)
         self.pub_state = self.io.publisher('/uio/state')
         self.pub_fault = self.io.publisher('/uio/fault_estimate')
         self.pub_residual = self.io.publisher('/uio/residual')

@@ -31,6 +31,7 @@ from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, vector3_values, wrench, wrench_torque
+from spacecraft_nodes.graph.read_only import refuse_parameter_changes
 from spacecraft_nodes.graph.secure_link import SealingPublisher, SecureLinkEnd, frame_slot_time_ns
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
@@ -50,6 +51,7 @@ class ControllerNode(Node):
         self._last_stamp_ns = -1
 
         self.io = LockstepIO(self, role)
+        refuse_parameter_changes(self)   # read only while running (graph/read_only.py)
         self.pub_cmd = self.io.publisher('/controller/torque_cmd')
         self.io.subscription('/guidance/attitude_reference', self.on_reference)
         self.io.subscription('/controller/measurement', self.on_measurement)

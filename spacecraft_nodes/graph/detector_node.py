@@ -24,6 +24,12 @@ mu rule (role ``encoding_detector``): one scalar residual (``/controller/residua
 ``<role>.mu`` (> 0: fixed; 0: calibrate), ``<role>.mu_factor``, ``<role>.mu_min``,
 ``<role>.calibration_start_s``, ``<role>.calibration_window_s``.  Publishes ``/<role>/alarm``
 (alarm, armed, mu, residual, floor) for every sample; the alarm latches.
+
+Both rules also report on ``/diagnostics`` (:mod:`spacecraft_nodes.core.diagnostics`: one status per
+source channel, ``"detector: uio/gyro_q"``, or ``"encoding_detector: residual"``), on every change
+of a level and once per second of simulation time; the per-sample ``/<role>/alarm`` stays, as the
+analysis and the plots read every sample.  The node's parameters are read only while it runs
+(:mod:`spacecraft_nodes.graph.read_only`).
 """
 from __future__ import annotations
 
@@ -35,7 +41,10 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from spacecraft_nodes.core.detector import CalibratedThreshold, Detector, DetectorError, DetectorParameters
+from spacecraft_nodes.core.diagnostics import k_sigma_statuses, mu_rule_status
 from spacecraft_nodes.graph.common import run_node
+from spacecraft_nodes.graph.diagnostics import DiagnosticsReporter
+from spacecraft_nodes.graph.read_only import refuse_parameter_changes
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns
 from spacecraft_nodes.scenario import default_node_parameters
@@ -56,6 +65,7 @@ class Source:
         self.detector: Detector | None = None
         self.channels: list[str] = []
         self.last_stamp_ns = -1
+        self.last_residual = None
         self.disabled = ''
 
     def build(self, channel_names) -> Detector:
@@ -82,6 +92,8 @@ class DetectorNode(Node):
              for name, default in self.defaults.items()}
         self.io = LockstepIO(self, role)
         self.pub_alarm = self.io.publisher(f'/{role}/alarm')
+        self.diagnostics = DiagnosticsReporter(self.io)
+        refuse_parameter_changes(self)
         if p[f'{role}.rule'] == 'mu':
             self._init_mu_rule(p)
             return
@@ -139,6 +151,9 @@ class DetectorNode(Node):
         self.pub_alarm.publish(joint_state(
             t_ns, MU_ALARM_NAMES, (float(alarm), float(det.armed(t)), float(det.thresholds[0]),
                                    float(r[0]), float(det.floor[0])), self.role))
+        self.diagnostics.report(t_ns, [mu_rule_status(
+            self.role, alarm, det.armed(t), det.armed_from_s, float(r[0]), float(det.thresholds[0]),
+            float(det.alarm_time_s[0]))])
 
     # -- the k sigma rule -----------------------------------------------------------------------
     def _declare_source(self, name: str) -> Source | None:
@@ -214,6 +229,16 @@ class DetectorNode(Node):
                                                for s in self.sources.values() if s is not src)
         self.pub_alarm.publish(joint_state(t_ns, ['alarm', *src.channels],
                                            [float(any_active), *active.astype(float)], src.name))
+        src.last_residual = r
+        self.diagnostics.report(t_ns, [status for s in self.sources.values() if s.detector is not None
+                                       for status in self._statuses(s)])
+
+    def _statuses(self, src: Source) -> list:
+        """The diagnostics statuses of one source after its newest judged sample."""
+        det = src.detector
+        r = src.last_residual if src.last_residual is not None else np.full(det.size, np.nan)
+        return k_sigma_statuses(self.role, src.name, det.channel_names, r, det.thresholds,
+                                det.active, det.confirming, det.alarm_time_s)
 
     def _active_names(self) -> list[str]:
         out = []

@@ -126,9 +126,9 @@ class NetworkNode(Node):
             self.pub_to_controller = self.io.publisher('/controller/measurement')
             self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.pub_link_stats = self.io.publisher('/network/link_stats')
-        # link health for live tools, once per second of simulation time (not lockstep, not recorded)
+        # link health for live tools and the bag, once per second of simulation time
         diagnostics = self.io.contract.topic('/diagnostics')
-        self._pub_diagnostics = self.create_publisher(DiagnosticArray, diagnostics.name, diagnostics.qos.profile())
+        self._pub_diagnostics = self.io.publisher(diagnostics.name)
         self._diagnostics_every = max(1, int(round(1.0 / self.sample_time_s)))
         self._reported = {d: (0, 0, 0) for d in ('uplink', 'downlink')}
         self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)

@@ -30,6 +30,7 @@ from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns, wrench, wrench_torque
+from spacecraft_nodes.graph.read_only import refuse_parameter_changes
 from spacecraft_nodes.graph.secure_link import SealingPublisher, SecureLinkEnd
 from spacecraft_nodes.layers import hooks_for
 from spacecraft_nodes.scenario import default_node_parameters
@@ -51,6 +52,7 @@ class PlantNode(Node):
         self._tick = -1
 
         self.io = LockstepIO(self, role)
+        refuse_parameter_changes(self)   # read only while running (graph/read_only.py)
         self.pub_truth = self.io.publisher('/plant/state_truth')
         self.pub_meas = self.io.publisher('/plant/measurement')
         self.pub_applied = self.io.publisher('/plant/torque_applied')

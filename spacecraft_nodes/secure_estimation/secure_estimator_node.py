@@ -22,6 +22,11 @@ samples instead of the observer bank
 for the first ``T - 1`` samples (nor for ``T - 1`` samples after a lost one), then every output
 above once per sample, ``x_hat`` at the newest sample, the residual flags over the whole window.
 
+The verdict also goes to ``/diagnostics`` (:func:`~spacecraft_nodes.core.diagnostics.secure_estimator_statuses`:
+``"secure_estimator: verdict"`` and one status per sensor, ERROR while suspected), on every change
+and once per second of simulation time; the per-sample masks above stay, for the analysis.
+The node's parameters are read only while it runs (:mod:`spacecraft_nodes.graph.read_only`).
+
 Pairing (:class:`~spacecraft_nodes.secure_estimation.core.stream.SecureEstimatorStream`): samples and commands
 are matched by ``header.stamp`` - a command carries the stamp of the sample it was computed from -
 never by arrival order (within a tick the command may arrive before the sample).  ``y(k)`` is
@@ -36,6 +41,7 @@ from __future__ import annotations
 import numpy as np
 from rclpy.node import Node
 
+from spacecraft_nodes.core.diagnostics import secure_estimator_statuses
 from spacecraft_nodes.core.model import STATE_NAMES, AttitudeModel
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.secure_estimation.core.secure_estimator import (
@@ -43,6 +49,8 @@ from spacecraft_nodes.secure_estimation.core.secure_estimator import (
 from spacecraft_nodes.secure_estimation.core.stream import SecureEstimatorStream, SlidingWindow
 from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, wrench_torque
 from spacecraft_nodes.graph.common import run_node
+from spacecraft_nodes.graph.diagnostics import DiagnosticsReporter
+from spacecraft_nodes.graph.read_only import refuse_parameter_changes
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.scenario import default_node_parameters
 
@@ -103,8 +111,10 @@ class SecureEstimatorNode(Node):
         self.pub_suspected = self.io.publisher('/secure_estimator/suspected_sensors')
         self.pub_scores = self.io.publisher('/secure_estimator/scores')
         self.pub_residual = self.io.publisher('/secure_estimator/residual_flags')
+        self.diagnostics = DiagnosticsReporter(self.io)
         self.io.subscription('/controller/torque_cmd', self.on_torque_cmd)
         self.io.subscription('/controller/measurement', self.on_measurement)
+        refuse_parameter_changes(self)
 
     def on_torque_cmd(self, msg) -> None:
         try:
@@ -132,6 +142,8 @@ class SecureEstimatorNode(Node):
         flags = np.zeros(self.suite.size)
         flags[[i - 1 for i in est.residual_flagged]] = 1.0
         self.pub_residual.publish(joint_state(t_ns, self.names, flags, frame))
+        self.diagnostics.report(t_ns, secure_estimator_statuses(
+            self.get_name(), self.names, suspected, trusted, bool(est.ambiguous), flags))
 
 
 def main(args=None):

@@ -28,10 +28,17 @@ def test_layout_panels_are_placed_and_read_served_topics(path):
     doc = json.loads(path.read_text())
     assert sorted(_leaves(doc['layout'])) == sorted(doc['configById'])
     served = {t.name: t for t in load_contract().recorded()}
+    kinds = [panel_id.split('!')[0] for panel_id in doc['configById']]
+    assert kinds.count('DiagnosticSummary') == 1      # every layout shows the run's /diagnostics
     for panel_id, config in doc['configById'].items():
         kind = panel_id.split('!')[0]
         if kind == 'RosOut':
             assert config['topicToRender'] == EVENTS_TOPIC
+            continue
+        if kind == 'DiagnosticSummary':
+            topic = served[config['topicToRender']]     # recorded, so the bridge serves it
+            assert topic.type == 'diagnostic_msgs/msg/DiagnosticArray'
+            assert {'minLevel', 'pinnedIds', 'hardwareIdFilter', 'sortByLevel'} <= set(config)
             continue
         for entry in config['paths']:
             m = re.fullmatch(r'(/[a-z_/]+)\.position\[(\d+)\]', entry['value'])
