@@ -233,7 +233,7 @@ topics:
         encoding_detector: "encoding_detector: residual", ERROR once latched, WARN while mu is
         being calibrated, else OK; values residual_si, mu_si (2-norm over rad and rad/s
         channels), armed (0/1), alarm_s.
-        secure_estimator: "secure_estimator: verdict", ERROR while a sensor is suspected, WARN
-        while the smallest score is a tie, else OK; values trusted_subset, suspected_sensors,
+        secure_estimator: "secure_estimator: verdict", ERROR while a sensor is suspected, else OK
+        (also while the smallest score is a tie); values trusted_subset, suspected_sensors,
         residual_flagged (channel names, space-separated); and "secure_estimator: <channel>" per
         sensor, ERROR while suspected; value residual_flagged (0/1)

@@ -14,9 +14,10 @@ Status names follow the ROS convention ``"<node>: <what>"``:
   the end of the clear hold), WARN while ``|r| > mu`` on a run not yet confirmed, else OK;
 * mu rule (role ``encoding_detector``), one status ``"encoding_detector: residual"``: ERROR once the
   alarm has latched, WARN while the threshold is still being calibrated (not armed), else OK;
-* secure estimator, ``"secure_estimator: verdict"`` (ERROR while some sensor is suspected, WARN while
-  the smallest score is a tie, so nothing can be suspected, else OK) and one status per sensor,
-  ``"secure_estimator: gyro_p"`` (ERROR while suspected, else OK: "not suspected").
+* secure estimator, ``"secure_estimator: verdict"`` (ERROR while some sensor is suspected, else OK,
+  also while the smallest score is a tie: then no sensor can be suspected, the normal state of a
+  clean run) and one status per sensor, ``"secure_estimator: gyro_p"`` (ERROR while suspected, else
+  OK: "not suspected").
 
 Key-values carry the numbers, with the unit in the key (``residual_rad_s``, ``mu_rad``; ``_si``
 for the mu rule's residual norm, which mixes rad and rad/s channels).
@@ -128,7 +129,7 @@ def secure_estimator_statuses(role: str, sensors: Sequence[str], suspected, trus
     if bad:
         level, text = ERROR, 'suspected: ' + ' '.join(bad)
     elif ambiguous:
-        level, text = WARN, 'smallest score is a tie: no sensor can be suspected'
+        level, text = OK, 'no sensor suspected (the smallest score is a tie)'
     else:
         level, text = OK, 'no sensor suspected'
     out = [Status(f'{role}: verdict', level, text, hardware_id='sensor suite', values=(

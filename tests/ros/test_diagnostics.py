@@ -47,3 +47,158 @@ def test_a_lossy_uplink_is_a_warning_every_second_of_simulation_time(tmp_path):
     # over the periods seen, about half the uplink is lost: a warning at least once; the downlink is clean
     assert any(_status(a)['network: uplink'][0] in (WARN, ERROR) for a in arrays[1:3])
     assert all(_status(a)['network: downlink'][0] == OK for a in arrays[1:3])
+
+
+# -- detectors and the secure estimator (core/diagnostics.py) --------------------------------------
+
+import math                                                       # noqa: E402
+from pathlib import Path                                          # noqa: E402
+
+import numpy as np                                                # noqa: E402
+import pytest                                                     # noqa: E402
+
+from spacecraft_nodes.analysis import analyze, diagnostics_reports, format_text  # noqa: E402
+from spacecraft_nodes.bag import read_bag                         # noqa: E402
+from spacecraft_nodes.core import diagnostics as dg               # noqa: E402
+from spacecraft_nodes.fault_diagnosis.analysis import detector_events  # noqa: E402
+from spacecraft_nodes.run.orchestrator import run_scenario        # noqa: E402
+from spacecraft_nodes.scenario import load_scenario               # noqa: E402
+
+S = 1_000_000_000   # ns per s
+
+
+def test_cadence_reports_every_change_and_once_per_second_of_simulation_time():
+    cad = dg.Cadence(1.0)
+    ok, bad = [dg.Status('d: a', dg.OK, 'fine')], [dg.Status('d: a', dg.ERROR, 'alarm')]
+    t = [k * S // 10 for k in range(40)]                # 0.1-s samples
+    due = [cad.due(tk, bad if 12 <= k < 15 else ok) for k, tk in enumerate(t)]
+    # the first sample, each whole second (heartbeat), and the two changes (at 1.2 s and 1.5 s)
+    assert [k for k, d in enumerate(due) if d] == [0, 10, 12, 15, 20, 30]
+    # a change of a value alone (not of level or message) is no reason to report
+    cad = dg.Cadence(1.0)
+    assert cad.due(0, [dg.Status('d: a', dg.OK, 'fine', values=(('x', '1'),))])
+    assert not cad.due(S // 10, [dg.Status('d: a', dg.OK, 'fine', values=(('x', '2'),))])
+
+
+def test_k_sigma_statuses_error_while_active_warn_while_confirming_units_in_the_keys():
+    st = dg.k_sigma_statuses('detector', 'uio', ['gyro_q', 'angle_phi', 'angle_psi'],
+                             residual=[0.01, 0.002, 0.0], thresholds=[0.0035, 0.0007, 0.0007],
+                             active=[True, False, False], confirming=[False, True, False],
+                             alarm_time_s=[40.1, math.nan, math.nan])
+    assert [(s.name, s.level, s.hardware_id) for s in st] == [
+        ('detector: uio/gyro_q', dg.ERROR, 'gyro_q'), ('detector: uio/angle_phi', dg.WARN, 'angle_phi'),
+        ('detector: uio/angle_psi', dg.OK, 'angle_psi')]
+    assert dict(st[0].values) == {'residual_rad_s': '0.01', 'mu_rad_s': '0.0035', 'first_alarm_s': '40.1'}
+    assert dict(st[1].values)['mu_rad'] == '0.0007' and dict(st[1].values)['first_alarm_s'] == 'nan'
+
+
+def test_mu_rule_status_warns_while_calibrating_and_errs_once_latched():
+    calibrating = dg.mu_rule_status('encoding_detector', False, False, 0.3, 0.01, math.nan, math.nan)
+    armed = dg.mu_rule_status('encoding_detector', False, True, 0.3, 0.01, 0.02, math.nan)
+    latched = dg.mu_rule_status('encoding_detector', True, True, 0.3, 0.05, 0.02, 1.85)
+    assert [s.level for s in (calibrating, armed, latched)] == [dg.WARN, dg.OK, dg.ERROR]
+    assert calibrating.message == 'calibrating mu until 0.300 s' and calibrating.name == 'encoding_detector: residual'
+    assert dict(latched.values) == {'residual_si': '0.05', 'mu_si': '0.02', 'armed': '1', 'alarm_s': '1.85'}
+
+
+def test_secure_estimator_statuses_name_the_suspected_sensors():
+    names = ['gyro_p', 'angle_phi', 'angle_theta']
+    st = dg.secure_estimator_statuses('secure_estimator', names, suspected=[0, 1, 0], trusted=[1, 0, 1],
+                                      ambiguous=False, residual_flagged=[0, 1, 1])
+    assert (st[0].name, st[0].level, st[0].message) == ('secure_estimator: verdict', dg.ERROR, 'suspected: angle_phi')
+    assert dict(st[0].values) == {'trusted_subset': 'gyro_p angle_theta', 'suspected_sensors': 'angle_phi',
+                                  'residual_flagged': 'angle_phi angle_theta'}
+    assert [(s.name, s.level) for s in st[1:]] == [('secure_estimator: gyro_p', dg.OK),
+                                                   ('secure_estimator: angle_phi', dg.ERROR),
+                                                   ('secure_estimator: angle_theta', dg.OK)]
+    tie = dg.secure_estimator_statuses('secure_estimator', names, [0, 0, 0], [1, 0, 1], True, [0, 0, 0])
+    assert (tie[0].level, tie[0].message) == (dg.OK, 'no sensor suspected (the smallest score is a tie)')
+    assert all(s.level == dg.OK for s in tie[1:])
+
+
+def test_level_timeline_times_each_level_until_the_end_of_the_run():
+    reports = [(0.0, [('a', dg.OK, '')]), (1.0, [('a', dg.OK, ''), ('b', dg.WARN, 'w')]),
+               (2.5, [('a', dg.ERROR, 'x')]), (3.0, [('a', dg.OK, '')])]
+    tl = dg.level_timeline(reports, end_s=5.0)
+    assert tl['a'] == {'first_report_s': 0.0, 'first_error_s': 2.5,
+                       'time_at_level_s': {'OK': pytest.approx(4.5), 'ERROR': pytest.approx(0.5)},
+                       'last_level': 'OK', 'last_message': '', 'reports': 4}
+    assert tl['b']['time_at_level_s'] == {'WARN': pytest.approx(4.0)} and tl['b']['first_error_s'] is None
+
+
+def _run(root: Path, name: str, *overrides):
+    s = load_scenario(name, list(overrides))
+    res = run_scenario(s, root / name, in_process=True, log=lambda m: None)
+    assert res.ok, res.error
+    return s, res.bag_dir
+
+
+def _first_time(stamps, mask):
+    hit = np.flatnonzero(mask)
+    return float(stamps[hit[0]]) if hit.size else None
+
+
+def test_detector_diagnostics_agree_with_its_alarm_events_and_samples(tmp_path):
+    """The k-sigma detector (a gyro bias from 40 s): per channel, the first ERROR is the alarm
+    event's time, the time at ERROR is the active samples' time on /detector/alarm; a status
+    report once per second of simulation time plus the changes, never per sample."""
+    s, bag = _run(tmp_path, 'uio_pitch_gyro_bias', 'duration_s=50')
+    doc, run = analyze(bag), read_bag(bag)
+    statuses = doc['diagnostics']['statuses']
+    channels = ['gyro_p', 'gyro_q', 'gyro_r', 'angle_phi', 'angle_theta', 'angle_psi']
+    assert {f'detector: uio/{c}' for c in channels} | {'network: uplink', 'network: downlink'} == set(statuses)
+    first_alarm = {}
+    for ev in detector_events(run):
+        if ev['kind'] == 'alarm':
+            first_alarm.setdefault(ev['channel_name'], ev['t_s'])
+    assert set(first_alarm) == {'gyro_q'}
+    alarm = run.get('/detector/alarm')
+    for c in channels:
+        entry = statuses[f'detector: uio/{c}']
+        assert entry['first_error_s'] == pytest.approx(first_alarm.get(c)) if c in first_alarm \
+            else entry['first_error_s'] is None
+        active = alarm.column(f'uio/{c}') > 0.5
+        assert entry['time_at_level_s'].get('ERROR', 0.0) == pytest.approx(active.sum() * s.sample_time_s,
+                                                                            abs=s.sample_time_s + 1e-9)
+    assert doc['alarms']['detector'] == [pytest.approx(min(first_alarm.values()))]
+    assert statuses['detector: uio/gyro_q']['last_level'] == 'ERROR'
+    samples = len(alarm)
+    detector_reports = statuses['detector: uio/gyro_p']['reports']
+    assert 50 <= detector_reports <= 50 + 10 and detector_reports < samples / 5
+    assert 'diagnostics: 8 statuses' in format_text(doc) and 'detector: uio/gyro_q at 40.100 s' in format_text(doc)
+
+
+def test_encoding_detector_diagnostics_agree_with_the_latched_alarm(tmp_path):
+    s, bag = _run(tmp_path, 'stealthy_attack_encoded')
+    doc, run = analyze(bag), read_bag(bag)
+    entry = doc['diagnostics']['statuses']['encoding_detector: residual']
+    assert doc['alarms']['encoding_detector'] == [pytest.approx(entry['first_error_s'])]
+    assert entry['last_level'] == 'ERROR' and entry['last_message'] == 'alarm latched'
+    # WARN while mu is calibrated: from the first sample to the first armed one (/encoding_detector/alarm)
+    alarm = run.get('/encoding_detector/alarm')
+    armed_s = _first_time(alarm.stamp_s, alarm.column('armed') > 0.5)
+    assert entry['time_at_level_s']['WARN'] == pytest.approx(armed_s - alarm.stamp_s[0], abs=1e-9)
+    assert entry['time_at_level_s']['OK'] == pytest.approx(entry['first_error_s'] - armed_s, abs=1e-9)
+    assert entry['reports'] < len(alarm) / 100       # 10 s of 1-ms samples: the heartbeats and 2 changes
+
+
+def test_secure_estimator_diagnostics_agree_with_its_suspected_sensors(tmp_path):
+    s, bag = _run(tmp_path, 'sse9_roll_angle_attack')
+    doc, run = analyze(bag), read_bag(bag)
+    statuses = doc['diagnostics']['statuses']
+    susp = run.get('/secure_estimator/suspected_sensors')
+    verdict = statuses['secure_estimator: verdict']
+    assert verdict['first_error_s'] == pytest.approx(_first_time(susp.stamp_s, (susp.values > 0.5).any(axis=1)))
+    assert verdict['first_error_s'] is not None
+    for i, name in enumerate(susp.columns):
+        entry = statuses[f'secure_estimator: {name}']
+        mask = susp.values[:, i] > 0.5
+        first = _first_time(susp.stamp_s, mask)
+        assert entry['first_error_s'] == (pytest.approx(first) if first is not None else None)
+        assert entry['time_at_level_s'].get('ERROR', 0.0) == pytest.approx(mask.sum() * s.sample_time_s,
+                                                                            abs=s.sample_time_s + 1e-9)
+    # nine sensors: the attacked roll angle sensor is the one suspected, from the attack to the end
+    attacked = doc['secure_estimation']['attacked_channels']
+    assert [n for n in susp.columns if statuses[f'secure_estimator: {n}']['first_error_s'] is not None] == attacked
+    assert verdict['last_level'] == 'ERROR' and verdict['last_message'] == 'suspected: ' + ' '.join(attacked)
+    assert len(diagnostics_reports(run)) < 3 * len(susp)

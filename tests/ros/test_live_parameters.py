@@ -1,5 +1,6 @@
-"""Live link and attack settings as ROS parameters of the network node (SetParameters), and the
-status service listing what is in force."""
+"""Live link and attack settings as ROS parameters of the network node (SetParameters), the
+status service listing what is in force, and the refusal of every other node's parameters while
+it runs (graph/read_only.py)."""
 from __future__ import annotations
 
 import json
@@ -86,13 +87,13 @@ def test_active_items_follow_the_applied_commands():
 class _Client:
     """SetParameters, GetParameters and /network/active from a plain rclpy node (the probe's)."""
 
-    def __init__(self, probe):
+    def __init__(self, probe, node='network'):
         from rcl_interfaces.srv import GetParameters, SetParameters
         from std_srvs.srv import Trigger
 
         self.probe = probe
-        self.set = probe.node.create_client(SetParameters, '/network/set_parameters')
-        self.get = probe.node.create_client(GetParameters, '/network/get_parameters')
+        self.set = probe.node.create_client(SetParameters, f'/{node}/set_parameters')
+        self.get = probe.node.create_client(GetParameters, f'/{node}/get_parameters')
         self.active = probe.node.create_client(Trigger, '/network/active')
 
     def _call(self, client, request):
@@ -143,6 +144,9 @@ def test_set_parameters_changes_the_link_and_the_attacks_of_a_running_graph(tmp_
         assert not ok and reason.startswith('link.uplink.drop_probability: Input should be less than or equal to 1')
         ok, reason = client.set_parameter('seed', 7)
         assert not ok and reason.startswith('seed: fixed while the node runs')
+        for node in ('plant', 'controller'):     # node processes of their own: read only too
+            assert _Client(probe, node).set_parameter('sample_time_s', 0.2) == (
+                False, 'sample_time_s: read only while running; restart with --set sample_time_s=<value>')
         ok, reason = client.set_parameter('link.uplink.delay_ticks', 2.5)   # declared an integer
         assert not ok
         assert client.set_parameter('link.uplink.delay_ticks', 2) == (True, '')
@@ -184,3 +188,46 @@ def _strings(bag, topic):
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
         return [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages(connections=conns)]
+
+
+# -- every other node: read only while running -----------------------------------------------------
+
+READ_ONLY = {   # node -> (one of its parameters, a value it would take if it were writable)
+    'plant': ('seed', 99),
+    'controller': ('controller.natural_frequency_rad_s', 2.5),
+    'uio': ('uio.effectiveness_sigma', 0.5),
+    'detector': ('detector.k_sigma', 9.0),
+    'encoding_detector': ('encoding_detector.mu_factor', 3.0),
+    'secure_estimator': ('secure_estimator.attacks', 2),
+}
+
+
+def test_every_node_but_the_network_refuses_set_parameters_with_a_reason(tmp_path):
+    """One exposed graph with every graph role (in one process: seven node processes may not get
+    ready in time on a loaded machine; the multi-process graph of the test above checks the plant
+    and the controller): an rclpy SetParameters call on any node's parameter is refused with "read
+    only while running; restart with --set"; the value stays; the graph keeps running; the network
+    still takes its live parameters."""
+    run = GraphProcess('run', 'uio_pitch_gyro_bias', '--expose', '--in-process', '--set', 'duration_s=100000',
+                       '--set', 'secure_estimator.enabled=true', '--set', 'observer.enabled=true',
+                       '--set', 'encoding_detector.enabled=true', '--bag', str(tmp_path / 'bag'),
+                       '--realtime', '20')
+    probe = GraphProbe('parameter_client')
+    try:
+        assert probe.wait_sim_time(0.5, alive=run.alive), run.stderr
+        for node, (name, value) in READ_ONLY.items():
+            client = _Client(probe, node)
+            before = client.get_parameter(name)
+            ok, reason = client.set_parameter(name, value)
+            assert not ok, node
+            assert reason == f'{name}: read only while running; restart with --set {name}=<value>', node
+            assert client.get_parameter(name) == before != value, node
+        ok, reason = _Client(probe, 'detector').set_parameter('use_sim_time', True)
+        assert (ok, reason) == (False, 'use_sim_time: read only while running; set by the orchestrator for the run')
+        assert _Client(probe).set_parameter('link.uplink.delay_ticks', 1) == (True, '')
+        t_s = probe.sim_time_s
+        assert probe.wait_sim_time(t_s + 1.0, alive=run.alive), run.stderr   # still running
+    finally:
+        probe.close()
+        run.interrupt()
+    assert run.finish(timeout_s=60) == 130, run.stderr
