@@ -15,16 +15,15 @@ import math
 import numpy as np
 
 from spacecraft_nodes.bag import RunData, read_bag
-from spacecraft_nodes.core.diagnostics import LEVEL_NAMES, level_timeline
+from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC, LEVEL_NAMES, level_timeline
 from spacecraft_nodes.core.model import AXES
 from spacecraft_nodes.core.step_metrics import step_metrics
 from spacecraft_nodes.layers import layers
 
-__all__ = ['SCHEMA', 'DIAGNOSTICS_TOPIC', 'analyze', 'analyze_run', 'control_metrics', 'diagnostics_reports',
+__all__ = ['SCHEMA', 'analyze', 'analyze_run', 'control_metrics', 'diagnostics_reports',
            'diagnostics_section', 'diagnostics_text', 'format_text', 'json_number', 'sections']
 
 SCHEMA = 'spacecraft_nodes.analysis/1'
-DIAGNOSTICS_TOPIC = '/diagnostics'
 _ANGLE_COLUMNS = ('phi', 'theta', 'psi')
 _REF_COLUMNS = ('x', 'y', 'z')
 

@@ -36,10 +36,12 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ['OK', 'WARN', 'ERROR', 'STALE', 'LEVEL_NAMES', 'HEARTBEAT_S', 'Status', 'Cadence',
+__all__ = ['DIAGNOSTICS_TOPIC', 'OK', 'WARN', 'ERROR', 'STALE', 'LEVEL_NAMES', 'HEARTBEAT_S', 'Status', 'Cadence',
            'channel_unit_key', 'k_sigma_statuses', 'mu_rule_status', 'secure_estimator_statuses',
            'level_timeline']
 
+#: the aggregated status topic (absolute, ROS convention; msg_schemas/topics.yaml)
+DIAGNOSTICS_TOPIC = '/diagnostics'
 #: diagnostic levels (diagnostic_msgs/DiagnosticStatus)
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}

@@ -12,12 +12,10 @@ from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from spacecraft_nodes.core.diagnostics import Cadence, Status
+from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC, Cadence, Status
 from spacecraft_nodes.graph.messages import to_time
 
 __all__ = ['DIAGNOSTICS_TOPIC', 'DiagnosticsReporter', 'diagnostic_array']
-
-DIAGNOSTICS_TOPIC = '/diagnostics'
 
 
 def diagnostic_array(t_ns: int, statuses: Sequence[Status]) -> DiagnosticArray:

@@ -1,9 +1,21 @@
-"""The network node's link health on /diagnostics (diagnostic_msgs/DiagnosticArray)."""
+"""/diagnostics (diagnostic_msgs/DiagnosticArray): the network node's link health, the detectors'
+and the secure estimator's statuses (core/diagnostics.py), and the analysis that reads them back."""
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
+from spacecraft_nodes.analysis import analyze, diagnostics_reports, format_text
+from spacecraft_nodes.bag import read_bag
+from spacecraft_nodes.core import diagnostics as dg
 from spacecraft_nodes.core.link_health import ERROR, OK, WARN, link_health
+from spacecraft_nodes.fault_diagnosis.analysis import detector_events
+from spacecraft_nodes.run.orchestrator import run_scenario
+from spacecraft_nodes.scenario import load_scenario
 from tests.graph_process import GraphProcess
 from tests.probe import GraphProbe
 
@@ -47,22 +59,14 @@ def test_a_lossy_uplink_is_a_warning_every_second_of_simulation_time(tmp_path):
     # over the periods seen, about half the uplink is lost: a warning at least once; the downlink is clean
     assert any(_status(a)['network: uplink'][0] in (WARN, ERROR) for a in arrays[1:3])
     assert all(_status(a)['network: downlink'][0] == OK for a in arrays[1:3])
+    # the reports are in the bag too (a lockstep, recorded topic), one per second of simulation time
+    statuses = analyze(tmp_path / 'bag')['diagnostics']['statuses']
+    assert set(statuses) == {'network: uplink', 'network: downlink'}
+    assert statuses['network: uplink']['reports'] >= len(arrays)
+    assert statuses['network: uplink']['time_at_level_s'].get('WARN', 0.0) > 0
 
 
 # -- detectors and the secure estimator (core/diagnostics.py) --------------------------------------
-
-import math                                                       # noqa: E402
-from pathlib import Path                                          # noqa: E402
-
-import numpy as np                                                # noqa: E402
-import pytest                                                     # noqa: E402
-
-from spacecraft_nodes.analysis import analyze, diagnostics_reports, format_text  # noqa: E402
-from spacecraft_nodes.bag import read_bag                         # noqa: E402
-from spacecraft_nodes.core import diagnostics as dg               # noqa: E402
-from spacecraft_nodes.fault_diagnosis.analysis import detector_events  # noqa: E402
-from spacecraft_nodes.run.orchestrator import run_scenario        # noqa: E402
-from spacecraft_nodes.scenario import load_scenario               # noqa: E402
 
 S = 1_000_000_000   # ns per s
 
