@@ -23,7 +23,8 @@ Key-values carry the numbers, with the unit in the key (``residual_rad_s``, ``mu
 for the mu rule's residual norm, which mixes rad and rad/s channels).
 
 Cadence: a node publishes every status it owns whenever the level or message of any of them
-changes, and otherwise once per :data:`HEARTBEAT_S` of simulation time (the first sample at or
+changes (the secure estimator: also when its trusted subset changes), and otherwise once per
+:data:`HEARTBEAT_S` of simulation time (the first sample at or
 after each whole period).  Not every sample: ``/diagnostics`` is a status topic for live tools and
 the bag must stay small; the per-sample values stay on the JointState topics
 (``/detector/alarm``, ``/encoding_detector/alarm``, ``/secure_estimator/*``).  The first ERROR time of a
@@ -37,7 +38,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 __all__ = ['DIAGNOSTICS_TOPIC', 'OK', 'WARN', 'ERROR', 'STALE', 'LEVEL_NAMES', 'HEARTBEAT_S', 'Status', 'Cadence',
-           'channel_unit_key', 'k_sigma_statuses', 'mu_rule_status', 'secure_estimator_statuses',
+           'status_key', 'channel_unit_key', 'k_sigma_statuses', 'mu_rule_status', 'secure_estimator_statuses',
            'level_timeline']
 
 #: the aggregated status topic (absolute, ROS convention; msg_schemas/topics.yaml)
@@ -66,22 +67,29 @@ def _num(v) -> str:
 
 
 class Cadence:
-    """When a node publishes its statuses (module docstring): on a change of any status's name,
-    level or message, else at the first sample at or after each whole ``period_s`` of simulation
-    time."""
+    """When a node publishes its statuses (module docstring): on a change of its state ``key``, else
+    at the first sample at or after each whole ``period_s`` of simulation time.
+
+    ``key`` is whatever fixes the levels and messages of the node's statuses (e.g. the detector's
+    active and confirming channels), so that the statuses themselves are built only when due, not
+    for every sample; :func:`status_key` is the key of ready-made statuses."""
 
     def __init__(self, period_s: float = HEARTBEAT_S):
         self.period_ns = max(1, int(round(period_s * 1e9)))
         self._last = None
         self._next_ns = None
 
-    def due(self, t_ns: int, statuses: Sequence[Status]) -> bool:
-        key = tuple((s.name, s.level, s.message) for s in statuses)
+    def due(self, t_ns: int, key) -> bool:
         if key == self._last and self._next_ns is not None and t_ns < self._next_ns:
             return False
         self._last = key
         self._next_ns = (int(t_ns) // self.period_ns + 1) * self.period_ns
         return True
+
+
+def status_key(statuses: Sequence[Status]) -> tuple:
+    """The names, levels and messages of ``statuses``: a :class:`Cadence` key."""
+    return tuple((s.name, s.level, s.message) for s in statuses)
 
 
 def channel_unit_key(channel: str) -> str:

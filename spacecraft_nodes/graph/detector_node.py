@@ -151,8 +151,9 @@ class DetectorNode(Node):
         self.pub_alarm.publish(joint_state(
             t_ns, MU_ALARM_NAMES, (float(alarm), float(det.armed(t)), float(det.thresholds[0]),
                                    float(r[0]), float(det.floor[0])), self.role))
-        self.diagnostics.report(t_ns, [mu_rule_status(
-            self.role, alarm, det.armed(t), det.armed_from_s, float(r[0]), float(det.thresholds[0]),
+        armed = det.armed(t)
+        self.diagnostics.report(t_ns, (alarm, armed), lambda: [mu_rule_status(
+            self.role, alarm, armed, det.armed_from_s, float(r[0]), float(det.thresholds[0]),
             float(det.alarm_time_s[0]))])
 
     # -- the k sigma rule -----------------------------------------------------------------------
@@ -230,8 +231,9 @@ class DetectorNode(Node):
         self.pub_alarm.publish(joint_state(t_ns, ['alarm', *src.channels],
                                            [float(any_active), *active.astype(float)], src.name))
         src.last_residual = r
-        self.diagnostics.report(t_ns, [status for s in self.sources.values() if s.detector is not None
-                                       for status in self._statuses(s)])
+        built = [s for s in self.sources.values() if s.detector is not None]
+        key = tuple((s.name, s.detector.active.tobytes(), s.detector.confirming.tobytes()) for s in built)
+        self.diagnostics.report(t_ns, key, lambda: [status for s in built for status in self._statuses(s)])
 
     def _statuses(self, src: Source) -> list:
         """The diagnostics statuses of one source after its newest judged sample."""

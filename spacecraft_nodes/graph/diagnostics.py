@@ -8,7 +8,7 @@ read), also for a node started in a namespace.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -35,9 +35,11 @@ class DiagnosticsReporter:
         self._pub = io.publisher(DIAGNOSTICS_TOPIC)
         self.cadence = cadence or Cadence()
 
-    def report(self, t_ns: int, statuses: Sequence[Status]) -> bool:
-        """Publish ``statuses`` (every status the node owns) if due; True if published."""
-        if not self.cadence.due(t_ns, statuses):
+    def report(self, t_ns: int, key, statuses: Callable[[], Sequence[Status]]) -> bool:
+        """Publish ``statuses()`` (every status the node owns) if the cadence says a report is due
+        for the node's state ``key`` at ``t_ns`` (:class:`~spacecraft_nodes.core.diagnostics.Cadence`);
+        True if published."""
+        if not self.cadence.due(t_ns, key):
             return False
-        self._pub.publish(diagnostic_array(t_ns, statuses))
+        self._pub.publish(diagnostic_array(t_ns, statuses()))
         return True

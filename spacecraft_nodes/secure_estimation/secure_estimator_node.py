@@ -142,7 +142,7 @@ class SecureEstimatorNode(Node):
         flags = np.zeros(self.suite.size)
         flags[[i - 1 for i in est.residual_flagged]] = 1.0
         self.pub_residual.publish(joint_state(t_ns, self.names, flags, frame))
-        self.diagnostics.report(t_ns, secure_estimator_statuses(
+        self.diagnostics.report(t_ns, (est.sigma_index, bool(est.ambiguous)), lambda: secure_estimator_statuses(
             self.get_name(), self.names, suspected, trusted, bool(est.ambiguous), flags))
 
 

@@ -75,13 +75,13 @@ def test_cadence_reports_every_change_and_once_per_second_of_simulation_time():
     cad = dg.Cadence(1.0)
     ok, bad = [dg.Status('d: a', dg.OK, 'fine')], [dg.Status('d: a', dg.ERROR, 'alarm')]
     t = [k * S // 10 for k in range(40)]                # 0.1-s samples
-    due = [cad.due(tk, bad if 12 <= k < 15 else ok) for k, tk in enumerate(t)]
+    due = [cad.due(tk, dg.status_key(bad if 12 <= k < 15 else ok)) for k, tk in enumerate(t)]
     # the first sample, each whole second (heartbeat), and the two changes (at 1.2 s and 1.5 s)
     assert [k for k, d in enumerate(due) if d] == [0, 10, 12, 15, 20, 30]
     # a change of a value alone (not of level or message) is no reason to report
     cad = dg.Cadence(1.0)
-    assert cad.due(0, [dg.Status('d: a', dg.OK, 'fine', values=(('x', '1'),))])
-    assert not cad.due(S // 10, [dg.Status('d: a', dg.OK, 'fine', values=(('x', '2'),))])
+    assert cad.due(0, dg.status_key([dg.Status('d: a', dg.OK, 'fine', values=(('x', '1'),))]))
+    assert not cad.due(S // 10, dg.status_key([dg.Status('d: a', dg.OK, 'fine', values=(('x', '2'),))]))
 
 
 def test_k_sigma_statuses_error_while_active_warn_while_confirming_units_in_the_keys():
