@@ -23,8 +23,7 @@ Key-values carry the numbers, with the unit in the key (``residual_rad_s``, ``mu
 for the mu rule's residual norm, which mixes rad and rad/s channels).
 
 Cadence: a node publishes every status it owns whenever the level or message of any of them
-changes (the secure estimator: also when its trusted subset changes), and otherwise once per
-:data:`HEARTBEAT_S` of simulation time (the first sample at or
+changes, and otherwise once per :data:`HEARTBEAT_S` of simulation time (the first sample at or
 after each whole period).  Not every sample: ``/diagnostics`` is a status topic for live tools and
 the bag must stay small; the per-sample values stay on the JointState topics
 (``/detector/alarm``, ``/encoding_detector/alarm``, ``/secure_estimator/*``).  The first ERROR time of a

@@ -142,7 +142,10 @@ class SecureEstimatorNode(Node):
         flags = np.zeros(self.suite.size)
         flags[[i - 1 for i in est.residual_flagged]] = 1.0
         self.pub_residual.publish(joint_state(t_ns, self.names, flags, frame))
-        self.diagnostics.report(t_ns, (est.sigma_index, bool(est.ambiguous)), lambda: secure_estimator_statuses(
+        # the statuses follow the suspected set: sigma(k) unless the smallest score is a tie (then
+        # none, however sigma flickers between the tied subsets)
+        key = -1 if est.ambiguous else int(est.sigma_index)
+        self.diagnostics.report(t_ns, key, lambda: secure_estimator_statuses(
             self.get_name(), self.names, suspected, trusted, bool(est.ambiguous), flags))
 
 

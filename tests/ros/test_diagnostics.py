@@ -206,3 +206,15 @@ def test_secure_estimator_diagnostics_agree_with_its_suspected_sensors(tmp_path)
     assert [n for n in susp.columns if statuses[f'secure_estimator: {n}']['first_error_s'] is not None] == attacked
     assert verdict['last_level'] == 'ERROR' and verdict['last_message'] == 'suspected: ' + ' '.join(attacked)
     assert len(diagnostics_reports(run)) < 3 * len(susp)
+
+
+def test_a_flickering_trusted_subset_is_no_reason_to_report(tmp_path):
+    """Six sensors under a roll-angle attack: the smallest scores tie nearly all the time and
+    sigma(k) flickers between the tied subsets, but nothing is suspected then, so the statuses do
+    not change: about one report per second, not one per sample."""
+    _, bag = _run(tmp_path, 'sse_roll_angle_attack', 'duration_s=60')
+    run = read_bag(bag)
+    trusted = run.get('/secure_estimator/trusted_subset').values
+    assert np.count_nonzero(np.any(trusted[1:] != trusted[:-1], axis=1)) > 100    # sigma flickers
+    verdict = analyze(bag)['diagnostics']['statuses']['secure_estimator: verdict']
+    assert verdict['reports'] < len(trusted) / 5
