@@ -44,6 +44,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
 from spacecraft_nodes.core.link_health import link_health
 from spacecraft_nodes.core.rng import stream
@@ -126,9 +127,8 @@ class NetworkNode(Node):
             self.pub_to_controller = self.io.publisher('/controller/measurement')
             self.pub_to_plant = self.io.publisher('/plant/torque_cmd')
         self.pub_link_stats = self.io.publisher('/network/link_stats')
-        # link health for live tools, once per second of simulation time (not lockstep, not recorded)
-        diagnostics = self.io.contract.topic('/diagnostics')
-        self._pub_diagnostics = self.create_publisher(DiagnosticArray, diagnostics.ros_name, diagnostics.qos.profile())
+        # link health for live tools and the bag, once per second of simulation time
+        self._pub_diagnostics = self.io.publisher(DIAGNOSTICS_TOPIC)
         self._diagnostics_every = max(1, int(round(1.0 / self.sample_time_s)))
         self._reported = {d: (0, 0, 0) for d in ('uplink', 'downlink')}
         self.io.subscription('/plant/sensor_frame', self.on_sensor_frame)

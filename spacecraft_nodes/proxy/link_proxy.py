@@ -31,6 +31,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC
 from spacecraft_nodes.core.link import LinkDirection
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.proxy.core import (STATS_NAMES, ProxyConfig, ProxyError, Route, get_field, link_health,
@@ -40,7 +41,6 @@ __all__ = ['LinkProxy', 'message_class', 'DISCOVERY_PERIOD_S', 'DIAGNOSTICS_PERI
 
 DISCOVERY_PERIOD_S = 0.1
 DIAGNOSTICS_PERIOD_S = 1.0
-DIAGNOSTICS_TOPIC = '/diagnostics'
 
 _QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 

@@ -18,7 +18,8 @@ from spacecraft_nodes.scenario import load_scenario
 
 CLI = [sys.executable, '-m', 'spacecraft_nodes.cli']
 SOLO = ('sse_roll_angle_attack', ['duration_s=4.0', 'sensor_attacks.0.start_s=2.0'])
-GLOBAL = {'/rosout', '/parameter_events', '/diagnostics'}
+# ROS infrastructure keeps its global name; /diagnostics is lockstep and recorded, so it is the run's own
+GLOBAL = {'/rosout', '/parameter_events'}
 
 
 def _same(a, b, path='doc'):
