@@ -17,6 +17,15 @@ All draws come from the link's own generator, in a fixed order per offered messa
 transition, loss, jitter, duplicate, duplicate's jitter), so a run is reproducible.  The mean
 burst length of the Bad state is ``1 / p_bad_to_good`` messages; the stationary loss rate is
 ``(p_bg loss_good + p_gb loss_bad) / (p_gb + p_bg)`` (:meth:`LinkParameters.mean_loss_rate`).
+
+Frames.  A radio frame carries ``F`` consecutive link samples (``frame_samples``, default
+:data:`DEFAULT_FRAME_SAMPLES` = 1: one sample per frame, the unframed link).  Every sample keeps
+its own sample time ``t_n = n T``.  A frame is sent once its last sample is taken, so the samples
+of a frame reach the controller together and their commands come back together, one frame
+period later: the plant holds the command of sample ``n - D`` over ``[t_n, t_n+1]``, a uniform
+actuation latency of ``D = F - 1`` link periods (:func:`actuation_latency_samples`; 0 for
+``F = 1``, the zero-latency loop).  The link model above applies to each sample of a frame as
+to an unframed sample, slotted by its sample time.
 """
 from __future__ import annotations
 
@@ -27,7 +36,19 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['LinkParameters', 'LinkDirection', 'LinkStats']
+__all__ = ['LinkParameters', 'LinkDirection', 'LinkStats', 'DEFAULT_FRAME_SAMPLES',
+           'actuation_latency_samples']
+
+#: Link samples per radio frame unless a scenario says otherwise (module docstring, "Frames").
+DEFAULT_FRAME_SAMPLES = 1
+
+
+def actuation_latency_samples(frame_samples: int) -> int:
+    """``D = F - 1``: link periods between a sample and the period its command acts over."""
+    if isinstance(frame_samples, bool) or not isinstance(frame_samples, (int, np.integer)) \
+            or frame_samples < 1:
+        raise ValueError(f'frame_samples must be an integer >= 1, got {frame_samples!r}')
+    return int(frame_samples) - 1
 
 
 def _probability(name: str, value: float) -> float:

@@ -22,7 +22,11 @@ Link schedule (deterministic, ``t_n = n T``).  At every link sample ``t_n``:
    and latches its own innovation ``xi_rx - xi_hat_n``; the encoder sends
    ``u_tx = (1 + eps xi_hat_n) u_n``;
 4. the detector compares ``r_n`` with ``mu``;
-5. the plant receives ``u_rx = (u_tx + u_a,n) / (1 + eps xi_n)`` and holds it;
+5. the plant receives ``u_rx = (u_tx + u_a,n) / (1 + eps xi_n)`` and holds it (framed link,
+   ``F > 1``: it holds ``u_rx,n = (u_tx,n-D + u_a,n) / (1 + eps xi_n-D)`` with ``D = F - 1``,
+   the command of sample ``n - D`` decoded with the ``xi`` of its stamp, zero torque for
+   ``n < D``; the attacker adds its ``u_a,n`` to the command that acts in slot ``n``, and the
+   observer integrates ``u_n-D``, so both stay exact copies of the plant);
 6. every component integrates over ``[t_n, t_n + T]`` (plant, master, observer and slave with
    ``n_substeps`` RK4 steps; the attacker copy with its own RK4 step count).
 
@@ -49,6 +53,7 @@ self-stabilises, so the encoded residual decays back after the alarm latched.
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field, fields, replace
 from typing import Callable, Sequence
 
@@ -62,6 +67,7 @@ from spacecraft_nodes.core.control import (DAMPING_RATIO, DEFAULT_OBSERVER_POLES
 from spacecraft_nodes.core.detector import CalibratedThreshold, Detector
 from spacecraft_nodes.encoding.core.encoding import TIME_TOLERANCE_S, Decoder, Encoder, EncodingParameters
 from spacecraft_nodes.core.integrators import rk4_advance
+from spacecraft_nodes.core.link import DEFAULT_FRAME_SAMPLES, actuation_latency_samples
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, StealthyAttackParameters, linear_rhs
@@ -131,10 +137,16 @@ class ObserverPD:
 
     Per link sample call :meth:`sample` with the received measurement (returns ``u = -K x_hat``
     and the residual ``||y - C x_hat||``), then :meth:`advance` over the link period.
+
+    ``latency_samples = D`` is the actuation latency of a framed link (:func:`actuation_latency_samples`):
+    the plant holds over ``[t_n, t_n+1]`` the command of sample ``n - D`` (zero torque before the
+    first one arrives), so the model input the observer integrates is that command, not ``u_n``.
+    A period :meth:`advance`-d without a :meth:`sample` (a lost sample) sends no command: the
+    plant holds the previous one, and so does the model.  ``D = 0`` is the unframed loop.
     """
 
     def __init__(self, A: ArrayLike, B: ArrayLike, C: ArrayLike, K: ArrayLike, L: ArrayLike,
-                 x_hat0: ArrayLike, n_substeps: int = DEFAULT_SUBSTEPS):
+                 x_hat0: ArrayLike, n_substeps: int = DEFAULT_SUBSTEPS, latency_samples: int = 0):
         self.A = np.asarray(A, dtype=float)
         self.B = np.asarray(B, dtype=float)
         self.C = np.asarray(C, dtype=float)
@@ -146,18 +158,38 @@ class ObserverPD:
         self.u_cmd = np.zeros(batch + (self.B.shape[1],))
         self.nu = np.zeros(batch + (self.C.shape[0],))
         self.residual = np.zeros(batch)
+        self.latency_samples = int(latency_samples)
+        if self.latency_samples < 0:
+            raise LoopConfigError(f'latency_samples must be >= 0, got {latency_samples!r}')
+        # the commands of the last D + 1 periods, newest last (one per period, module docstring)
+        self._sent: deque = deque(maxlen=self.latency_samples + 1)
+        self._sampled = False
 
     def sample(self, y_rx: ArrayLike):
         """Latch ``nu_n = y_rx - C x_hat`` and ``u_n = -K x_hat``; return ``(u_n, r_n)``."""
         self.nu = np.asarray(y_rx, dtype=float) - self.x_hat @ self.C.T
         self.residual = np.sqrt(np.sum(self.nu * self.nu, axis=-1))
         self.u_cmd = -(self.x_hat @ self.K.T)
+        self._sent.append(self.u_cmd)
+        self._sampled = True
         return self.u_cmd, self.residual
 
+    def applied_input(self) -> NDArray[np.float64]:
+        """The command the plant holds over the current period: ``u_{n-D}`` (zeros before one)."""
+        if self.latency_samples == 0:
+            return self.u_cmd
+        if len(self._sent) <= self.latency_samples:
+            return np.zeros_like(self.u_cmd)
+        return self._sent[0]
+
     def advance(self, t: float, duration: float) -> None:
-        """Integrate the observer over ``[t, t + duration]`` with ``u_n`` and ``nu_n`` held."""
+        """Integrate the observer over ``[t, t + duration]`` with the applied command and ``nu_n``
+        held (the applied command is ``u_n`` without latency)."""
+        if not self._sampled and self._sent:
+            self._sent.append(self._sent[-1])   # no command of this period: the plant holds
+        self._sampled = False
         self.x_hat = rk4_advance(observer_rhs, t, self.x_hat, duration, self.n_substeps,
-                                 self.A, self.B, self.u_cmd, self.L, self.nu)
+                                 self.A, self.B, self.applied_input(), self.L, self.nu)
 
 
 @dataclass(frozen=True)
@@ -189,6 +221,11 @@ class ContinuousLoopConfig:
         scalar crosses the link like any other message, so an attacker can tamper with it.
     record_every : int
         Keep every k-th link sample in the result.
+    frame_samples : int
+        Link samples per radio frame ``F`` (:mod:`spacecraft_nodes.core.link`, "Frames"): the
+        plant holds the command of sample ``n - (F - 1)`` over ``[t_n, t_n+1]``, the observer
+        models that input and the attacker injects on the command that will act at its slot.
+        1 (the default) is the unframed loop.
     """
 
     duration_s: float = 80.0
@@ -214,6 +251,7 @@ class ContinuousLoopConfig:
     detector: CalibratedThreshold = field(default_factory=CalibratedThreshold)
     sync_tamper: Callable | None = None
     record_every: int = 1
+    frame_samples: int = DEFAULT_FRAME_SAMPLES
 
     def __post_init__(self):
         if not (np.isfinite(self.duration_s) and self.duration_s > 0):
@@ -228,6 +266,11 @@ class ContinuousLoopConfig:
                 or self.record_every < 1:
             raise LoopConfigError(f'record_every must be a positive integer, got '
                                   f'{self.record_every!r}')
+        if isinstance(self.frame_samples, bool) or not isinstance(self.frame_samples,
+                                                                  (int, np.integer)) \
+                or self.frame_samples < 1:
+            raise LoopConfigError(f'frame_samples must be a positive integer, got '
+                                  f'{self.frame_samples!r}')
         if not (np.isfinite(self.encoding_start_s) and self.encoding_start_s >= 0):
             raise LoopConfigError(f'encoding start must be >= 0 s, got {self.encoding_start_s}')
         if len(self.initial_attitude_deg) != 3 or len(self.initial_rates_rad_s) != 3:
@@ -243,6 +286,11 @@ class ContinuousLoopConfig:
     @property
     def link_period_s(self) -> float:
         return 1.0 / self.link_rate_hz
+
+    @property
+    def latency_samples(self) -> int:
+        """Actuation latency ``D = F - 1`` of the framed link, in link periods."""
+        return actuation_latency_samples(self.frame_samples)
 
     @property
     def substep_s(self) -> float:
@@ -376,7 +424,8 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopRes
     master = ChuaMaster(ref.chua, ref.master_state0)
     decoder = Decoder([c.encoding for c in configs], ref.encoding_start_s,
                       [c.encoding_enabled for c in configs])
-    controller = ObserverPD(A, Bc, C, K, L, x_hat0, n_sub)
+    D = ref.latency_samples
+    controller = ObserverPD(A, Bc, C, K, L, x_hat0, n_sub, D)
     slave = ChuaSlave(ref.chua, ref.lc, np.tile(np.asarray(ref.slave_state0, float), (B, 1)),
                       ref.coupling)
     encoder = Encoder([c.encoding for c in configs], ref.encoding_start_s,
@@ -401,6 +450,8 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopRes
     rec['xi'] = np.empty(n_rec)
     tampers = [c.sync_tamper for c in configs]
     any_tamper = any(f is not None for f in tampers)
+    # the commands sent and the master's xi of the last D + 1 samples (framed link, D > 0)
+    sent = deque(maxlen=D + 1)
     j = 0
     for n in range(N + 1):
         t = n * T
@@ -421,7 +472,16 @@ def simulate_batch(configs: Sequence[ContinuousLoopConfig]) -> ContinuousLoopRes
         u_tx = encoder.encode(t, u_cmd, xi_hat)
         detector.update(t, r)
         alarm = detector.latched
-        u_rx = decoder.decode(t, u_tx + u_a, xi)
+        if D == 0:
+            u_rx = decoder.decode(t, u_tx + u_a, xi)
+        else:   # the command of sample n - D acts now; u_a was added to it for this slot
+            sent.append((t, u_tx, xi))
+            if len(sent) > D:
+                t_cmd, u_tx_cmd, xi_cmd = sent[0]
+                u_rx = decoder.decode(t_cmd, u_tx_cmd + u_a, xi_cmd)
+            else:
+                u_rx = np.zeros_like(u_tx)
+                decoder.last_guard_active = np.zeros(np.shape(decoder.eps), dtype=bool)
         plant.hold(u_rx)
         if j < n_rec and keep[j] == n:
             rec['x'][j] = x_now
