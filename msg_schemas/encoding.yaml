@@ -3,6 +3,10 @@
 # The link period is the scenario's sample_time_s (1 ms for the 1 kHz link); every topic is
 # stamped with the sample time t_k of the link sample it belongs to, and nodes pair messages of
 # different topics by that stamp, never by arrival order.  Flags travel as 0.0 / 1.0.
+# Framed link (link.frame_samples F > 1, spacecraft_nodes/core/link.py "Frames"): one lockstep
+# tick carries F samples; every topic still has one message per link sample, stamped with that
+# sample's own time; a command acts D = F - 1 link periods after its stamp (the observer, the
+# decoder and the attacker account for it, so every stamp below keeps its meaning).
 # Topics of always-on roles are created in every run but only carry messages when the scenario
 # enables the layer (observer / chua / encoding / stealthy_attack sections).
 schema_version: 1

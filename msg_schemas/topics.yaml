@@ -52,7 +52,9 @@ topics:
     record: true
     lockstep: true
     fields:
-      clock: "simulation time t_k = k * sample_time_s of tick k (s, ns)"
+      clock: >-
+        simulation time t_k = k * sample_time_s of tick k (s, ns); with link.frame_samples F > 1
+        one tick per frame, at the time of the frame's last sample, t = k F sample_time_s
 
   /guidance/attitude_reference:
     type: geometry_msgs/msg/Vector3Stamped

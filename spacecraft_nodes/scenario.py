@@ -29,6 +29,7 @@ from pydantic import Field, ValidationError, create_model, model_validator
 from spacecraft_nodes.scenario_base import shipped_file, shipped_names
 from spacecraft_nodes.scenario_base import (DEG, Finite, NonNegative, Positive, PositiveVec3, Probability,  # noqa: F401
                             ScenarioError, Strict, Vec3, one_line_error)
+from spacecraft_nodes.core.link import DEFAULT_FRAME_SAMPLES
 from spacecraft_nodes.core.sdls import DEFAULT_REPLAY_WINDOW
 from spacecraft_nodes.layers import layers
 
@@ -102,9 +103,21 @@ class LinkSecuritySpec(Strict):
 
 
 class LinkSpec(Strict):
+    """Both directions, their authentication, and the frame length.
+
+    ``frame_samples`` ``F``: link samples per radio frame (core/link.py, "Frames"; default 1, the
+    unframed link).  One lockstep tick carries one frame: the plant takes the frame's ``F``
+    samples (each stamped with its own sample time) and holds each command ``F - 1`` link periods
+    after its sample, the controller answers every sample of the frame in the same tick.
+    ``F > 1`` needs ``duration_s`` to be a whole number of frames, no scheduled events off the
+    frame boundaries and no ``security``; scheduled events and live commands act from the first
+    sample of the frame they are relayed in.
+    """
+
     uplink: LinkDirectionSpec = LinkDirectionSpec()
     downlink: LinkDirectionSpec = LinkDirectionSpec()
     security: LinkSecuritySpec = LinkSecuritySpec()
+    frame_samples: Annotated[int, Field(ge=1, le=1000)] = DEFAULT_FRAME_SAMPLES
 
 
 class ReferenceEvent(Strict):
@@ -165,6 +178,22 @@ class _BaseScenario(Strict):
         return self
 
     @model_validator(mode='after')
+    def _whole_frames(self):
+        from pydantic_core import InitErrorDetails, PydanticCustomError
+
+        f = self.link.frame_samples
+        problem = None
+        if f > 1 and (self.n_ticks - 1) % f:
+            problem = (f'duration_s / sample_time_s = {self.n_ticks - 1} samples is not a whole '
+                       f'number of {f}-sample frames')
+        elif f > 1 and self.link.security.enabled:
+            problem = 'frames of several samples are not supported with link.security.enabled'
+        if problem:
+            raise ValidationError.from_exception_data('scenario', [InitErrorDetails(
+                type=PydanticCustomError('frames', problem), loc=('link', 'frame_samples'), input=f)])
+        return self
+
+    @model_validator(mode='after')
     def _cross_field_checks(self):
         # each layer's checks that need several sections (e.g. attacks against the sensor suite)
         for layer in layers():
@@ -174,8 +203,13 @@ class _BaseScenario(Strict):
 
     @property
     def n_ticks(self) -> int:
-        """Number of clock ticks: samples at t = 0, Ts, ..., duration_s."""
+        """Number of link samples: t = 0, Ts, ..., duration_s (one clock tick each when unframed)."""
         return int(round(self.duration_s / self.sample_time_s)) + 1
+
+    @property
+    def n_frames(self) -> int:
+        """Number of lockstep ticks: the sample at t = 0, then one per frame of ``F`` samples."""
+        return (self.n_ticks - 1) // self.link.frame_samples + 1
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.model_dump(mode='json'), sort_keys=False)
@@ -313,6 +347,7 @@ def _plant_parameters(s: Scenario) -> dict:
         'noise.enabled': s.noise.enabled,
         'noise.gyro_sigma_rad_s': s.noise.gyro_sigma_deg_s * DEG,
         'noise.angle_sigma_rad': s.noise.angle_sigma_deg * DEG,
+        'link.frame_samples': s.link.frame_samples,
         **_link_security_parameters(s),
     }
 
@@ -334,6 +369,7 @@ def _network_parameters(s: Scenario) -> dict:
     for name in ('uplink', 'downlink'):
         for k, v in _link_parameters(getattr(s.link, name), s.sample_time_s).items():
             out[f'link.{name}.{k}'] = v
+    out['link.frame_samples'] = s.link.frame_samples
     out['link.security.enabled'] = s.link.security.enabled   # frames instead of samples
     out['plant.sensors'] = s.plant.sensors                    # the channels of a sensor frame
     return out
@@ -346,6 +382,7 @@ def _controller_parameters(s: Scenario) -> dict:
         'controller.damping_ratio': float(s.controller.damping_ratio),
         'controller.state_source': s.controller.state_source,
         'plant.sensors': s.plant.sensors,
+        'link.frame_samples': s.link.frame_samples,
         **_link_security_parameters(s),
     }
 

@@ -15,6 +15,7 @@ controller:
     plant:
       sensors: six
     link:
+      frame_samples: 1
       security:
         enabled: false
         key_file: ''

@@ -23,6 +23,7 @@ network:
         p_bad_to_good: 1.0
         loss_bad: 1.0
         duplicate_probability: 0.0
+      frame_samples: 1
       security:
         enabled: false
     plant:

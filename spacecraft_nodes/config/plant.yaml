@@ -27,6 +27,7 @@ plant:
       gyro_sigma_rad_s: 0.0008726646259971648
       angle_sigma_rad: 0.00017453292519943296
     link:
+      frame_samples: 1
       security:
         enabled: false
         key_file: ''

@@ -19,20 +19,23 @@ link period ``T = sample_time_s``.
   latched once per slot ``k`` (``u_a,k``, ``y_a,k``), adds ``y_a,k`` to the plant sample ``k`` and
   ``u_a,k`` to the command entering the link in slot ``k``; ground truth on
   ``/network/stealthy_attack`` (every slot: from slot 0 with the scenario's attack, else from the
-  tick of the first live start).  Live commands of kind
+  tick of the first live start).  Framed link (``link.frame_samples`` ``F > 1``): the command
+  stamped ``s`` acts in slot ``s + D`` (``D = F - 1``), so it gets the ``u_a`` of that slot (the
+  copy is autonomous and is run ahead); each sample gets the ``y_a`` of its own slot.  Live commands of kind
   ``stealthy_attack`` start, change and stop it (:mod:`.scenario`, "Live command kind").
 * :class:`ControllerEncoding` -- with ``observer.enabled`` takes over the control law: feeds the
   measurement and the sync scalar to :class:`~.core.controller.EncodedController` and publishes
-  the command, ``/controller/residual`` and ``/controller/estimate``.
+  the command, ``/controller/residual`` and ``/controller/estimate``; framed, its observer
+  integrates the command of ``D`` periods before (:class:`~.core.continuous_loop.ObserverPD`).
 """
 from __future__ import annotations
 
-from collections import OrderedDict
+from collections import OrderedDict, deque
 
 import numpy as np
 
 from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
-from spacecraft_nodes.core.link import LinkDirection
+from spacecraft_nodes.core.link import LinkDirection, actuation_latency_samples
 from spacecraft_nodes.core.model import STATE_NAMES, continuous_model
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
@@ -168,6 +171,9 @@ class NetworkEncoding(Hook):
         self.attacker = None
         self.attack_name = None     # the name a live command refers to the attack by
         self._slot = -1
+        self._latency = actuation_latency_samples(int(p['link.frame_samples']))
+        self._latched: dict[int, tuple] = {}   # slot -> (u_a, y_a) latched for it
+        self._truth_pending: deque = deque()    # framed: (slot, ground truth) latched ahead
         inertia = p['controller.model_inertia_kg_m2']
         self._A, self._B, _ = continuous_model(inertia)
         suite = sensor_suite(p['plant.sensors'])
@@ -270,25 +276,39 @@ class NetworkEncoding(Hook):
             self._slot += 1
             t_ns = tick_time_ns(self._slot, self.period_s)
             a.inject(t_ns / 1e9)
+            self._latched[self._slot] = (a.u_a, a.y_a)
+            self._latched.pop(self._slot - 2 * self._latency - 2, None)
             active = float(bool(a.is_active(t_ns / 1e9)))
-            self.pub_truth.publish(joint_state(
-                t_ns, self._names, np.concatenate([[active], a.u_a, a.y_a, a.x_a]),
-                self.params.target_axis))
+            truth = joint_state(t_ns, self._names, np.concatenate([[active], a.u_a, a.y_a, a.x_a]),
+                                self.params.target_axis)
+            if self._latency:   # framed: published with its slot's sample (none past the run)
+                self._truth_pending.append((self._slot, truth))
+            else:
+                self.pub_truth.publish(truth)
+
+    def _publish_truth(self, slot: int) -> None:
+        """Framed link: the ground truth of every slot up to ``slot`` latched ahead."""
+        while self._truth_pending and self._truth_pending[0][0] <= slot:
+            self.pub_truth.publish(self._truth_pending.popleft()[1])
 
     def forward_sample(self, slot: int, msg):
         """The plant sample of slot ``slot`` with ``y_a`` added (a new message)."""
         if self.attacker is None or slot < 0:
             return msg
         self._latch(slot)
-        y = joint_values(msg) + self.attacker.y_a
+        if self._latency:
+            self._publish_truth(slot)
+        y = joint_values(msg) + self._latched.get(slot, (None, self.attacker.y_a))[1]
         return joint_state(stamp_ns(msg.header.stamp), msg.name, y, msg.header.frame_id)
 
     def forward_command(self, slot: int, msg):
         """A torque command entering the link in slot ``slot`` with ``u_a`` added (a new message)."""
         if self.attacker is None or slot < 0:
             return msg
+        if self._latency:       # framed: the u_a of the slot this command acts in
+            slot = self.host.slot_of(msg) + self._latency
         self._latch(slot)
-        u = wrench_torque(msg) + self.attacker.u_a
+        u = wrench_torque(msg) + self._latched.get(slot, (self.attacker.u_a, None))[0]
         return wrench(stamp_ns(msg.header.stamp), u, msg.header.frame_id)
 
 
@@ -309,7 +329,8 @@ class ControllerEncoding(Hook):
         C = np.asarray(host.suite.C)
         L = diagonal_observer_gain(A, C, p['observer.poles_rad_s'])
         observer = ObserverPD(A, B, C, host.K, L, np.asarray(p['observer.initial_state'], float),
-                              int(p['observer.substeps']))
+                              int(p['observer.substeps']),
+                              actuation_latency_samples(int(p['link.frame_samples'])))
         slave = encoder = None
         self.names = STATE_NAMES
         if p['chua.enabled']:

@@ -34,7 +34,11 @@ Five sections, all off by default (a scenario without them runs exactly as befor
       calibration_start_s: null
       calibration_window_s: 0.5
 
-The link period is the scenario's ``sample_time_s`` (0.001 s for the 1 kHz link).  The rules
+The link period is the scenario's ``sample_time_s`` (0.001 s for the 1 kHz link).  With a framed
+link (``link.frame_samples: F``, :mod:`spacecraft_nodes.core.link`, "Frames") every command acts
+``F - 1`` periods after its sample; the observer (``observer.*``), the decoder and the attacker
+account for that latency, so detection, residual jump, sync and stealth do not change
+(:func:`loop_config` passes ``F`` to the reference loop).  The rules
 between sections (``chua`` needs ``observer``, ``encoding`` needs ``chua``, the detector arms
 before the attack, the RK4 step resolves the circuit, ...) are checked by
 :func:`check_encoding_layer`, which names the offending field.
@@ -358,6 +362,7 @@ def loop_config(s):
         initial_rates_rad_s=tuple(float(v) * DEG for v in s.plant.initial_rate_deg_s),
         observer_starts_at_truth=s.observer.starts_at_truth,
         observer_poles=tuple(float(v) for v in s.observer.poles_rad_s),
+        frame_samples=int(s.link.frame_samples),
         chua=chua_parameters(s), lc=float(s.chua.lc), coupling=s.chua.coupling,
         slave_state0=tuple(float(v) for v in s.chua.slave_initial_state),
         master_state0=None if s.chua.master_initial_state is None

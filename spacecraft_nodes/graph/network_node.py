@@ -21,6 +21,11 @@ the probe, the attacker can only damage the frame (:func:`~spacecraft_nodes.grap
 where it puts an earlier sample's values back (a replay), the network resends that sample's
 frame.  The receiver refuses both; the hooks' ground truth still records what they meant to add.
 
+Framed link (``link.frame_samples`` ``F > 1``, :mod:`spacecraft_nodes.core.link`): the samples of
+a frame arrive in one tick, each slotted by its own stamp as above; a torque command is offered in
+the last slot of the frame it comes back in (:meth:`NetworkNode.command_slot`), so with no delay it
+reaches the plant in the same tick, whatever the order of arrival inside the tick.
+
 Live parameters (:mod:`spacecraft_nodes.graph.live_parameters`): ``link.<d>.<field>`` and
 ``sensor_attack.<name>`` change the link and the live sensor attacks (``ros2 param set``, rclpy
 ``SetParameters``).  The parameter callback validates a change and sends it as the equivalent
@@ -112,6 +117,7 @@ class NetworkNode(Node):
                           rng=stream(seed, f'network/{d}'))
             for d in ('uplink', 'downlink'))
         self.slot = -1
+        self.frame_samples = int(p['link.frame_samples'])
 
         self.io = LockstepIO(self, role)
         # frames (link.security) or samples; the frame topics exist in both modes (unsecured, no
@@ -231,6 +237,11 @@ class NetworkNode(Node):
         """The link slot of a message: its stamp in ticks."""
         return int(round(stamp_ns(msg.header.stamp) / (self.sample_time_s * 1e9)))
 
+    def command_slot(self) -> int:
+        """The slot a torque command is offered in: the current one, framed the last of its frame."""
+        f = self.frame_samples
+        return self.slot if f == 1 or self.slot <= 0 else -(-self.slot // f) * f
+
     def publish_link_stats(self, stamp) -> None:
         """Cumulative statistics of both directions (one message per slot, see msg_schemas/link.yaml)."""
         values = []
@@ -326,10 +337,11 @@ class NetworkNode(Node):
             self.pub_to_plant.publish(m)
 
     def on_torque_cmd(self, msg) -> None:
+        slot = self.command_slot()
         for hook in self.hooks:
-            msg = hook.forward_command(self.slot, msg)
-        self.downlink.offer(self.slot, msg)
-        for m in self.downlink.release(self.slot):
+            msg = hook.forward_command(slot, msg)
+        self.downlink.offer(slot, msg)
+        for m in self.downlink.release(slot):
             self.pub_to_plant.publish(m)
 
 

@@ -10,6 +10,13 @@ command, advance with the plant, corrupt the sample before it is published and p
 (e.g. the encoding layer's RK4 plant, decoder and master circuit; the fault layer's sensor
 faults ``y(k) = C x(k) + n(k) + D_f a(k)``).
 
+Framed link (``link.frame_samples`` ``F > 1``, :mod:`spacecraft_nodes.core.link`): ``/clock`` comes
+once per frame, at the time of its last sample; the plant steps period by period to it and
+publishes every sample of the frame (each with its own stamp, the hooks called per sample as
+above).  Commands are queued by stamp: over ``[t_n, t_n+1]`` the plant holds the newest command
+stamped at or before ``t_{n-D}``, ``D = F - 1`` (the previous one while none is due, zero torque
+before the first).  ``F = 1`` is the rule above.
+
 Authenticated link (``link.security.enabled``, :mod:`spacecraft_nodes.graph.secure_link`): each
 sample is also sealed onto ``/plant/sensor_frame``; torque commands arrive as frames on
 ``/plant/command_frame``, and an accepted one is published on ``/plant/torque_cmd``, which the
@@ -17,9 +24,12 @@ plant's own subscription takes as above.  Refused frames are reported on ``/plan
 """
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 from rclpy.node import Node
 
+from spacecraft_nodes.core.link import actuation_latency_samples
 from spacecraft_nodes.core.model import STATE_NAMES
 from spacecraft_nodes.core.noise import SensorNoise, channel_sigmas
 from spacecraft_nodes.core.plant import make_plant
@@ -49,6 +59,9 @@ class PlantNode(Node):
         self.u_held = np.zeros(3)
         self._u_stamp_ns = -1
         self._tick = -1
+        self.frame_samples = int(p['link.frame_samples'])
+        self._latency_samples = actuation_latency_samples(self.frame_samples)
+        self._queued: OrderedDict[int, np.ndarray] = OrderedDict()   # framed: stamp -> command
 
         self.io = LockstepIO(self, role)
         self.pub_truth = self.io.publisher('/plant/state_truth')
@@ -85,8 +98,17 @@ class PlantNode(Node):
             u = hook.decode_command(t_ns, u)
             if u is None:
                 return
-        self.u_held = u
         self._u_stamp_ns = t_ns
+        if self._latency_samples:
+            self._queued[t_ns] = u      # held from its period on (module docstring)
+        else:
+            self.u_held = u
+
+    def _take_due_command(self, tick: int) -> None:
+        """Framed link: hold the newest queued command stamped at or before ``t_{tick-D}``."""
+        due_ns = tick_time_ns(tick - self._latency_samples, self.sample_time_s)
+        while self._queued and next(iter(self._queued)) <= due_ns:
+            _, self.u_held = self._queued.popitem(last=False)
 
     def on_command_frame(self, msg) -> None:
         opened = self.link.open(msg, tick_time_ns(max(self._tick, 0), self.sample_time_s))
@@ -100,14 +122,23 @@ class PlantNode(Node):
             self.get_logger().warning(f'ignored /clock going back to tick {tick}')
             return
         while self._tick >= 0 and self._tick < tick:
-            # advance over [t_{k-1}, t_k) under the held torque (ticks are never skipped by the
-            # driver; the loop only makes a skipped tick explicit rather than silently wrong)
+            # advance over [t_{k-1}, t_k) under the held torque (unframed, ticks are never skipped
+            # by the driver; the loop only makes a skipped tick explicit rather than silently
+            # wrong); framed, every sample of the frame is published on the way
+            if self._latency_samples:
+                self._take_due_command(self._tick)
             self.pub_applied.publish(wrench(tick_time_ns(self._tick, self.sample_time_s), self.u_held))
             self.plant.step(self.u_held)
             for hook in self.hooks:
                 hook.advance()
             self._tick += 1
+            if self.frame_samples > 1 and self._tick < tick:
+                self._sample(tick_time_ns(self._tick, self.sample_time_s))
         self._tick = tick
+        self._sample(t_ns)
+
+    def _sample(self, t_ns: int) -> None:
+        """Publish the true state and the sensor sample of time ``t_ns`` (the hooks around it)."""
         x = self.plant.x
         y = self.suite.C @ x + self.noise.sample()
         for hook in self.hooks:

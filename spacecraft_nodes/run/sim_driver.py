@@ -11,6 +11,12 @@ Tick ``k`` (``t_k = k * Ts``) goes like this:
 4. when the graph is quiescent again (:class:`~spacecraft_nodes.run.barrier.Barrier`) and, with
    ``realtime`` pacing, the wall clock has reached the tick's time
    (:class:`~spacecraft_nodes.run.pacing.Pacer`), tick ``k + 1`` begins.
+
+Framed link (``link.frame_samples`` ``F > 1``, :mod:`spacecraft_nodes.core.link`): one tick is one
+frame.  Tick 0 is the sample at ``t = 0``; tick ``m >= 1`` carries the samples
+``(m - 1) F + 1 ... m F`` and its ``/clock`` is the time of the last of them, ``t_mF``.  Events and
+live commands are relayed at the first tick whose first sample is at or after their sample, with
+that sample's index and time (the sample they act from).  ``ticks_done`` counts link samples.
 """
 from __future__ import annotations
 
@@ -58,7 +64,10 @@ class SimDriver(Node):
         super().__init__('sim_driver', **node_kwargs)
         self.contract = load_contract()
         self.sample_time_s = scenario.sample_time_s
-        self.n_ticks = scenario.n_ticks
+        self.frame_samples = int(scenario.link.frame_samples)
+        self.n_ticks = scenario.n_frames   # lockstep ticks (one per frame; module docstring)
+        if replay is not None and self.frame_samples > 1:
+            raise ValueError('replay of a framed run (link.frame_samples > 1) is not supported')
         self.recorder = recorder
         self.roles = roles or self.contract.graph_roles()
         topics = set(topics) if topics is not None else None  # None: every topic
@@ -75,7 +84,7 @@ class SimDriver(Node):
                      or (recorder is not None and (topics is None or t in topics))}
         self.barrier = Barrier(self.io.contract, self.roles, self.io,
                                recorder.io if recorder is not None else None, topics, set(self.replay_pubs))
-        self.pacer = Pacer(self.sample_time_s, realtime)
+        self.pacer = Pacer(self.sample_time_s * self.frame_samples, realtime)
         # scheduled events and live commands
         self.events = schedule_events(scenario)
         self._event_index = 0
@@ -137,9 +146,9 @@ class SimDriver(Node):
             return
         self.commands_accepted += 1
         self._pending_commands.append((topic, cmd))
-        tick = max(self.tick + 1, 0)
-        self._status({**base, 'status': 'accepted', 'tick': tick,
-                      't_s': tick_time_ns(tick, self.sample_time_s) * 1e-9})
+        sample = self.first_sample(max(self.tick + 1, 0))
+        self._status({**base, 'status': 'accepted', 'tick': sample,
+                      't_s': tick_time_ns(sample, self.sample_time_s) * 1e-9})
 
     # -- readiness and balance (the barrier) ----------------------------------------------------
     def _on_ack(self, msg: String, info: dict) -> None:
@@ -219,13 +228,18 @@ class SimDriver(Node):
         if late:
             self._held_by = []
 
+    def first_sample(self, tick: int) -> int:
+        """Index of the first link sample of tick ``tick`` (module docstring, framed link)."""
+        return tick if self.frame_samples == 1 or tick == 0 else (tick - 1) * self.frame_samples + 1
+
     def _begin_tick(self, tick: int) -> None:
         self.tick = tick
-        t_ns = tick_time_ns(tick, self.sample_time_s)
+        t_ns = tick_time_ns(tick * self.frame_samples, self.sample_time_s)
         if self.recorder is not None:
             self.recorder.set_time(t_ns)
         published = False
-        for topic, msg, label in self._due_messages(tick, t_ns):
+        first = self.first_sample(tick)
+        for topic, msg, label in self._due_messages(first, tick_time_ns(first, self.sample_time_s)):
             self.pubs[topic].publish(msg)
             self.get_logger().info(f't={t_ns * 1e-9:.3f} s: {label}')
             published = True
@@ -253,7 +267,7 @@ class SimDriver(Node):
 
     def _publish_clock(self) -> None:
         self._phase = 'clock'
-        self._clock_msg.clock = to_time(tick_time_ns(self.tick, self.sample_time_s))
+        self._clock_msg.clock = to_time(tick_time_ns(self.tick * self.frame_samples, self.sample_time_s))
         self.pub_clock.publish(self._clock_msg)
 
     def _finish(self) -> None:
@@ -270,5 +284,5 @@ class SimDriver(Node):
 
     @property
     def ticks_done(self) -> int:
-        """Ticks whose /clock was published and (if finished) fully processed."""
-        return self.tick + 1
+        """Link samples whose tick's /clock was published and (if finished) fully processed."""
+        return 0 if self.tick < 0 else self.tick * self.frame_samples + 1
