@@ -109,9 +109,9 @@ class LinkSpec(Strict):
     unframed link).  One lockstep tick carries one frame: the plant takes the frame's ``F``
     samples (each stamped with its own sample time) and holds each command ``F - 1`` link periods
     after its sample, the controller answers every sample of the frame in the same tick.
-    ``F > 1`` needs ``duration_s`` to be a whole number of frames, no scheduled events off the
-    frame boundaries and no ``security``; scheduled events and live commands act from the first
-    sample of the frame they are relayed in.
+    ``F > 1`` needs ``duration_s`` to be a whole number of frames and no ``security``; scheduled
+    events and live commands act from the first sample of the first frame that begins at or after
+    their time (run/sim_driver.py); replaying a framed run is not supported.
     """
 
     uplink: LinkDirectionSpec = LinkDirectionSpec()

@@ -83,3 +83,22 @@ def test_bad_frame_lengths_give_one_line_naming_the_field(overrides, problem):
         load_scenario('stealthy_attack_encoded', overrides)
     msg = str(err.value)
     assert '\n' not in msg and '.yaml: link.frame_samples: ' in msg and problem in msg, msg
+
+
+def test_multiprocess_framed_run_matches_the_framed_core_loop(tmp_path):
+    """Separate processes: inside a tick the samples, commands and sync scalars of a frame arrive
+    in whatever order the processes run, and the run is still the framed reference loop."""
+    s = load_scenario('stealthy_attack_encoded', ['encoding.start_s=0.1', 'duration_s=0.4',
+                                                  'encoding_detector.calibration_window_s=0.1',
+                                                  'stealthy_attack.start_s=0.3',
+                                                  f'link.frame_samples={FRAME}'])
+    multi = run_scenario(s, tmp_path / 'multi', log=lambda m: None)
+    assert multi.ok, multi.error
+    run = read_bag(multi.bag_dir)
+    ref = simulate_continuous_loop(loop_config(s))
+    tol = dict(rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(run.get('/plant/state_truth').values, ref.x, **tol)
+    np.testing.assert_allclose(run.get('/controller/residual').column('residual'), ref.residual, **tol)
+    np.testing.assert_allclose(run.get('/plant/torque_applied').values, ref.u_rx[:-1], **tol)
+    np.testing.assert_array_equal(run.get('/encoding_detector/alarm').column('alarm') > 0.5, ref.alarm)
+    assert len(run.get('/network/stealthy_attack').stamp_s) == s.n_ticks
