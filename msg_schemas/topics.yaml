@@ -158,7 +158,9 @@ topics:
       data: >-
         JSON {"role", "ready", "pub": {topic: count}, "sub": {topic: count}} with the node's
         cumulative message counts, sent after every lockstep callback; the driver advances the
-        clock once every published message has been received by every subscriber.
+        clock once every published message has been received by every subscriber.  A node process
+        the orchestrator started sends the same counts over its inherited ack socket instead
+        (spacecraft_nodes/graph/ack_channel.py), and the driver then ignores /sim/ack for its role.
 
   /sim/roster:
     type: std_msgs/msg/String

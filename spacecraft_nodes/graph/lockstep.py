@@ -1,8 +1,8 @@
 """Lockstep plumbing shared by the graph's nodes: contract-checked, counted topics and acks.
 
 The simulation advances one tick at a time.  Each node counts every message it publishes and
-receives on lockstep topics and, after every callback, publishes its cumulative counts on
-``/sim/ack``.  The driver (:mod:`spacecraft_nodes.run.sim_driver`) publishes the next ``/clock`` only
+receives on lockstep topics and, after every callback, sends its cumulative counts to the driver
+(an *ack*, below how).  The driver (:mod:`spacecraft_nodes.run.sim_driver`) publishes the next ``/clock`` only
 when, for every lockstep topic, every subscriber has received as many messages as were published:
 the graph is then quiescent, whatever the link dropped, delayed or duplicated.  Because a node
 acks only after its callback's own publications, a message still in flight always shows as an
@@ -15,12 +15,25 @@ leaves the driver with counts that are too old to tell "still working" from "don
 would need either that knowledge or the counts carried on the data messages, which would change
 every recorded message.
 
-When the driver runs in the node's own process (an in-process graph), the orchestrator sets
-:attr:`LockstepIO.ack_sink` and the acks are handed to the driver by a call instead of over DDS
-(the same counts at the same point; the driver's strict parsing is for acks from other processes).
+How an ack travels, always with the same counts at the same point:
+
+* in the driver's own process (an in-process graph) the orchestrator sets
+  :attr:`LockstepIO.ack_sink` and the ack is handed over by a call;
+* from a node process the orchestrator started, over the socket it inherited
+  (:mod:`spacecraft_nodes.graph.ack_channel`, environment variable ``SPACECRAFT_ACK_FD``): one
+  datagram write instead of a DDS publication (a JSON text, its serialisation and a DDS write
+  after every callback), and an ack no other participant can forge, since the socket, not the
+  message, names the role (the driver then ignores ``/sim/ack`` for that role);
+* otherwise (a node started by hand, or on another host) on ``/sim/ack`` over DDS.
+
+The driver parses the last two strictly (:func:`~spacecraft_nodes.graph.ack.parse_ack`,
+:class:`~spacecraft_nodes.graph.ack_channel.AckDecoder`); the channel acks that reached it
+together are taken at once and the barrier tested once, which changes nothing (each ack
+replaces its role's counts by newer cumulative ones).
 
 Before the first tick each node repeats a readiness ack (wall-clock timer) once all its
-publishers and subscriptions have matched the peers the contract promises.
+publishers and subscriptions have matched the peers the contract promises (and, acking over DDS,
+the driver's ``/sim/ack`` subscription).
 
 Only the run's own participants count: every subscription drops a message whose publisher has not
 proven (on ``/sim/roster``, :mod:`spacecraft_nodes.graph.roster_io`) one of the roles the contract
@@ -35,6 +48,7 @@ from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.ack import Ack, encode_ack
+from spacecraft_nodes.graph.ack_channel import sender_from_environment
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.roster_io import RosterIO
 
@@ -100,10 +114,14 @@ class LockstepIO:
         self._waited = 0
         self.roster = RosterIO(node, [role], self.contract, secret)
         self.strangers: dict[str, int] = {}   # messages refused per topic (publisher not of this run)
-        if acks:
+        # the ack channel the orchestrator handed this process, else acks over DDS (module docstring)
+        self.ack_channel = sender_from_environment(role) if acks else None
+        self._ack_pub = None
+        if acks and self.ack_channel is None:
             ack = self.contract.topic('/sim/ack')
             self._ack_pub = node.create_publisher(String, ack.name, ack.qos.profile())
             self._ack_msg = String()
+        if acks:
             self._ready_timer = node.create_timer(READY_PERIOD_S, self._ready_tick,
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -181,7 +199,7 @@ class LockstepIO:
 
     def ready(self) -> bool:
         """All publishers and subscriptions matched the running peers the contract promises."""
-        return not self.unmatched() and not (self._acks and self._ack_pub.get_subscription_count() < 1)
+        return not self.unmatched() and not (self._ack_pub is not None and self._ack_pub.get_subscription_count() < 1)
 
     def unmatched(self) -> list[str]:
         """Human-readable list of the endpoints still waiting for peers."""
@@ -200,6 +218,9 @@ class LockstepIO:
     def ack(self, ready: bool = True) -> None:
         if self.ack_sink is not None:
             self.ack_sink(Ack(self.role, ready, dict(self.pub_counts), dict(self.sub_counts)))
+            return
+        if self.ack_channel is not None:
+            self.ack_channel.send(ready, self.pub_counts, self.sub_counts)
             return
         self._ack_msg.data = encode_ack(self.role, ready, self.pub_counts, self.sub_counts)
         self._ack_pub.publish(self._ack_msg)

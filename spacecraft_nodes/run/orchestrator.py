@@ -40,6 +40,7 @@ import yaml
 
 from spacecraft_nodes import __version__
 from spacecraft_nodes.errors import BagDirError
+from spacecraft_nodes.graph.ack_channel import AckChannels
 from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
@@ -105,18 +106,23 @@ class _Processes:
         contract = load_contract()
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
+        self.acks = AckChannels()   # each node's ack socket (graph/ack_channel.py), inherited
         log_dir.mkdir(parents=True, exist_ok=True)
         for role in roles:
             pfile = workdir / f'{role}.params.yaml'
             pfile.write_text(yaml.safe_dump({role: {'ros__parameters': params[role]}}))
             self.logs[role] = log_dir / f'{role}.log'
+            ack_fd = self.acks.create(role)
             with open(self.logs[role], 'wb') as log:
                 self.procs[role] = subprocess.Popen(
                     [sys.executable, '-m', contract.roles[role].module, '--ros-args',
                      '-r', f'__node:={role}', '--params-file', str(pfile)],
                     stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                    env=env if hosts is None else hosts.environment(role, env),
+                    env={**(env if hosts is None else hosts.environment(role, env)),
+                         **self.acks.environment(role)},
+                    pass_fds=(ack_fd,),
                     preexec_fn=_die_with_parent if hosts is None else hosts.preexec(role))
+            self.acks.spawned(role)
 
     def dead(self) -> list[tuple[str, int]]:
         return [(r, p.returncode) for r, p in self.procs.items() if p.poll() is not None]
@@ -129,6 +135,12 @@ class _Processes:
         return '\n'.join(text[-lines:])
 
     def stop(self, timeout_s: float = 3.0) -> None:
+        try:
+            self._stop(timeout_s)
+        finally:
+            self.acks.close()
+
+    def _stop(self, timeout_s: float) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:
@@ -306,6 +318,7 @@ class _GraphRun:
     # -- start ----------------------------------------------------------------------------------
     def start(self) -> None:
         import rclpy
+        from rclpy.executors import Executor
         from rclpy.parameter import Parameter
 
         from spacecraft_nodes.run.recorder import Recorder
@@ -355,6 +368,8 @@ class _GraphRun:
             local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
             self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
                                     self.hosts)
+            self.driver.attach_ack_channels(self.procs.acks,
+                                            events_executor=not isinstance(self.executor, Executor))
         if self.observer is not None:
             self.observer.attach(self.context, self.topics)
         self._check_signals()

@@ -93,6 +93,8 @@ class SimDriver(Node):
                                                 self.contract.topic('/sim/ack').qos.profile())
         if recorder is not None:
             recorder.io.on_received = self.poll
+        self.ack_channels = None   # AckChannels of the node processes (attach_ack_channels)
+        self._channel_wake = None
         self.tick = -1           # last tick whose /clock was published
         self._phase = 'idle'     # idle | events | clock | done
         self.finished = False
@@ -145,11 +147,45 @@ class SimDriver(Node):
     def _on_ack(self, msg: String, info: dict) -> None:
         """Take an ack; a malformed one, or one from a participant that has not proven the role
         it claims (:mod:`spacecraft_nodes.graph.trust`), is ignored with a log line."""
-        error = self.barrier.on_ack(msg.data, lambda role: self.io.roster.admits({role}, info))
+        error = self.barrier.on_ack(msg.data, lambda role: self._admits_dds_ack(role, info))
         if error:
             self.get_logger().error(error, throttle_duration_sec=2.0)
             return
         self.poll()
+
+    def _admits_dds_ack(self, role: str, info: dict) -> bool:
+        """A DDS ack may speak for ``role`` if the role has no ack channel (which only its own
+        process holds) and its publisher has proven the role (when the roster is on)."""
+        if self.ack_channels is not None and role in self.ack_channels.roles:
+            return False
+        return self.io.roster.admits({role}, info)
+
+    def attach_ack_channels(self, channels, events_executor: bool = True) -> None:
+        """Take the node processes' acks from ``channels``
+        (:class:`~spacecraft_nodes.graph.ack_channel.AckChannels`) from now on; DDS acks claiming
+        one of their roles are ignored.  The reader thread wakes this node's executor: by resetting
+        a cancelled zero-period timer (the EventsExecutor has no guard conditions) or, for the
+        other executors, by a guard condition."""
+        self.ack_channels = channels
+        if events_executor:
+            timer = self.create_timer(0.0, self._take_channel_acks, autostart=False,
+                                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._channel_wake = timer
+            channels.start(timer.reset)
+        else:
+            guard = self.create_guard_condition(self._take_channel_acks)
+            channels.start(guard.trigger)
+
+    def _take_channel_acks(self) -> None:
+        if self._channel_wake is not None:
+            self._channel_wake.cancel()   # before draining: a frame queued after it wakes us again
+        acks, errors = self.ack_channels.drain()
+        for error in errors:
+            self.get_logger().error(error, throttle_duration_sec=2.0)
+        for ack in acks:
+            self.barrier.take(ack)
+        if acks:
+            self.poll()
 
     def take_local_ack(self, ack) -> None:
         """An ack handed over by a node of this process (``LockstepIO.ack_sink``, in-process graphs)."""

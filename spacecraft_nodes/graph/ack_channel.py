@@ -1,0 +1,243 @@
+"""The ack channel: a node process's lockstep acks to the driver over an inherited socket, not DDS.
+
+In a multi-process run the orchestrator creates one ``AF_UNIX`` ``SOCK_SEQPACKET`` socket pair per
+node process and hands one end to the child (inherited descriptor, named in the environment
+variable :data:`ACK_FD_ENV` as ``role:fd``).  The node then sends its acks
+(:mod:`spacecraft_nodes.graph.lockstep`: the same counts, at the same points) on that socket instead
+of publishing ``/sim/ack``: a datagram write instead of a DDS publication, and an ack no other
+participant of the ROS domain can forge, since the role is the socket's, not a claim in the message.
+Nodes started without the descriptor (standalone, ``--hosts`` segments started elsewhere) keep
+the DDS ack.
+
+Wire format (one datagram per frame; :func:`decode` is strict like
+:func:`~spacecraft_nodes.graph.ack.parse_ack` and raises only :class:`~spacecraft_nodes.graph.ack.AckError`):
+
+* layout ``b'L' + JSON {"pub": [topic, ...], "sub": [topic, ...]}``: the order of the counts in the
+  count frames that follow (sent before the first count frame and whenever the node's topics change);
+* counts ``b'C' + ready (one octet, 0 or 1) + one little-endian uint64 per topic`` (pub then sub, in
+  layout order), each below 2**53.
+
+On the driver's side a reader thread (:class:`AckChannels`) waits on every node's socket and queues
+the frames; ``wake()`` makes the driver's executor drain the queue in its own thread
+(:meth:`AckChannels.drain`), where the barrier lives.
+"""
+from __future__ import annotations
+
+import collections
+import json
+import os
+import selectors
+import socket
+import struct
+import threading
+
+from spacecraft_nodes.graph.ack import MAX_ACK_OCTETS, MAX_COUNT, MAX_TOPICS, Ack, AckError, _is_topic
+
+__all__ = ['ACK_FD_ENV', 'AckSender', 'AckDecoder', 'AckChannels', 'sender_from_environment']
+
+#: ``role:fd`` of the inherited ack socket of a node process.
+ACK_FD_ENV = 'SPACECRAFT_ACK_FD'
+
+_LAYOUT, _COUNTS = b'L'[0], b'C'[0]
+_COUNT = struct.Struct('<Q')
+
+
+class AckSender:
+    """A node's end of its ack channel: :meth:`send` writes one ack (a layout frame first when the
+    node's topics are new)."""
+
+    def __init__(self, sock: socket.socket):
+        self.sock = sock
+        self._layout = None
+        self._struct = None
+        self.broken = False   # the driver's end is gone (run over): acks are dropped
+
+    def send(self, ready: bool, pub: dict, sub: dict) -> None:
+        if self.broken:
+            return
+        layout = (tuple(pub), tuple(sub))
+        try:
+            if layout != self._layout:
+                self.sock.send(b'L' + json.dumps({'pub': layout[0], 'sub': layout[1]},
+                                                 separators=(',', ':')).encode())
+                self._layout = layout
+                self._struct = struct.Struct(f'<2c{len(pub) + len(sub)}Q')
+            self.sock.send(self._struct.pack(b'C', b'\x01' if ready else b'\x00',
+                                             *pub.values(), *sub.values()))
+        except OSError:
+            self.broken = True
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def sender_from_environment(role: str, environ=os.environ) -> AckSender | None:
+    """The ack channel the orchestrator handed this process for ``role``, if any.  The variable is
+    consumed (removed), so the descriptor is taken once per process; a malformed value, another
+    role's or a descriptor that is not a datagram socket gives None (the node acks over DDS)."""
+    value = environ.pop(ACK_FD_ENV, None)
+    if not value:
+        return None
+    owner, _, fd = value.rpartition(':')
+    if owner != role or not fd.isdigit():
+        return None
+    try:
+        sock = socket.socket(fileno=int(fd))
+    except OSError:
+        return None
+    if sock.family != socket.AF_UNIX or sock.type != socket.SOCK_SEQPACKET:
+        sock.detach()
+        return None
+    sock.setblocking(True)
+    return AckSender(sock)
+
+
+class AckDecoder:
+    """The driver's strict reader of one role's channel: :meth:`decode` turns a frame into an
+    :class:`~spacecraft_nodes.graph.ack.Ack` (None for a layout frame) or raises AckError."""
+
+    def __init__(self, role: str):
+        self.role = role
+        self._pub: tuple = ()
+        self._sub: tuple = ()
+        self._struct = None
+
+    def _names(self, doc, key) -> tuple:
+        names = doc[key]
+        if not isinstance(names, list):
+            raise AckError(f'layout "{key}" must be a list of topics, got {type(names).__name__}')
+        if len(names) > MAX_TOPICS:
+            raise AckError(f'layout "{key}" lists {len(names)} topics (at most {MAX_TOPICS})')
+        for n in names:
+            if not isinstance(n, str) or not _is_topic(n):
+                raise AckError(f'layout "{key}" has an entry that is not a topic name: {str(n)[:40]!r}')
+        if len(set(names)) != len(names):
+            raise AckError(f'layout "{key}" names a topic twice')
+        return tuple(names)
+
+    def decode(self, frame) -> Ack | None:
+        if not isinstance(frame, (bytes, bytearray)) or not frame:
+            raise AckError('empty ack frame')
+        if len(frame) > MAX_ACK_OCTETS:
+            raise AckError(f'oversized ack frame ({len(frame)} octets, at most {MAX_ACK_OCTETS})')
+        kind = frame[0]
+        if kind == _LAYOUT:
+            try:
+                doc = json.loads(bytes(frame[1:]).decode('utf-8'))
+            except (ValueError, RecursionError):
+                raise AckError(f'ack layout is not JSON: {bytes(frame[:60])!r}') from None
+            if not isinstance(doc, dict) or set(doc) != {'pub', 'sub'}:
+                raise AckError('ack layout must be an object with exactly "pub" and "sub"')
+            self._pub, self._sub = self._names(doc, 'pub'), self._names(doc, 'sub')
+            self._struct = struct.Struct(f'<{len(self._pub) + len(self._sub)}Q')
+            return None
+        if kind != _COUNTS:
+            raise AckError(f'unknown ack frame kind {bytes(frame[:1])!r}')
+        if self._struct is None:
+            raise AckError('ack counts before any layout')
+        if len(frame) != 2 + self._struct.size:
+            raise AckError(f'ack counts frame of {len(frame)} octets, the layout needs {2 + self._struct.size}')
+        if frame[1] not in (0, 1):
+            raise AckError(f'ack "ready" octet must be 0 or 1, got {frame[1]}')
+        counts = self._struct.unpack_from(frame, 2)
+        if any(c >= MAX_COUNT for c in counts):
+            raise AckError('ack count out of range (at most 2**53)')
+        n = len(self._pub)
+        return Ack(self.role, bool(frame[1]), dict(zip(self._pub, counts[:n])),
+                   dict(zip(self._sub, counts[n:])))
+
+
+class AckChannels:
+    """The driver's ends of the ack channels of a run's node processes.
+
+    :meth:`create` makes a role's socket pair and returns the child's descriptor (for
+    ``subprocess.Popen(pass_fds=...)``); :meth:`spawned` closes the child's end here once the child
+    has it.  :meth:`start` runs the reader thread, which queues ``(role, frame)`` and calls
+    ``wake()`` (thread-safe: wakes the driver's executor); :meth:`drain` (in the executor's thread)
+    returns the queued acks, decoded, and the errors of the frames it refused.
+    """
+
+    def __init__(self):
+        self._ends: dict[str, socket.socket] = {}
+        self._child: dict[str, socket.socket] = {}
+        self._decoders: dict[str, AckDecoder] = {}
+        self._queue: collections.deque = collections.deque()
+        self._thread = None
+        self._stop_r, self._stop_w = None, None
+        self.wake = None
+
+    @property
+    def roles(self) -> set:
+        return set(self._ends)
+
+    def create(self, role: str) -> int:
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self._ends[role], self._child[role] = ours, theirs
+        self._decoders[role] = AckDecoder(role)
+        return theirs.fileno()
+
+    def environment(self, role: str) -> dict:
+        """The environment entry that names the child's descriptor for ``role``."""
+        return {ACK_FD_ENV: f'{role}:{self._child[role].fileno()}'}
+
+    def spawned(self, role: str) -> None:
+        sock = self._child.pop(role, None)
+        if sock is not None:
+            sock.close()
+
+    def start(self, wake) -> None:
+        self.wake = wake
+        self._stop_r, self._stop_w = os.pipe()
+        self._thread = threading.Thread(target=self._read, name='ack-channels', daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        sel = selectors.DefaultSelector()
+        sel.register(self._stop_r, selectors.EVENT_READ, None)
+        for role, sock in self._ends.items():
+            sel.register(sock, selectors.EVENT_READ, role)
+        queue, wake = self._queue, self.wake
+        while True:
+            got = False
+            for key, _ in sel.select():
+                role = key.data
+                if role is None:
+                    return
+                try:
+                    frame = key.fileobj.recv(MAX_ACK_OCTETS + 1)
+                except OSError:
+                    frame = b''
+                if not frame:          # the child has gone: nothing more to read from it
+                    sel.unregister(key.fileobj)
+                    continue
+                queue.append((role, frame))
+                got = True
+            if got:
+                wake()
+
+    def drain(self) -> tuple[list, list]:
+        """(acks, errors) of the frames queued since the last call, in arrival order."""
+        acks, errors = [], []
+        queue = self._queue
+        while queue:
+            role, frame = queue.popleft()
+            try:
+                ack = self._decoders[role].decode(frame)
+            except AckError as exc:
+                errors.append(f'ignored ack from {role} (its channel): {exc}')
+                continue
+            if ack is not None:
+                acks.append(ack)
+        return acks, errors
+
+    def close(self) -> None:
+        if self._thread is not None:
+            os.write(self._stop_w, b'x')
+            self._thread.join(timeout=2.0)
+            self._thread = None
+            os.close(self._stop_r)
+            os.close(self._stop_w)
+        for sock in (*self._ends.values(), *self._child.values()):
+            sock.close()
+        self._ends.clear()
+        self._child.clear()

@@ -1,0 +1,146 @@
+"""The ack channel (graph/ack_channel.py): node acks over an inherited socket, parsed strictly."""
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from spacecraft_nodes.graph.ack import MAX_ACK_OCTETS, Ack, AckError
+from spacecraft_nodes.graph.ack_channel import (ACK_FD_ENV, AckChannels, AckDecoder, AckSender,
+                                                sender_from_environment)
+
+
+def _pair():
+    return socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+
+
+def _layout(pub, sub):
+    return b'L' + json.dumps({'pub': pub, 'sub': sub}).encode()
+
+
+def _counts(ready, *counts):
+    return b'C' + bytes([ready]) + struct.pack(f'<{len(counts)}Q', *counts)
+
+
+def test_sender_to_decoder_round_trip_sends_the_layout_once_and_again_when_it_changes():
+    a, b = _pair()
+    sender, decoder = AckSender(a), AckDecoder('plant')
+    pub, sub = {'/plant/measurement': 3}, {'/clock': 3, '/plant/torque_cmd': 2}
+    sender.send(True, pub, sub)
+    sender.send(False, pub, sub)
+    pub['/plant/truth'] = 1        # a new topic: a new layout first
+    sender.send(True, pub, sub)
+    frames = [b.recv(MAX_ACK_OCTETS + 1) for _ in range(5)]
+    assert [f[:1] for f in frames] == [b'L', b'C', b'C', b'L', b'C']
+    acks = [decoder.decode(f) for f in frames]
+    assert acks[0] is None and acks[3] is None
+    assert acks[1] == Ack('plant', True, {'/plant/measurement': 3}, {'/clock': 3, '/plant/torque_cmd': 2})
+    assert acks[2].ready is False
+    assert acks[4].pub == {'/plant/measurement': 3, '/plant/truth': 1}
+    a.close(), b.close()
+
+
+def test_a_sender_whose_driver_has_gone_drops_its_acks_and_keeps_running():
+    a, b = _pair()
+    b.close()
+    sender = AckSender(a)
+    sender.send(True, {'/a': 1}, {})
+    sender.send(True, {'/a': 2}, {})
+    assert sender.broken
+    a.close()
+
+
+@pytest.mark.parametrize('frames, reason', [
+    ([b''], 'empty ack frame'),
+    ([b'X'], 'unknown ack frame kind'),
+    ([_counts(1, 1)], 'counts before any layout'),
+    ([b'L{"pub": ['], 'not JSON'),
+    ([b'L\xff\xfe'], 'not JSON'),
+    ([b'L[1]'], 'exactly "pub" and "sub"'),
+    ([b'L{"pub": [], "sub": [], "x": 1}'], 'exactly "pub" and "sub"'),
+    ([_layout({'/a': 1}, [])], 'must be a list of topics'),
+    ([_layout(['not a topic'], [])], 'not a topic name'),
+    ([_layout([1], [])], 'not a topic name'),
+    ([_layout(['/a', '/a'], [])], 'names a topic twice'),
+    ([_layout([f'/t{i}' for i in range(200)], [])], 'lists 200 topics'),
+    ([_layout(['/a'], ['/b']), _counts(1, 1)], 'the layout needs 18'),
+    ([_layout(['/a'], []), _counts(2, 1)], '"ready" octet must be 0 or 1'),
+    ([_layout(['/a'], []), _counts(1, 2 ** 53)], 'out of range'),
+    ([b'L' + b' ' * MAX_ACK_OCTETS], 'oversized'),
+    ([b'L' + b'[' * 5000 + b']' * 5000], 'not JSON'),     # deep nesting: RecursionError, caught
+])
+def test_hostile_frames_are_rejected_with_a_reason(frames, reason):
+    decoder = AckDecoder('plant')
+    *good, bad = frames
+    for f in good:
+        decoder.decode(f)
+    with pytest.raises(AckError, match=reason):
+        decoder.decode(bad)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(st.one_of(st.binary(max_size=64),
+                          st.binary(max_size=40).map(lambda b: b'C' + b),
+                          st.lists(st.text(max_size=8), max_size=3).map(lambda n: _layout(n, n[:1]))),
+                max_size=6))
+def test_decoder_only_ever_raises_ack_error(frames):
+    decoder = AckDecoder('plant')
+    for f in [_layout(['/a'], ['/b']), *frames]:
+        try:
+            ack = decoder.decode(f)
+        except AckError:
+            continue
+        if ack is not None:
+            assert ack.role == 'plant' and isinstance(ack.ready, bool)
+            assert all(isinstance(v, int) and 0 <= v < 2 ** 53 for v in (*ack.pub.values(), *ack.sub.values()))
+
+
+def test_sender_from_environment_takes_only_its_own_roles_socket_and_consumes_the_variable():
+    a, b = _pair()
+    env = {ACK_FD_ENV: f'network:{a.fileno()}'}
+    assert sender_from_environment('plant', env) is None and ACK_FD_ENV not in env
+    for bad in ('plant', 'plant:x', 'plant:', f'plant:{os.open(os.devnull, os.O_RDONLY)}'):
+        assert sender_from_environment('plant', {ACK_FD_ENV: bad}) is None
+    env = {ACK_FD_ENV: f'plant:{a.fileno()}'}
+    sender = sender_from_environment('plant', env)
+    assert sender is not None and ACK_FD_ENV not in env
+    sender.send(True, {'/a': 1}, {})
+    assert b.recv(100)[:1] == b'L'
+    sender.close(), b.close()
+
+
+def test_channels_carry_a_child_processes_acks_to_the_driver_in_order():
+    """A real child inherits its end (pass_fds + the variable); the reader thread queues its frames
+    and wakes the driver, which drains them decoded; a forged frame is an error line, not an ack."""
+    channels = AckChannels()
+    fd = channels.create('plant')
+    child = ('import os, sys\n'
+             'from spacecraft_nodes.graph.ack_channel import sender_from_environment\n'
+             's = sender_from_environment("plant")\n'
+             'for i in range(1, 201): s.send(True, {"/plant/measurement": i}, {"/clock": i})\n'
+             's.sock.send(b"C\\x01")\n')
+    woken = threading.Event()
+    channels.start(woken.set)
+    proc = subprocess.run([sys.executable, '-c', child], env={**os.environ, **channels.environment('plant')},
+                          pass_fds=(fd,), timeout=60)
+    channels.spawned('plant')
+    assert proc.returncode == 0
+    acks, errors = [], []
+    deadline = 100
+    while (len(acks) < 200 or not errors) and deadline:
+        woken.wait(0.1)
+        woken.clear()
+        got, err = channels.drain()
+        acks += got
+        errors += err
+        deadline -= 1 if not got else 0
+    channels.close()
+    assert [a.pub['/plant/measurement'] for a in acks] == list(range(1, 201))
+    assert all(a.role == 'plant' and a.sub['/clock'] == a.pub['/plant/measurement'] for a in acks)
+    assert len(errors) == 1 and 'ignored ack from plant' in errors[0]
