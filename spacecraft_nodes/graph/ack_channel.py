@@ -73,13 +73,17 @@ class AckSender:
 
 def sender_from_environment(role: str, environ=os.environ) -> AckSender | None:
     """The ack channel the orchestrator handed this process for ``role``, if any.  The variable is
-    consumed (removed), so the descriptor is taken once per process; a malformed value, another
-    role's or a descriptor that is not a datagram socket gives None (the node acks over DDS)."""
-    value = environ.pop(ACK_FD_ENV, None)
+    consumed (removed) by the role it names, so the descriptor is taken once per process; a
+    malformed value, another role's or a descriptor that is not a datagram socket gives None
+    (the node acks over DDS)."""
+    value = environ.get(ACK_FD_ENV)
     if not value:
         return None
     owner, _, fd = value.rpartition(':')
-    if owner != role or not fd.isdigit():
+    if owner != role:
+        return None
+    del environ[ACK_FD_ENV]
+    if not fd.isdigit():
         return None
     try:
         sock = socket.socket(fileno=int(fd))
@@ -161,19 +165,17 @@ class AckChannels:
         self._ends: dict[str, socket.socket] = {}
         self._child: dict[str, socket.socket] = {}
         self._decoders: dict[str, AckDecoder] = {}
+        self.roles: set[str] = set()   # the roles given a channel (whose DDS acks are not theirs)
         self._queue: collections.deque = collections.deque()
         self._thread = None
         self._stop_r, self._stop_w = None, None
         self.wake = None
 
-    @property
-    def roles(self) -> set:
-        return set(self._ends)
-
     def create(self, role: str) -> int:
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         self._ends[role], self._child[role] = ours, theirs
         self._decoders[role] = AckDecoder(role)
+        self.roles.add(role)
         return theirs.fileno()
 
     def environment(self, role: str) -> dict:

@@ -44,11 +44,13 @@ comma-separated, e.g. ``link.security.enabled``).
 """
 from __future__ import annotations
 
+import os
+
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.ack import Ack, encode_ack
-from spacecraft_nodes.graph.ack_channel import sender_from_environment
+from spacecraft_nodes.graph.ack_channel import ACK_FD_ENV, sender_from_environment
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.roster_io import RosterIO
 
@@ -115,7 +117,11 @@ class LockstepIO:
         self.roster = RosterIO(node, [role], self.contract, secret)
         self.strangers: dict[str, int] = {}   # messages refused per topic (publisher not of this run)
         # the ack channel the orchestrator handed this process, else acks over DDS (module docstring)
+        handed = os.environ.get(ACK_FD_ENV)
         self.ack_channel = sender_from_environment(role) if acks else None
+        if acks and handed and self.ack_channel is None:
+            node.get_logger().warning(f'{ACK_FD_ENV}={handed} is not an ack socket of role {role!r}: '
+                                      'acking on /sim/ack')
         self._ack_pub = None
         if acks and self.ack_channel is None:
             ack = self.contract.topic('/sim/ack')

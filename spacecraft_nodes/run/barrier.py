@@ -48,13 +48,18 @@ class Barrier:
                 self.plan.append((t.name, pubs, subs))
 
     # -- acknowledgements ---------------------------------------------------------------------
-    def on_ack(self, text, admits=None) -> str | None:
+    def on_ack(self, text, admits=None, channel_roles=()) -> str | None:
         """Take one ``/sim/ack`` payload (parsed strictly, :func:`~spacecraft_nodes.graph.ack.parse_ack`);
-        ``admits(role)``: may its publisher speak for that role?  Returns an error line, or None."""
+        ``admits(role)``: may its publisher speak for that role?  ``channel_roles`` ack on their
+        process's socket (:mod:`~spacecraft_nodes.graph.ack_channel`), so a ``/sim/ack`` claiming
+        one of them is not theirs.  Returns an error line, or None."""
         try:
             ack = parse_ack(text, self.roles)
         except AckError as exc:
             return f'ignored ack: {exc}'
+        if ack.role in channel_roles:
+            return (f'ignored /sim/ack for role {ack.role!r}: the process of that role acks on its '
+                    'ack socket, not over DDS')
         if admits is not None and not admits(ack.role):
             return (f'ignored ack for role {ack.role!r} from a participant that is not that role '
                     'of this run')

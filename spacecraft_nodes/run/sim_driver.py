@@ -147,18 +147,12 @@ class SimDriver(Node):
     def _on_ack(self, msg: String, info: dict) -> None:
         """Take an ack; a malformed one, or one from a participant that has not proven the role
         it claims (:mod:`spacecraft_nodes.graph.trust`), is ignored with a log line."""
-        error = self.barrier.on_ack(msg.data, lambda role: self._admits_dds_ack(role, info))
+        error = self.barrier.on_ack(msg.data, lambda role: self.io.roster.admits({role}, info),
+                                    self.ack_channels.roles if self.ack_channels is not None else ())
         if error:
             self.get_logger().error(error, throttle_duration_sec=2.0)
             return
         self.poll()
-
-    def _admits_dds_ack(self, role: str, info: dict) -> bool:
-        """A DDS ack may speak for ``role`` if the role has no ack channel (which only its own
-        process holds) and its publisher has proven the role (when the roster is on)."""
-        if self.ack_channels is not None and role in self.ack_channels.roles:
-            return False
-        return self.io.roster.admits({role}, info)
 
     def attach_ack_channels(self, channels, events_executor: bool = True) -> None:
         """Take the node processes' acks from ``channels``

@@ -104,7 +104,7 @@ def test_decoder_only_ever_raises_ack_error(frames):
 def test_sender_from_environment_takes_only_its_own_roles_socket_and_consumes_the_variable():
     a, b = _pair()
     env = {ACK_FD_ENV: f'network:{a.fileno()}'}
-    assert sender_from_environment('plant', env) is None and ACK_FD_ENV not in env
+    assert sender_from_environment('plant', env) is None and ACK_FD_ENV in env   # the network's
     for bad in ('plant', 'plant:x', 'plant:', f'plant:{os.open(os.devnull, os.O_RDONLY)}'):
         assert sender_from_environment('plant', {ACK_FD_ENV: bad}) is None
     env = {ACK_FD_ENV: f'plant:{a.fileno()}'}
