@@ -102,27 +102,30 @@ def _die_with_parent():  # runs in the child between fork and exec
 class _Processes:
     """The node processes of a multi-process run."""
 
-    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None):
+    def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None,
+                 ack_channels: bool = False):
         contract = load_contract()
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
-        self.acks = AckChannels()   # each node's ack socket (graph/ack_channel.py), inherited
+        # each node's ack socket (graph/ack_channel.py), inherited; only where the driver runs
+        self.acks = AckChannels() if ack_channels else None
         log_dir.mkdir(parents=True, exist_ok=True)
         for role in roles:
             pfile = workdir / f'{role}.params.yaml'
             pfile.write_text(yaml.safe_dump({role: {'ros__parameters': params[role]}}))
             self.logs[role] = log_dir / f'{role}.log'
-            ack_fd = self.acks.create(role)
+            ack_fd = None if self.acks is None else self.acks.create(role)
             with open(self.logs[role], 'wb') as log:
                 self.procs[role] = subprocess.Popen(
                     [sys.executable, '-m', contract.roles[role].module, '--ros-args',
                      '-r', f'__node:={role}', '--params-file', str(pfile)],
                     stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                     env={**(env if hosts is None else hosts.environment(role, env)),
-                         **self.acks.environment(role)},
-                    pass_fds=(ack_fd,),
+                         **({} if ack_fd is None else self.acks.environment(role))},
+                    pass_fds=() if ack_fd is None else (ack_fd,),
                     preexec_fn=_die_with_parent if hosts is None else hosts.preexec(role))
-            self.acks.spawned(role)
+            if ack_fd is not None:
+                self.acks.spawned(role)
 
     def dead(self) -> list[tuple[str, int]]:
         return [(r, p.returncode) for r, p in self.procs.items() if p.poll() is not None]
@@ -138,7 +141,8 @@ class _Processes:
         try:
             self._stop(timeout_s)
         finally:
-            self.acks.close()
+            if self.acks is not None:
+                self.acks.close()
 
     def _stop(self, timeout_s: float) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
@@ -367,7 +371,7 @@ class _GraphRun:
                 self.hosts.start_discovery(self.bag_dir / 'logs')
             local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
             self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
-                                    self.hosts)
+                                    self.hosts, ack_channels=True)
             self.driver.attach_ack_channels(self.procs.acks,
                                             events_executor=not isinstance(self.executor, Executor))
         if self.observer is not None:
