@@ -2,30 +2,46 @@
 ``diagnostic_msgs/DiagnosticArray``, at the cadence of :class:`~spacecraft_nodes.core.diagnostics.Cadence`.
 
 The topic is a lockstep topic recorded in the bag (msg_schemas/topics.yaml), so the publisher is a
-counted one of the node's :class:`~spacecraft_nodes.graph.lockstep.LockstepIO`.  Its name is
-absolute (``/diagnostics``, the ROS convention for the aggregated status topic that generic tools
-read), also for a node started in a namespace.
+counted one of the node's :class:`~spacecraft_nodes.graph.lockstep.LockstepIO`; its name is
+relative like every lockstep topic (``/diagnostics`` in the default namespace).
+
+A report goes out as CDR bytes serialised by rosbags (:func:`diagnostic_array_cdr`), not as an
+rclpy message: rclpy leaves the alignment padding after a string of a ``KeyValue`` undefined
+(whatever the buffer held), so the same report would be recorded as different bytes from run to
+run (seen here: a split-host and a single-host run of one scenario differed only there), while
+rosbags writes zeros, as the other topics' bytes (graph/messages.py) have them.
 """
 from __future__ import annotations
 
+import functools
 from typing import Callable, Sequence
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
 from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC, Cadence, Status
-from spacecraft_nodes.graph.messages import to_time
 
-__all__ = ['DIAGNOSTICS_TOPIC', 'DiagnosticsReporter', 'diagnostic_array']
+__all__ = ['DIAGNOSTICS_TOPIC', 'DiagnosticsReporter', 'diagnostic_array_cdr']
 
 
-def diagnostic_array(t_ns: int, statuses: Sequence[Status]) -> DiagnosticArray:
-    """The message of ``statuses``, stamped with the sample time ``t_ns``."""
-    msg = DiagnosticArray(status=[
-        DiagnosticStatus(level=bytes([s.level]), name=s.name, message=s.message, hardware_id=s.hardware_id,
-                         values=[KeyValue(key=k, value=v) for k, v in s.values])
-        for s in statuses])
-    msg.header.stamp = to_time(t_ns)
-    return msg
+@functools.lru_cache(maxsize=1)
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_KILTED)
+
+
+def diagnostic_array_cdr(t_ns: int, statuses: Sequence[Status]) -> bytes:
+    """The CDR bytes (little endian, zero padding) of the ``DiagnosticArray`` of ``statuses``,
+    stamped with the sample time ``t_ns``."""
+    ts = _typestore()
+    types = ts.types
+    time_cls, header_cls = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+    status_cls, kv_cls = types['diagnostic_msgs/msg/DiagnosticStatus'], types['diagnostic_msgs/msg/KeyValue']
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    msg = types['diagnostic_msgs/msg/DiagnosticArray'](
+        header=header_cls(stamp=time_cls(sec=sec, nanosec=nanosec), frame_id=''),
+        status=[status_cls(level=int(s.level), name=s.name, message=s.message, hardware_id=s.hardware_id,
+                           values=[kv_cls(key=k, value=v) for k, v in s.values])
+                for s in statuses])
+    return bytes(ts.serialize_cdr(msg, 'diagnostic_msgs/msg/DiagnosticArray'))
 
 
 class DiagnosticsReporter:
@@ -41,5 +57,5 @@ class DiagnosticsReporter:
         True if published."""
         if not self.cadence.due(t_ns, key):
             return False
-        self._pub.publish(diagnostic_array(t_ns, statuses()))
+        self._pub.publish(diagnostic_array_cdr(t_ns, statuses()))
         return True

@@ -42,20 +42,20 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC
+from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC, Status
 from spacecraft_nodes.core.link import LinkDirection, LinkParameters
 from spacecraft_nodes.core.link_health import link_health
 from spacecraft_nodes.core.rng import stream
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.errors import CommandError
 from spacecraft_nodes.graph.command_port import CommandPort
+from spacecraft_nodes.graph.diagnostics import diagnostic_array_cdr
 from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.hooks import Host, entries_of
 from spacecraft_nodes.graph.live_parameters import (ATTACK_KIND, LINK_DIRECTIONS, LINK_FIELDS, ActiveItems,
@@ -267,12 +267,9 @@ class NetworkNode(Node):
                       'offered': s.offered, 'delivered': s.delivered, 'dropped': s.dropped,
                       'duplicated': s.duplicated, 'reordered': s.reordered, 'in_flight': d.in_flight,
                       'mean_latency_ticks': round(s.mean_latency_ticks, 3), 'bad_state': int(d.bad_state)}
-            status.append(DiagnosticStatus(level=bytes([level]), name=f'{self.get_name()}: {name}', message=text,
-                                           hardware_id='radio link',
-                                           values=[KeyValue(key=k, value=str(v)) for k, v in values.items()]))
-        msg = DiagnosticArray(status=status)
-        msg.header.stamp = stamp
-        self._pub_diagnostics.publish(msg)
+            status.append(Status(f'{self.get_name()}: {name}', level, text, 'radio link',
+                                 tuple((k, str(v)) for k, v in values.items())))
+        self._pub_diagnostics.publish(diagnostic_array_cdr(stamp_ns(stamp), status))
 
     def on_plant_measurement(self, msg) -> None:
         self.slot = max(self.slot, self.slot_of(msg))

@@ -29,8 +29,8 @@ When not (:func:`fork_refusal` says why, and :func:`spawn` then starts the comma
 
 Inherited descriptors: the spawned child gets stdin from ``/dev/null``, its log as stdout and
 stderr, and ``pass_fds``; the forked child gets the same three and keeps every descriptor of
-this process open (it has not exec'ed): ``pass_fds`` are among them with their numbers
-unchanged, the others are released when the child ends, which the run makes sure of.
+this process open until it has run ``preexec`` (which may need them: the network namespaces of
+``--hosts``), then closes all but ``pass_fds``, which keep their numbers.
 """
 from __future__ import annotations
 
@@ -204,6 +204,18 @@ def _set_command_line(argv) -> None:
     ctypes.memmove(start, text.ljust(size, b'\0'), size)
 
 
+def _close_inherited(keep) -> None:
+    """Close every descriptor above stderr but ``keep``, as a spawned child has them
+    (``close_fds``): a sibling's ack socket or the parent's files held open here would outlive
+    their owner, so a peer's end would never read as closed."""
+    keep = sorted(int(fd) for fd in keep if int(fd) > 2)
+    low = 3
+    for fd in keep + [os.sysconf('SC_OPEN_MAX')]:
+        if low < fd:
+            os.closerange(low, fd)
+        low = fd + 1
+
+
 def _child_main(spec: ChildSpec, parent: int) -> None:
     code = 1
     try:
@@ -218,6 +230,7 @@ def _child_main(spec: ChildSpec, parent: int) -> None:
             spec.preexec()
         if os.getppid() != parent:   # the parent died before the death signal was armed
             os._exit(1)
+        _close_inherited(spec.pass_fds)
         log_fd = os.open(spec.log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         null = os.open(os.devnull, os.O_RDONLY)
         os.dup2(null, 0)

@@ -49,6 +49,7 @@ import yaml
 
 from spacecraft_nodes import __version__
 from spacecraft_nodes.errors import BagDirError
+from spacecraft_nodes.graph.ack_channel import AckChannels
 from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import DEFAULT_NAMESPACE, load_contract, validate_namespace
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
@@ -124,14 +125,21 @@ class _Processes:
     their nodes while it builds its own -- writing their logs in a staging directory beside the
     bag (``.<bag>.logs-*``, same file system), which :meth:`start` renames into place (the files
     stay open across the rename: nothing written is lost).  If this process is killed before
-    that, the staging directory is left beside the bag."""
+    that, the staging directory is left beside the bag.
+
+    ``ack_channels``: each node gets an inherited socket for its lockstep acks
+    (:mod:`spacecraft_nodes.graph.ack_channel`), on the forked and the spawned path alike; only
+    where the driver runs beside the processes (not for a segment of ``--hosts`` started apart)."""
 
     def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None,
-                 deferred: bool = False, namespace: str = DEFAULT_NAMESPACE):
+                 deferred: bool = False, namespace: str = DEFAULT_NAMESPACE,
+                 ack_channels: bool = False):
         contract = load_contract()
         self.procs: dict = {}
         self.logs: dict[str, Path] = {}
         self.log_dir = log_dir
+        # each node's ack socket (graph/ack_channel.py), inherited; only where the driver runs
+        self.acks = AckChannels() if ack_channels else None
         self.fork_refusal = forkserver.fork_refusal()
         self.method = 'subprocess' if self.fork_refusal else 'fork'
         self._staging = None
@@ -145,17 +153,23 @@ class _Processes:
             key = role if namespace == DEFAULT_NAMESPACE else f'{namespace}/{role}'
             pfile.write_text(yaml.safe_dump({key: {'ros__parameters': params[role]}}))
             self.logs[role] = (self._staging or log_dir) / f'{role}.log'
+            role_env = env if hosts is None else hosts.environment(role, env)
+            ack_fd = None if self.acks is None else self.acks.create(role)
+            if ack_fd is not None:
+                role_env = {**role_env, **self.acks.environment(role)}
             self._specs[role] = forkserver.ChildSpec(
                 contract.roles[role].module, ['--ros-args', '-r', f'__node:={role}', '-r', f'__ns:={namespace}',
                                              '--params-file', str(pfile)],
-                env=env if hosts is None else hosts.environment(role, env), log=self.logs[role],
-                preexec=_die_with_parent if hosts is None else hosts.preexec(role))
+                env=role_env, log=self.logs[role],
+                preexec=_die_with_parent if hosts is None else hosts.preexec(role),
+                pass_fds=() if ack_fd is None else (ack_fd,))
         if self.method == 'fork':
             forkserver.preload(spec.module for spec in self._specs.values())
             if not deferred:
                 log_dir.mkdir(parents=True, exist_ok=True)
             self.procs = {role: forkserver.fork(spec) for role, spec in self._specs.items()}
             self._specs = {}
+            self._release_child_ends()
         if not deferred:
             self.start()
 
@@ -166,6 +180,13 @@ class _Processes:
         for role, spec in self._specs.items():
             self.procs[role] = forkserver.spawn(spec)
         self._specs = {}
+        self._release_child_ends()
+
+    def _release_child_ends(self) -> None:
+        """Close this process's copy of each started child's ack socket end."""
+        if self.acks is not None:
+            for role in self.procs:
+                self.acks.spawned(role)
 
     def _unstage(self) -> None:
         if self._staging is None:
@@ -192,7 +213,11 @@ class _Processes:
     def stop(self, timeout_s: float = 3.0) -> None:
         """End every process (SIGINT, then SIGTERM, then SIGKILL); logs still staged (the run
         failed before :meth:`start`) go into ``log_dir`` if the bag exists, else are removed."""
-        self._end(timeout_s)
+        try:
+            self._end(timeout_s)
+        finally:
+            if self.acks is not None:
+                self.acks.close()
         if self._staging is not None and self.log_dir.parent.is_dir():
             self.log_dir.mkdir(exist_ok=True)
         self._unstage()
@@ -378,6 +403,7 @@ class _GraphRun:
     # -- start ----------------------------------------------------------------------------------
     def start(self) -> None:
         import rclpy
+        from rclpy.executors import Executor
         from rclpy.parameter import Parameter
 
         from spacecraft_nodes.run.recorder import Recorder
@@ -406,7 +432,7 @@ class _GraphRun:
             self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
             local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
             self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
-                                    self.hosts, deferred=True, namespace=self.namespace)
+                                    self.hosts, deferred=True, namespace=self.namespace, ack_channels=True)
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
@@ -430,6 +456,8 @@ class _GraphRun:
             if self.hosts is not None:
                 self.hosts.start_discovery(self.bag_dir / 'logs')
             self.procs.start()
+            self.driver.attach_ack_channels(self.procs.acks,
+                                            events_executor=not isinstance(self.executor, Executor))
         if self.observer is not None:
             self.observer.attach(self.context, self.topics)
         self._check_signals()

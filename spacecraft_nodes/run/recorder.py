@@ -14,8 +14,10 @@ Messages arrive serialised (``raw=True`` subscriptions) and go to the bag withou
 deserialised.  A topic is written under its name in the recorder's namespace (``/sc1/plant/measurement``
 for ``--namespace sc1``, :func:`~spacecraft_nodes.graph.contract.resolve_name`).  Each is logged at the simulation time of the tick it belongs to (the driver calls
 :meth:`Recorder.set_time` before starting a tick), and the messages of one tick are written in a
-fixed order (contract topic order, then arrival order on the topic, which is publish order), so the
-same scenario and seed give the same bag, message for message.
+fixed order (contract topic order, then arrival order on the topic, which is publish order; on a
+topic with several publishers, such as ``/diagnostics``, whose messages of one tick may arrive in
+either order, the order of their bytes), so the same scenario and seed give the same bag, message
+for message.
 
 Durability: the bag is closed (summary and ``metadata.yaml`` written) by :meth:`close`, which the
 orchestrator calls on normal end, failure, Ctrl-C, SIGTERM and SIGHUP.  If the process is killed
@@ -180,6 +182,9 @@ class Recorder(Node):
             self.io.active_roles = set(roles) | {'sim_driver', 'recorder'}
         self._connections = {}
         self._order = {}
+        # topics with several publishers: the order in which two publishers' messages of one tick
+        # arrive is not determined, so they are written in the order of their bytes
+        self._by_content = {t.name for t in self.contract.recorded() if len(t.publishers) > 1}
         recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
         for i, topic in enumerate(recorded):
             self._order[topic.name] = i
@@ -193,7 +198,7 @@ class Recorder(Node):
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
         self.t_ns = 0
-        self._buffer: list[tuple[int, int, str, bytes]] = []
+        self._buffer: list[tuple[int, int, bytes, str]] = []
         self.counts = {t: 0 for t in self._connections}
         self._written_since_sync = False
         self._last_sync = time.monotonic()
@@ -218,7 +223,9 @@ class Recorder(Node):
     def _on_message(self, topic: str, data: bytes) -> None:
         if self._closed or topic not in self._connections:
             return
-        self._buffer.append((self._order[topic], len(self._buffer), topic, data))
+        # sorted at flush by (topic order, arrival or, for several publishers, content)
+        rank = 0 if topic in self._by_content else len(self._buffer)
+        self._buffer.append((self._order[topic], rank, bytes(data), topic))
         self.counts[topic] += 1
 
     def set_time(self, t_ns: int) -> None:
@@ -231,8 +238,8 @@ class Recorder(Node):
         if self._closed or not self._buffer:
             self._buffer.clear()
             return
-        for _, _, topic, data in sorted(self._buffer):
-            self.writer.write(self._connections[topic], self.t_ns, bytes(data))
+        for _, _, data, topic in sorted(self._buffer):
+            self.writer.write(self._connections[topic], self.t_ns, data)
         self._buffer.clear()
         self._written_since_sync = True
 

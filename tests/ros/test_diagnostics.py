@@ -71,6 +71,26 @@ def test_a_lossy_uplink_is_a_warning_every_second_of_simulation_time(tmp_path):
 S = 1_000_000_000   # ns per s
 
 
+def test_a_report_is_the_same_bytes_each_time_and_reads_back_in_rclpy():
+    """Recorded reports compare byte for byte between runs: padding after a string is zero."""
+    from rclpy.serialization import deserialize_message
+
+    from spacecraft_nodes.graph.diagnostics import diagnostic_array_cdr
+
+    statuses = [dg.Status('detector: uio/gyro_q', dg.ERROR, 'alarm', 'gyro_q',
+                          (('residual_rad_s', '0.0123'), ('mu_rad_s', '0.004'), ('first_alarm_s', '40.1'))),
+                dg.Status('network: uplink', dg.OK, '10 delivered, 0 of 10 lost', 'radio link', ())]
+    t_ns = 40_100_000_000
+    first = diagnostic_array_cdr(t_ns, statuses)
+    noise = [diagnostic_array_cdr(t_ns + i, [dg.Status('x' * i, dg.WARN, 'y' * (7 - i))]) for i in range(7)]
+    assert noise and diagnostic_array_cdr(t_ns, statuses) == first
+    msg = deserialize_message(first, DiagnosticArray)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (40, 100_000_000)
+    got = [(s.name, s.level[0] if isinstance(s.level, bytes) else s.level, s.message, s.hardware_id,
+            tuple((kv.key, kv.value) for kv in s.values)) for s in msg.status]
+    assert got == [(s.name, s.level, s.message, s.hardware_id, s.values) for s in statuses]
+
+
 def test_cadence_reports_every_change_and_once_per_second_of_simulation_time():
     cad = dg.Cadence(1.0)
     ok, bad = [dg.Status('d: a', dg.OK, 'fine')], [dg.Status('d: a', dg.ERROR, 'alarm')]

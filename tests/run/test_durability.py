@@ -60,7 +60,9 @@ def test_sigterm_and_sighup_close_the_bag_like_ctrl_c(tmp_path, sig, code):
     counts = {t: c for t, c in data.counts.items() if c and t != '/guidance/attitude_reference'}
     whole = {t: n for t in ('/clock', '/plant/state_truth', '/plant/measurement', '/controller/measurement',
                             '/network/link_stats', '/controller/torque_cmd', '/plant/torque_cmd')}
-    assert counts == {**whole, '/plant/torque_applied': n - 1}, counts
+    # the link's health goes to /diagnostics once per second of simulation time (ticks 10, 20, ...)
+    health = {'/diagnostics': (n - 1) // 10} if n > 10 else {}
+    assert counts == {**whole, '/plant/torque_applied': n - 1, **health}, counts
     # the nodes ended on the orchestrator's SIGINT without aborting
     for log in (bag / 'logs').glob('*.log'):
         text = log.read_text()
