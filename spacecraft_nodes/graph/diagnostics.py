@@ -29,8 +29,8 @@ def _typestore():
 
 
 def diagnostic_array_cdr(t_ns: int, statuses: Sequence[Status]) -> bytes:
-    """The CDR bytes (little endian, zero padding) of the ``DiagnosticArray`` of ``statuses``,
-    stamped with the sample time ``t_ns``."""
+    """The CDR bytes (little endian, zero padding, a multiple of 4 octets long) of the
+    ``DiagnosticArray`` of ``statuses``, stamped with the sample time ``t_ns``."""
     ts = _typestore()
     types = ts.types
     time_cls, header_cls = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
@@ -41,7 +41,10 @@ def diagnostic_array_cdr(t_ns: int, statuses: Sequence[Status]) -> bytes:
         status=[status_cls(level=int(s.level), name=s.name, message=s.message, hardware_id=s.hardware_id,
                            values=[kv_cls(key=k, value=v) for k, v in s.values])
                 for s in statuses])
-    return bytes(ts.serialize_cdr(msg, 'diagnostic_msgs/msg/DiagnosticArray'))
+    data = bytes(ts.serialize_cdr(msg, 'diagnostic_msgs/msg/DiagnosticArray'))
+    # zero-padded to a multiple of 4 octets, as the middleware pads an unaligned payload on some
+    # of its paths (an --expose run's recorder received two more zeros than a private run's)
+    return data + bytes(-len(data) % 4)
 
 
 class DiagnosticsReporter:

@@ -83,7 +83,7 @@ def test_a_report_is_the_same_bytes_each_time_and_reads_back_in_rclpy():
     t_ns = 40_100_000_000
     first = diagnostic_array_cdr(t_ns, statuses)
     noise = [diagnostic_array_cdr(t_ns + i, [dg.Status('x' * i, dg.WARN, 'y' * (7 - i))]) for i in range(7)]
-    assert noise and diagnostic_array_cdr(t_ns, statuses) == first
+    assert noise and diagnostic_array_cdr(t_ns, statuses) == first and len(first) % 4 == 0
     msg = deserialize_message(first, DiagnosticArray)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (40, 100_000_000)
     got = [(s.name, s.level[0] if isinstance(s.level, bytes) else s.level, s.message, s.hardware_id,
