@@ -32,7 +32,7 @@ def _inject(*args: str):
 
 
 def test_applied_commands_exit_0_and_ctrl_c_leaves_clean_node_logs(tmp_path):
-    from tests.probe import GraphProbe
+    from tests.probe import STALL_S, GraphProbe
 
     bag = tmp_path / 'bag'
     run = subprocess.Popen(CLI + ['run', 'step_response', '--expose', '--set', 'duration_s=100000',
@@ -60,7 +60,9 @@ def test_applied_commands_exit_0_and_ctrl_c_leaves_clean_node_logs(tmp_path):
         assert out.returncode == 1, out.stdout + out.stderr
         assert answers[-1]['status'] == 'failed' and 'no running fault' in answers[-1]['reason']
         tick = max(a['tick'] for a in answers if a.get('tick') is not None)
-        assert probe.wait_sim_time(tick * 0.1 + 1.0, alive=lambda: run.poll() is None)
+        assert probe.wait_sim_time(tick * 0.1 + 1.0, alive=lambda: run.poll() is None), (
+            f'the run ended with {run.returncode}: {run.stderr.read()}' if run.poll() is not None
+            else f'no /clock for {STALL_S} s (last {probe.sim_time_s} s)')
     finally:
         probe.close()
         if run.poll() is None:
