@@ -19,7 +19,11 @@ Wire format (one datagram per frame; :func:`decode` is strict like
 
 On the driver's side a reader thread (:class:`AckChannels`) waits on every node's socket and queues
 the frames; ``wake()`` makes the driver's executor drain the queue in its own thread
-(:meth:`AckChannels.drain`), where the barrier lives.
+(:meth:`AckChannels.drain`), where the barrier lives.  A wake may be lost: rmw_fastrtps clears a
+guard condition's trigger after reading it (``rmw_wait``: read, then ``set_trigger_value(false)``),
+so a trigger from this thread between the two is gone, and with it the tick's last ack -- the
+graph would stall with a node's ack waiting in the queue.  The reader therefore wakes the driver
+again every :data:`REWAKE_S` for as long as the queue holds frames it has not drained.
 """
 from __future__ import annotations
 
@@ -33,10 +37,13 @@ import threading
 
 from spacecraft_nodes.graph.ack import MAX_ACK_OCTETS, MAX_COUNT, MAX_TOPICS, Ack, AckError, _is_topic
 
-__all__ = ['ACK_FD_ENV', 'AckSender', 'AckDecoder', 'AckChannels', 'sender_from_environment']
+__all__ = ['ACK_FD_ENV', 'REWAKE_S', 'AckSender', 'AckDecoder', 'AckChannels', 'sender_from_environment']
 
 #: ``role:fd`` of the inherited ack socket of a node process.
 ACK_FD_ENV = 'SPACECRAFT_ACK_FD'
+
+#: While queued frames wait undrained, the reader wakes the driver again this often (s).
+REWAKE_S = 0.005
 
 _LAYOUT, _COUNTS = b'L'[0], b'C'[0]
 _COUNT = struct.Struct('<Q')
@@ -201,7 +208,11 @@ class AckChannels:
         queue, wake = self._queue, self.wake
         while True:
             got = False
-            for key, _ in sel.select():
+            ready = sel.select(REWAKE_S if queue else None)
+            if not ready:   # frames still queued: the last wake may have been lost (module docstring)
+                wake()
+                continue
+            for key, _ in ready:
                 role = key.data
                 if role is None:
                     return

@@ -144,3 +144,31 @@ def test_channels_carry_a_child_processes_acks_to_the_driver_in_order():
     assert [a.pub['/plant/measurement'] for a in acks] == list(range(1, 201))
     assert all(a.role == 'plant' and a.sub['/clock'] == a.pub['/plant/measurement'] for a in acks)
     assert len(errors) == 1 and 'ignored ack from plant' in errors[0]
+
+
+def test_a_lost_wake_is_repeated_until_the_driver_drains_the_queue():
+    """The middleware can lose a guard-condition trigger (module docstring): a frame left in the
+    queue must wake the driver again, and again, until it is drained -- then the wakes stop."""
+    import time
+
+    from spacecraft_nodes.graph.ack_channel import REWAKE_S
+
+    channels = AckChannels()
+    channels.create('plant')
+    sender = AckSender(channels._child.pop('plant'))
+    wakes = []
+    channels.start(lambda: wakes.append(time.monotonic()))   # a driver that never hears them
+    try:
+        sender.send(True, {'/plant/measurement': 7}, {'/clock': 7})
+        deadline = time.monotonic() + 60
+        while len(wakes) < 4 and time.monotonic() < deadline:
+            time.sleep(REWAKE_S)
+        assert len(wakes) >= 4, 'a queued ack woke the driver only once'
+        acks, errors = channels.drain()
+        assert errors == [] and [a.pub for a in acks] == [{'/plant/measurement': 7}]
+        settled = len(wakes)
+        time.sleep(50 * REWAKE_S)
+        assert len(wakes) <= settled + 1, 'the reader kept waking the driver with nothing queued'
+    finally:
+        sender.close()
+        channels.close()
