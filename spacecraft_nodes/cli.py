@@ -235,8 +235,14 @@ def cmd_bag_recover(args) -> int:
 def cmd_scenarios(_args) -> int:
     from spacecraft_nodes.scenario import load_scenario, shipped_scenarios
 
+    from spacecraft_nodes.run.formation import load_formation, shipped_formations
+
     for name in shipped_scenarios():
         print(f'{name:<30} {load_scenario(name).description}')
+    for name in shipped_formations():   # several spacecraft in one graph, each in its namespace
+        f = load_formation(name)
+        members = ', '.join(f'{m.name}: {m.scenario}' for m in f.members)
+        print(f'{name:<30} formation ({members}): {f.description}')
     return 0
 
 

@@ -29,7 +29,7 @@ import socket
 import struct
 from dataclasses import dataclass
 
-__all__ = ['IsolationError', 'Isolation', 'enter_private_network', 'in_private_network',
+__all__ = ['IsolationError', 'Isolation', 'enter_private_network', 'in_private_network', 'in_run_network',
            'claim_private_domain', 'private_graph', 'FALLBACK_DOMAIN_IDS']
 
 CLONE_NEWNET = 0x40000000
@@ -38,6 +38,8 @@ _SIOCGIFFLAGS, _SIOCSIFFLAGS, _IFF_UP = 0x8913, 0x8914, 0x1
 #: Fast DDS ports stay below 65536.
 FALLBACK_DOMAIN_IDS = range(101, 233)
 _held_locks: list = []   # the claimed domain's lock stays open (held) for the process's life
+#: names the network namespace a run made (``net:[inode]``), for the processes it starts
+PRIVATE_NETWORK_ENV = 'SPACECRAFT_PRIVATE_NETWORK'
 _entered: list = []      # the namespace enter_private_network created ('net:[inode]')
 
 
@@ -59,6 +61,9 @@ class Isolation:
         if self.mode == 'domain':
             return (f'private graph: ROS_DOMAIN_ID={self.domain_id} claimed for this run '
                     f'(no network namespace: {self.detail})')
+        if in_run_network():   # e.g. a formation's member, inside the formation's namespace
+            return (f'exposed graph: ROS_DOMAIN_ID={self.domain_id} in a network namespace that '
+                    f'other processes share (only they can see it; the run admits only its own publishers)')
         return (f'exposed graph: ROS_DOMAIN_ID={self.domain_id} in the host network; other '
                 f'participants on this domain can see it (the run admits only its own publishers)')
 
@@ -89,6 +94,17 @@ def enter_private_network() -> None:
     except OSError as exc:
         raise IsolationError(f'cannot bring up the loopback interface in the new namespace: {exc.strerror}') from None
     _entered.append(os.readlink('/proc/thread-self/ns/net'))
+    os.environ[PRIVATE_NETWORK_ENV] = _entered[-1]   # for the processes this one starts
+
+
+def in_run_network() -> bool:
+    """Is this process in a network namespace that a run made (:func:`enter_private_network`, in
+    this process or in the parent that started it, e.g. a formation's members)?"""
+    made = os.environ.get(PRIVATE_NETWORK_ENV)
+    try:
+        return bool(made) and os.readlink('/proc/self/ns/net') == made
+    except OSError:
+        return False
 
 
 def in_private_network() -> bool:

@@ -61,3 +61,21 @@ def test_private_graph_falls_back_to_a_claimed_domain(monkeypatch, tmp_path):
     assert 'Operation not permitted' in iso.describe()
     exposed = private_graph(expose=True, environ={'ROS_DOMAIN_ID': '5'})
     assert (exposed.mode, exposed.domain_id) == ('exposed', 5)
+
+
+def test_an_exposed_run_says_whether_it_is_in_the_host_network():
+    """A formation's members run exposed inside the formation's own network namespace: their
+    graph is not in the host network, and their first line must not say it is."""
+    exposed = isolation.Isolation('exposed', 5)
+    assert 'in the host network' in exposed.describe()
+    child = ('import sys\n'
+             'from spacecraft_nodes.run import isolation\n'
+             'try:\n'
+             '    isolation.enter_private_network()\n'
+             'except isolation.IsolationError as exc:\n'
+             '    print("unavailable", exc); sys.exit(0)\n'
+             'print(isolation.Isolation("exposed", 5).describe())\n')
+    out = subprocess.run([sys.executable, '-c', child], capture_output=True, text=True, check=True)
+    if out.stdout.startswith('unavailable'):
+        pytest.skip(f'no network namespaces here: {out.stdout.strip()}')
+    assert 'host network' not in out.stdout and 'network namespace that other processes share' in out.stdout

@@ -14,7 +14,7 @@ from spacecraft_nodes.graph.contract import (ContractError, contract_name, load_
                                              validate_namespace)
 from spacecraft_nodes.run import formation
 from spacecraft_nodes.run.orchestrator import run_scenario
-from spacecraft_nodes.scenario import load_scenario
+from spacecraft_nodes.scenario import load_scenario, shipped_scenarios
 
 CLI = [sys.executable, '-m', 'spacecraft_nodes.cli']
 SOLO = ('sse_roll_angle_attack', ['duration_s=4.0', 'sensor_attacks.0.start_s=2.0'])
@@ -219,3 +219,16 @@ def test_a_formation_runs_its_members_side_by_side_each_as_its_solo_run(tmp_path
     assert doc['members']['sc2']['secure_estimation']['attacked_sensors'] == []
     out = subprocess.run(CLI + ['analyze', str(tmp_path / 'bag')], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and '--- sc1 ---' in out.stdout and '--- sc2 ---' in out.stdout
+
+
+def test_spacecraft_scenarios_lists_the_formations_with_their_members(capsys):
+    from spacecraft_nodes.cli import main as cli_main
+
+    assert cli_main(['scenarios']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    listed = [line for line in lines if line.split()[0] in formation.shipped_formations()]
+    assert len(listed) == len(formation.shipped_formations()) >= 1
+    for line in listed:
+        f = formation.load_formation(line.split()[0])
+        assert 'formation (' in line and all(f'{m.name}: {m.scenario}' in line for m in f.members)
+    assert len(lines) == len(listed) + len(shipped_scenarios())
