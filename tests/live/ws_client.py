@@ -8,6 +8,7 @@ sends JSON text frames (``serverInfo``, ``advertise``, ...) and binary data fram
 from __future__ import annotations
 
 import json
+import re
 import struct
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
@@ -39,7 +40,7 @@ async def collect(url: str, topics: list[str], want: int, timeout_s: float = 60.
     said: list[str] = []
     async with websockets.connect(url, subprotocols=[SUBPROTOCOL], max_size=None) as ws:
         async def run():
-            subscribed: set[str] = set()
+            subscribed: dict[str, int] = {}   # topic -> the channel id its subscription is on
             next_id = 1
             async for frame in ws:
                 if isinstance(frame, str):
@@ -52,17 +53,27 @@ async def collect(url: str, topics: list[str], want: int, timeout_s: float = 60.
                         gone = set(msg.get('channelIds', []))
                         for topic in [t for t, ch in channels.items() if ch['id'] in gone]:
                             del channels[topic]
-                            subscribed.discard(topic)
+                        for topic in [t for t, cid in subscribed.items() if cid in gone]:
+                            del subscribed[topic]
                     elif op == 'status':
                         said.append(str(msg.get('message')))
-                    if all(t in channels for t in topics) and subscribed != set(topics):
+                        # foxglove-sdk sends an advertise before it files the channels it names, so
+                        # a subscription that arrives in between is refused: subscribe again
+                        refused = re.fullmatch(r'Unknown channel ID: (\d+)', str(msg.get('message')))
+                        if refused:
+                            for topic in [t for t, cid in subscribed.items() if cid == int(refused.group(1))]:
+                                del subscribed[topic]
+                    # (re)subscribe each wanted topic on its current channel: a topic advertised
+                    # again under a new id before its old channel is unadvertised moves too
+                    stale = [t for t in topics if t in channels and subscribed.get(t) != channels[t]['id']]
+                    if all(t in channels for t in topics) and stale:
                         subs = []
-                        for t in set(topics) - subscribed:
+                        for t in stale:
                             subs.append({'id': next_id, 'channelId': channels[t]['id']})
                             by_sub[next_id] = t
+                            subscribed[t] = channels[t]['id']
                             next_id += 1
                         await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
-                        subscribed = set(topics)
                     continue
                 parsed = parse_data_frame(frame)
                 if parsed and parsed[0] in by_sub:
