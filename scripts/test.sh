@@ -10,4 +10,7 @@ if ! command -v chromium >/dev/null 2>&1 && [ "$(id -u)" = 0 ] && command -v apt
     || echo "scripts/test.sh: could not install chromium; the browser tests will be skipped" >&2
 fi
 cd "$here"
-exec "$here/.venv/bin/python" -m pytest -q -p no:cacheprovider "$@"
+# two workers (pytest-xdist), one test file each at a time: a file's module-scoped graphs are
+# built once, and the files' ROS domains are their own (tests/conftest.py), so workers never hear
+# each other; pass -n 0 to run in this one process
+exec "$here/.venv/bin/python" -m pytest -q -p no:cacheprovider -n "${SPACECRAFT_TEST_WORKERS:-2}" --dist loadfile "$@"

@@ -68,6 +68,22 @@ def test_slave_synchronises_below_1e_2_by_0_3_s_and_keeps_decaying(bags, tmp_pat
     assert tmp_path / 'encoding_sync.png' in figures
 
 
+def test_encoding_detector_diagnostics_agree_with_the_latched_alarm(bags):
+    """/diagnostics (``encoding_detector: residual``): WARN while mu is calibrated, OK once armed,
+    ERROR from the latched alarm on; a report once per second plus the changes, never per sample."""
+    _, run, doc = bags['attack_on']
+    entry = doc['diagnostics']['statuses']['encoding_detector: residual']
+    assert doc['alarms']['encoding_detector'] == [pytest.approx(entry['first_error_s'])]
+    assert entry['last_level'] == 'ERROR' and entry['last_message'] == 'alarm latched'
+    # WARN from the first sample to the first armed one (/encoding_detector/alarm)
+    alarm = run.get('/encoding_detector/alarm')
+    armed = np.flatnonzero(alarm.column('armed') > 0.5)
+    armed_s = float(alarm.stamp_s[armed[0]])
+    assert entry['time_at_level_s']['WARN'] == pytest.approx(armed_s - alarm.stamp_s[0], abs=1e-9)
+    assert entry['time_at_level_s']['OK'] == pytest.approx(entry['first_error_s'] - armed_s, abs=1e-9)
+    assert entry['reports'] < len(alarm) / 100       # 2.3 s of 1-ms samples: the heartbeats and 2 changes
+
+
 def _rows_at(series, t):
     """Rows of ``series`` stamped at the times ``t`` (first occurrence of each stamp)."""
     rows = [int(np.flatnonzero(np.isclose(series.stamp_s, ti, rtol=0, atol=1e-9))[0]) for ti in t]

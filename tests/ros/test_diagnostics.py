@@ -192,20 +192,6 @@ def test_detector_diagnostics_agree_with_its_alarm_events_and_samples(tmp_path):
     assert 'diagnostics: 8 statuses' in format_text(doc) and 'detector: uio/gyro_q at 40.100 s' in format_text(doc)
 
 
-def test_encoding_detector_diagnostics_agree_with_the_latched_alarm(tmp_path):
-    s, bag = _run(tmp_path, 'stealthy_attack_encoded')
-    doc, run = analyze(bag), read_bag(bag)
-    entry = doc['diagnostics']['statuses']['encoding_detector: residual']
-    assert doc['alarms']['encoding_detector'] == [pytest.approx(entry['first_error_s'])]
-    assert entry['last_level'] == 'ERROR' and entry['last_message'] == 'alarm latched'
-    # WARN while mu is calibrated: from the first sample to the first armed one (/encoding_detector/alarm)
-    alarm = run.get('/encoding_detector/alarm')
-    armed_s = _first_time(alarm.stamp_s, alarm.column('armed') > 0.5)
-    assert entry['time_at_level_s']['WARN'] == pytest.approx(armed_s - alarm.stamp_s[0], abs=1e-9)
-    assert entry['time_at_level_s']['OK'] == pytest.approx(entry['first_error_s'] - armed_s, abs=1e-9)
-    assert entry['reports'] < len(alarm) / 100       # 10 s of 1-ms samples: the heartbeats and 2 changes
-
-
 def test_secure_estimator_diagnostics_agree_with_its_suspected_sensors(tmp_path):
     s, bag = _run(tmp_path, 'sse9_roll_angle_attack')
     doc, run = analyze(bag), read_bag(bag)

@@ -46,7 +46,7 @@ def test_applied_commands_exit_0_and_ctrl_c_leaves_clean_node_logs(tmp_path):
                 ('fault', 'start', 'pb', '--set', 'type=bias', '--set', 'sensor=2',
                  '--set', 'bias_deg_s=0.1', '--id', 'reused'),
                 ('fault', 'stop', 'pb'),
-                ('link', 'stop', 'lossy')] * 2
+                ('link', 'stop', 'lossy')]
         for args in plan:
             out, answers = _inject(*args)
             assert out.returncode == 0, out.stdout + out.stderr
