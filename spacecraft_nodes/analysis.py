@@ -78,8 +78,8 @@ def diagnostics_reports(run: RunData) -> list[tuple[float, list[tuple[str, int, 
     cached = getattr(run, '_diagnostics_reports', None)
     if cached is not None:
         return cached
-    out = []
-    if (run.path / 'metadata.yaml').is_file():
+    out = list(run.diagnostics) if run.diagnostics is not None else []
+    if run.diagnostics is None and (run.path / 'metadata.yaml').is_file():   # read_bag left it out
         from rosbags.highlevel import AnyReader
         from rosbags.typesys import get_typestore
 

@@ -25,6 +25,7 @@ contract's name (``/plant/measurement``): the analyses read a namespaced bag as 
 """
 from __future__ import annotations
 
+import copy
 import fcntl
 import re
 import shutil
@@ -45,6 +46,12 @@ BAG_ROOT = Path('bags')
 _STAMP = re.compile(r'-(\d{8}-\d{6}(?:-\d{6}(?:-\d+)?)?)$')
 #: rcl_interfaces/msg/Log levels by number
 LOG_LEVELS = {10: 'DEBUG', 20: 'INFO', 30: 'WARN', 40: 'ERROR', 50: 'FATAL'}
+
+
+def load_yaml(text: str):
+    """``yaml.safe_load`` with libyaml's parser where PyYAML has it (the same documents, several
+    times faster on a bag's metadata)."""
+    return yaml.load(text, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
 
 
 def _safe_name(name: str) -> str:
@@ -133,11 +140,20 @@ class RunData:
     custom: dict = field(default_factory=dict)
     logs: list = field(default_factory=list)          # LogLine of every /rosout message
     namespace: str = '/'                              # the ROS namespace the run was recorded in
+    # (stamp_s, [(name, level, message), ...]) of each /diagnostics message in recorded order, or
+    # None when read_bag was not asked for that topic
+    diagnostics: list | None = None
 
     @property
     def scenario(self) -> dict:
+        """The run's scenario document (a fresh copy; parsed once per text)."""
         text = self.custom.get('spacecraft_nodes.scenario')
-        return yaml.safe_load(text) if text else {}
+        if not text:
+            return {}
+        parsed = self.__dict__.get('_scenario')
+        if parsed is None or parsed[0] is not text:
+            parsed = self.__dict__['_scenario'] = (text, load_yaml(text))
+        return copy.deepcopy(parsed[1])
 
     def get(self, topic: str) -> Series | None:
         return self.series.get(topic)
@@ -284,9 +300,9 @@ def recover_bag(path: str | Path) -> Recovery:
         custom = {}
         pending = path / PENDING_CUSTOM_DATA
         if pending.is_file():
-            custom = yaml.safe_load(pending.read_text()) or {}
+            custom = load_yaml(pending.read_text()) or {}
         elif (path / 'metadata.yaml').is_file():
-            meta = yaml.safe_load((path / 'metadata.yaml').read_text()) or {}
+            meta = load_yaml((path / 'metadata.yaml').read_text()) or {}
             custom = dict(meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {})
         aside = path.with_name(path.name + '.recovering')
         if aside.exists():
@@ -372,6 +388,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore
 
+    from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC
     from spacecraft_nodes.run.recorder import ROSOUT, TYPESTORE
 
     path = Path(path)
@@ -384,7 +401,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
     data = RunData(path)
     rows: dict[str, list] = {}
     try:
-        meta = yaml.safe_load((path / 'metadata.yaml').read_text()) or {}
+        meta = load_yaml((path / 'metadata.yaml').read_text()) or {}
         data.custom = dict(meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {})
         with AnyReader([path], default_typestore=get_typestore(TYPESTORE)) as reader:
             data.namespace = ns = bag_namespace([c.topic for c in reader.connections], namespace)
@@ -399,8 +416,14 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
                 if named[conn.id] != ROSOUT:
                     data.counts[named[conn.id]] = data.counts.get(named[conn.id], 0) + conn.msgcount
             # messages(connections=[]) would iterate every topic
+            if topics is None or DIAGNOSTICS_TOPIC in topics:
+                data.diagnostics = []
             for conn, log_ns, raw in (reader.messages(connections=conns) if conns else ()):
                 msg = reader.deserialize(raw, conn.msgtype)
+                if named[conn.id] == DIAGNOSTICS_TOPIC:   # read here, not in a second pass
+                    data.diagnostics.append((_stamp(msg), [(st.name, int(st.level), st.message)
+                                                           for st in msg.status]))
+                    continue
                 if named[conn.id] == ROSOUT:
                     data.logs.append(LogLine(log_ns * 1e-9, LOG_LEVELS.get(int(msg.level), str(msg.level)),
                                              msg.name, msg.msg))

@@ -103,6 +103,21 @@ def _graphs_end_with_their_test():
     end_all(keep=before)     # those of a module-scoped fixture end with the module
 
 
+#: The longest test files, handed to the workers first (``scripts/test.sh`` runs two, a file each at
+#: a time): a long file that comes up last keeps one worker busy while the other has nothing left.
+#: A scheduling hint only (from ``--durations``); any order is correct.
+LONGEST_FILES = ('tests/run/test_hosts.py', 'tests/encoding/test_graph.py', 'tests/fault_diagnosis/test_graph.py',
+                 'tests/live/test_browser_demos.py', 'tests/report/test_report_cli.py',
+                 'tests/secure_estimation/test_graph.py', 'tests/run/test_security_rings.py',
+                 'tests/run/test_attack_matrix.py', 'tests/run/test_durability.py', 'tests/ros/test_diagnostics.py')
+
+
+@pytest.hookimpl(trylast=True)   # after pytest-randomly's shuffle, which it keeps within each group
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FILES)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split('::', 1)[0], len(rank)))
+
+
 def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} (claimed for this run)"
 
