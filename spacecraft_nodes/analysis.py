@@ -74,29 +74,12 @@ def control_metrics(run: RunData, band: float = 0.02) -> dict:
 
 def diagnostics_reports(run: RunData) -> list[tuple[float, list[tuple[str, int, str]]]]:
     """``(stamp_s, [(name, level, message), ...])`` of every ``/diagnostics`` message of the run's
-    namespace in the bag, in recorded order (empty for a bag without the topic)."""
-    cached = getattr(run, '_diagnostics_reports', None)
-    if cached is not None:
-        return cached
-    out = list(run.diagnostics) if run.diagnostics is not None else []
-    if run.diagnostics is None and (run.path / 'metadata.yaml').is_file():   # read_bag left it out
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import get_typestore
-
-        from spacecraft_nodes.run.recorder import TYPESTORE
-
-        with AnyReader([run.path], default_typestore=get_typestore(TYPESTORE)) as reader:
-            from spacecraft_nodes.graph.contract import resolve_name
-
-            topic = resolve_name(DIAGNOSTICS_TOPIC, run.namespace)
-            conns = [c for c in reader.connections if c.topic == topic]
-            for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
-                msg = reader.deserialize(raw, conn.msgtype)
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                out.append((stamp, [(s.name, int(s.level), s.message) for s in msg.status]))
-    out.sort(key=lambda r: r[0])   # stable: the order of reports of one stamp is kept
-    run._diagnostics_reports = out
-    return out
+    namespace in the bag, by stamp (``RunData.diagnostics``; read now if :func:`read_bag` was given
+    other topics; empty for a bag without the topic)."""
+    if run.diagnostics is None:
+        run.diagnostics = (read_bag(run.path, [DIAGNOSTICS_TOPIC], namespace=run.namespace).diagnostics
+                           if (run.path / 'metadata.yaml').is_file() else [])
+    return run.diagnostics
 
 
 def diagnostics_section(run: RunData) -> dict | None:

@@ -25,7 +25,6 @@ contract's name (``/plant/measurement``): the analyses read a namespaced bag as 
 """
 from __future__ import annotations
 
-import copy
 import fcntl
 import re
 import shutil
@@ -140,20 +139,14 @@ class RunData:
     custom: dict = field(default_factory=dict)
     logs: list = field(default_factory=list)          # LogLine of every /rosout message
     namespace: str = '/'                              # the ROS namespace the run was recorded in
-    # (stamp_s, [(name, level, message), ...]) of each /diagnostics message in recorded order, or
-    # None when read_bag was not asked for that topic
+    # (stamp_s, [(name, level, message), ...]) of each /diagnostics message, by stamp (one stamp's
+    # in recorded order), or None when read_bag was not asked for that topic
     diagnostics: list | None = None
 
     @property
     def scenario(self) -> dict:
-        """The run's scenario document (a fresh copy; parsed once per text)."""
         text = self.custom.get('spacecraft_nodes.scenario')
-        if not text:
-            return {}
-        parsed = self.__dict__.get('_scenario')
-        if parsed is None or parsed[0] is not text:
-            parsed = self.__dict__['_scenario'] = (text, load_yaml(text))
-        return copy.deepcopy(parsed[1])
+        return load_yaml(text) if text else {}
 
     def get(self, topic: str) -> Series | None:
         return self.series.get(topic)
@@ -435,6 +428,8 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
         if isinstance(exc, BagError):
             raise
         raise BagError(f'{path}: cannot read bag ({type(exc).__name__}: {exc})') from None
+    if data.diagnostics:
+        data.diagnostics.sort(key=lambda r: r[0])   # stable
     for topic, items in rows.items():
         columns = items[-1][3]
         width = max(len(r[2]) for r in items)

@@ -233,9 +233,8 @@ def cmd_bag_recover(args) -> int:
 
 
 def cmd_scenarios(_args) -> int:
-    from spacecraft_nodes.scenario import load_scenario, shipped_scenarios
-
     from spacecraft_nodes.run.formation import load_formation, shipped_formations
+    from spacecraft_nodes.scenario import load_scenario, shipped_scenarios
 
     for name in shipped_scenarios():
         print(f'{name:<30} {load_scenario(name).description}')

@@ -154,8 +154,9 @@ def test_a_lost_wake_is_repeated_until_the_driver_drains_the_queue():
     from spacecraft_nodes.graph.ack_channel import REWAKE_S
 
     channels = AckChannels()
-    channels.create('plant')
-    sender = AckSender(channels._child.pop('plant'))
+    fd = channels.create('plant')
+    sender = AckSender(socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET, fileno=os.dup(fd)))
+    channels.spawned('plant')   # as the orchestrator does once the child has its end
     wakes = []
     channels.start(lambda: wakes.append(time.monotonic()))   # a driver that never hears them
     try:
