@@ -20,6 +20,9 @@
 #                globally: /rosout, /parameter_events, /diagnostics); every other name is created
 #                relative (plant/measurement), so a node in namespace /sc1 uses /sc1/plant/measurement
 #                (graph/contract.py resolve_name; the default namespace / gives the names below)
+#   pack         false: never packed into frames (a framed run, link.frame_samples > 1, sends each
+#                lockstep data topic of the nodes as one message per callback on <topic>/frames,
+#                spacecraft_nodes/graph/frame_packing.py); for topics generic tools read
 #   fields       what each field carries, with its unit; every sample carries its sample time
 #                in header.stamp (simulation time, the /clock of the tick it was sampled in)
 schema_version: 1
@@ -218,6 +221,7 @@ topics:
     publishers: [network, detector, encoding_detector, secure_estimator]
     subscribers: []
     qos: lockstep
+    pack: false
     # the standard status topic, for generic tools (Foxglove's diagnostics panel,
     # rqt_runtime_monitor) and `spacecraft analyze`'s diagnostics section; lockstep and recorded,
     # so the bag holds every report.  Relative like every lockstep topic: a graph in the default

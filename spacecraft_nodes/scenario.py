@@ -119,6 +119,12 @@ class LinkSpec(Strict):
     security: LinkSecuritySpec = LinkSecuritySpec()
     frame_samples: Annotated[int, Field(ge=1, le=1000)] = DEFAULT_FRAME_SAMPLES
 
+    @property
+    def framed(self) -> bool:
+        """Several samples per frame: the graph then packs each callback's messages of a topic
+        into one (the contract flag ``link.framed``, graph/frame_packing.py)."""
+        return self.frame_samples > 1
+
 
 class ReferenceEvent(Strict):
     """From ``t_s`` on, the controller tracks ``attitude_deg`` (roll, pitch, yaw)."""

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import yaml
 from spacecraft_nodes.errors import ContractError
+from spacecraft_nodes.graph.frame_packing import FRAMED_FLAG, frames_name
 
 __all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'RoleSpec', 'Contract', 'load_contract', 'schema_dir',
            'DEFAULT_NAMESPACE', 'validate_namespace', 'resolve_name', 'contract_name']
@@ -91,12 +92,20 @@ class TopicSpec:
     fields: dict = field(default_factory=dict, compare=False, hash=False)
     enabled_by: str | None = None  # scenario path; the topic exists only when it is true
     absolute: bool = False  # global name (ROS infrastructure): never prefixed by a namespace
+    packs: bool = True  # may be packed in a framed run (contract key ``pack``; see Contract.packable)
+    packed: bool = False  # framed run: travels as frames on ``<name>/frames`` (graph/frame_packing.py)
 
     @property
     def ros_name(self) -> str:
         """The name a node creates the endpoint with: relative (``plant/measurement``), which
         rclpy expands against the node's namespace, or the absolute name of a global topic."""
         return self.name if self.absolute else self.name.lstrip('/')
+
+    @property
+    def wire_name(self) -> str:
+        """The name its endpoints are created with: :attr:`ros_name`, or in a framed run the
+        name its frames travel on (:func:`~spacecraft_nodes.graph.frame_packing.frames_name`)."""
+        return frames_name(self.ros_name) if self.packed else self.ros_name
 
     @property
     def barrier_subscribers(self) -> tuple[str, ...]:
@@ -110,6 +119,14 @@ class TopicSpec:
         """Import and return the Python message class, e.g. ``sensor_msgs.msg.JointState``."""
         package, kind, name = self.type.split('/')
         return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+    def wire_class(self):
+        """The class of what travels: :meth:`msg_class`, or ``UInt8MultiArray`` frames when packed."""
+        if not self.packed:
+            return self.msg_class()
+        from std_msgs.msg import UInt8MultiArray
+
+        return UInt8MultiArray
 
 
 @dataclass(frozen=True)
@@ -145,19 +162,35 @@ class Contract:
         """The contract of a run in which the scenario flags ``flags`` are true: each layer's
         ``overrides`` for those flags replace the publishers or subscribers of the topics they name
         (e.g. with ``link.security.enabled`` the controller, not the network, publishes the
-        measurement it opened from a sealed frame)."""
-        flags = [f for f in self.overrides if f in set(flags)]
-        if not flags:
+        measurement it opened from a sealed frame).  With :data:`FRAMED_FLAG` (a framed link)
+        every :meth:`packable` topic is marked ``packed``."""
+        flags = set(flags)
+        framed = FRAMED_FLAG in flags
+        flags = [f for f in self.overrides if f in flags]
+        if not flags and not framed:
             return self
         topics = dict(self.topics)
         for flag in flags:
             for name, change in self.overrides[flag].items():
                 topics[name] = dataclasses.replace(topics[name], **change)
+        if framed:
+            topics = {name: dataclasses.replace(t, packed=True) if self.packable(t) else t
+                      for name, t in topics.items()}
         return Contract(self.schema_version, self.roles, topics, self.hooks, self.overrides)
 
+    def packable(self, topic: TopicSpec) -> bool:
+        """Is ``topic`` packed in a framed run: a lockstep data topic published only by the
+        graph's nodes (not ``/clock``, the driver's events and commands), unless the contract says
+        ``pack: false`` (``/diagnostics``, which generic tools read and no node publishes per
+        sample)?  See :mod:`spacecraft_nodes.graph.frame_packing`."""
+        return (topic.packs and topic.lockstep and not topic.infrastructure and not topic.absolute
+                and bool(topic.publishers)
+                and all(self.roles[r].module is not None for r in topic.publishers))
+
     def flags(self) -> list[str]:
-        """The scenario flags that some layer's ``overrides`` depend on."""
-        return list(self.overrides)
+        """The scenario flags the contract depends on: those of the layers' ``overrides``, and
+        :data:`FRAMED_FLAG`."""
+        return [*self.overrides, FRAMED_FLAG]
 
     def topic(self, name: str) -> TopicSpec:
         try:
@@ -231,6 +264,7 @@ def _parse(raw: dict, source: str, extra: list[tuple[str, dict]] = ()) -> Contra
                 fields=dict(spec.get('fields', {})),
                 enabled_by=spec.get('enabled_by'),
                 absolute=bool(spec.get('absolute', False)),
+                packs=bool(spec.get('pack', True)),
             )
             for role in topic.publishers + topic.subscribers:
                 if role not in roles:

@@ -42,6 +42,12 @@ the same way for readiness.  Topics open to any publisher (role ``commander``) a
 The contract is resolved for the scenario flags of the run (parameter ``contract_flags``,
 comma-separated, e.g. ``link.security.enabled``).
 
+Framed link (contract flag ``link.framed``): what a node publishes on a packed topic during one
+counted callback goes out as one frames message at the callback's end, before its ack; a frames
+message received is unpacked and each message handed to the callback in publish order
+(:mod:`spacecraft_nodes.graph.frame_packing`).  The counts are of the DDS messages, packed ones
+included, on both sides.  A publication outside a counted callback (a timer's) goes out at once.
+
 Endpoints are created with the contract's relative names (:attr:`TopicSpec.ros_name`), so they live
 in the node's namespace; the counts and acks keep the contract's spelling, which is the same for
 every node of one namespace.
@@ -51,11 +57,14 @@ from __future__ import annotations
 import os
 
 from rclpy.clock import Clock, ClockType
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.ack import Ack, encode_ack
 from spacecraft_nodes.graph.ack_channel import ACK_FD_ENV, sender_from_environment
 from spacecraft_nodes.graph.contract import ContractError, load_contract
+from spacecraft_nodes.graph.frame_packing import PackingError, pack, unpack
+from spacecraft_nodes.graph.messages import message_cdr
 from spacecraft_nodes.graph.roster_io import RosterIO
 
 __all__ = ['LockstepIO', 'READY_PERIOD_S', 'OPEN_ROLES']
@@ -79,6 +88,30 @@ class _CountingPublisher:
 
     def get_subscription_count(self) -> int:
         return self._pub.get_subscription_count()
+
+
+class _PackingPublisher(_CountingPublisher):
+    """A packed topic's publisher: collects one callback's messages (serialised), sent as one
+    frames message by :meth:`LockstepIO.send_frames` (module docstring)."""
+    __slots__ = ('_pending',)
+
+    def __init__(self, pub, io, topic):
+        super().__init__(pub, io, topic)
+        self._pending: list[bytes] = []
+
+    def publish(self, msg) -> None:
+        if not isinstance(msg, bytes):
+            msg = bytes(msg) if isinstance(msg, (bytearray, memoryview)) else message_cdr(msg)
+        if not self._pending:
+            self._io._unsent.append(self)
+        self._pending.append(msg)
+        if not self._io._in_callback:
+            self._io.send_frames()
+
+    def send(self) -> None:
+        self._pub.publish(pack(self._pending))
+        self._pending = []
+        self._io.pub_counts[self.topic] += 1
 
 
 class LockstepIO:
@@ -114,6 +147,8 @@ class LockstepIO:
         self._subs: dict[str, object] = {}
         self.started = False
         self.on_received = None  # optional hook called after each counted callback
+        self._in_callback = False
+        self._unsent: list[_PackingPublisher] = []   # packed publishers holding messages
         self._acks = acks
         # ack_sink(ack): the driver's, when it runs in this process (module docstring)
         self.ack_sink = None
@@ -143,10 +178,16 @@ class LockstepIO:
         allowed = spec.record and spec.lockstep if as_replayer else self.role in spec.publishers
         if not allowed:
             raise ContractError(f'the contract does not let role {self.role!r} publish {topic}')
-        pub = self.node.create_publisher(spec.msg_class(), spec.ros_name, spec.qos.profile())
+        pub = self.node.create_publisher(spec.wire_class(), spec.wire_name, spec.qos.profile())
         self.pub_counts[topic] = 0
-        self._pubs[topic] = _CountingPublisher(pub, self, topic)
+        self._pubs[topic] = (_PackingPublisher if spec.packed else _CountingPublisher)(pub, self, topic)
         return self._pubs[topic]
+
+    def send_frames(self) -> None:
+        """Send what the packed publishers hold, one frames message each (module docstring)."""
+        unsent, self._unsent = self._unsent, []
+        for pub in unsent:
+            pub.send()
 
     def subscription(self, topic: str, callback, *, raw: bool = False, on_stranger=None):
         """A counted subscription; ``on_stranger(msg)``, if given, hears the messages dropped
@@ -158,12 +199,19 @@ class LockstepIO:
         publishers = frozenset(spec.publishers)
         check = self.roster.enabled and not (publishers & OPEN_ROLES)
 
+        if spec.packed:
+            callback = self._unpacking(topic, callback, None if raw else spec.msg_class())
+
         def counted(msg, _topic=topic, _cb=callback):
             self.sub_counts[_topic] += 1
             self.started = True
+            self._in_callback = True
             try:
                 _cb(msg)
             finally:
+                self._in_callback = False
+                if self._unsent:
+                    self.send_frames()
                 if self._acks:
                     self.ack()
                 if self.on_received is not None:
@@ -181,11 +229,25 @@ class LockstepIO:
                 return
             counted(msg)
 
-        sub = self.node.create_subscription(spec.msg_class(), spec.ros_name, checked if check else counted,
+        sub = self.node.create_subscription(spec.wire_class(), spec.wire_name, checked if check else counted,
                                             spec.qos.profile(),
-                                            raw=raw)
+                                            raw=raw or spec.packed)
         self._subs[topic] = sub
         return sub
+
+    def _unpacking(self, topic: str, callback, msg_class):
+        """``callback`` for each message of a frames message (deserialised to ``msg_class``
+        unless None); a frames message that does not unpack is logged and dropped."""
+        def unpacked(raw):
+            try:
+                messages = unpack(raw)
+            except PackingError as exc:
+                self.node.get_logger().error(f'{topic}: dropped a frames message: {exc}',
+                                             throttle_duration_sec=5.0)
+                return
+            for m in messages:
+                callback(m if msg_class is None else deserialize_message(m, msg_class))
+        return unpacked
 
     # -- acks -----------------------------------------------------------------------------
     def _expected_subscribers(self, topic: str) -> int:
@@ -206,7 +268,7 @@ class LockstepIO:
         if not self.roster.enabled or set(roles) & OPEN_ROLES:
             return count()
         return sum(self.roster.roster.admits(bytes(i.endpoint_gid), roles)
-                   for i in infos(self.contract.topic(topic).ros_name))
+                   for i in infos(self.contract.topic(topic).wire_name))
 
     def ready(self) -> bool:
         """All publishers and subscriptions matched the running peers the contract promises."""

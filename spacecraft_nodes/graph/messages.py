@@ -20,10 +20,12 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 __all__ = ['NS', 'stamp_ns', 'to_time', 'tick_time_ns', 'joint_state', 'joint_values',
            'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values',
-           'joint_state_cdr', 'wrench_cdr', 'clock_cdr', 'clock_ns_of_cdr', 'wrench_of_cdr']
+           'joint_state_cdr', 'wrench_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
+           'wrench_of_cdr']
 
 NS = 1_000_000_000
 
@@ -193,6 +195,27 @@ def clock_cdr(t_ns: int) -> bytes:
 
 _LITTLE_ENDIAN_CDR = b'\x00\x01\x00\x00'
 _TORQUE = struct.Struct('<3d')
+
+
+def string_cdr(text: str) -> bytes:
+    """The serialised ``std_msgs/String`` of ``text``."""
+    raw = text.encode()
+    return _LITTLE_ENDIAN_CDR + struct.pack('<I', len(raw) + 1) + raw + b'\x00'
+
+
+def message_cdr(msg) -> bytes:
+    """The serialised form of a message object, as a publisher sends it: through the templates
+    above for the contract's usual layouts (``JointState`` with positions only, ``WrenchStamped``
+    without force, ``String``), otherwise rclpy's ``serialize_message`` (whose padding octets are
+    undefined and which may add trailing ones; every reader skips both)."""
+    if type(msg) is JointState and not msg.velocity and not msg.effort:
+        return joint_state_cdr(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.header.frame_id)
+    if type(msg) is WrenchStamped and not (msg.wrench.force.x or msg.wrench.force.y or msg.wrench.force.z):
+        return wrench_cdr(stamp_ns(msg.header.stamp), wrench_torque(msg), msg.header.frame_id)
+    if type(msg) is String:
+        return string_cdr(msg.data)
+    from rclpy.serialization import serialize_message
+    return serialize_message(msg)
 
 
 def clock_ns_of_cdr(raw: bytes) -> int:

@@ -99,15 +99,14 @@ class LiveBridge(Observer):
         self._edges: dict[str, AlarmEdges] = {}
 
     def subscribe(self, node, topics) -> None:
-        from spacecraft_nodes.live.observer import WATCH_QOS
+        from spacecraft_nodes.live.observer import watch
 
         self._edges = {t.name: AlarmEdges(t.name) for t in topics if t.name in ALARM_TOPICS}
         for spec in topics:
             self.server.advertise(spec.name, spec.type)
             self.counts.setdefault(spec.name, 0)
-            node.create_subscription(spec.msg_class(), spec.name,
-                                     lambda data, _t=spec.name, _c=spec.msg_class(): self._on_message(_t, _c, data),
-                                     WATCH_QOS, raw=True)
+            watch(node, spec, lambda data, _t=spec.name, _c=spec.msg_class(): self._on_message(_t, _c, data),
+                  raw=True)
 
     def _on_message(self, topic: str, msg_class, data: bytes) -> None:
         from rclpy.serialization import deserialize_message

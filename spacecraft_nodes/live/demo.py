@@ -36,7 +36,7 @@ import numpy as np
 from spacecraft_nodes.errors import LiveViewError
 from spacecraft_nodes.live.demo_state import (DemoState, decoder_verdict, encoding_watch_text,
                                               sse_watch_text)
-from spacecraft_nodes.live.observer import WATCH_QOS, Observer
+from spacecraft_nodes.live.observer import Observer, watch
 
 __all__ = ['register', 'run_demo', 'DemoController', 'DemoServer', 'DemoError', 'SseFeed', 'EncodingFeed',
            'demo_scenario', 'DEMO_DURATION_S']
@@ -111,8 +111,7 @@ class _Feed(Observer):
         spec = contract.topic('/sim/command')
         self._pub = node.create_publisher(String, spec.name, spec.qos.profile())
         for name in self.topics + ('/clock', '/sim/command_status'):
-            t = contract.topic(name)
-            node.create_subscription(t.msg_class(), name, lambda m, _n=name: self._on(_n, m), WATCH_QOS)
+            watch(node, contract.topic(name), lambda m, _n=name: self._on(_n, m))
         node.create_timer(0.05, self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _drain(self) -> None:

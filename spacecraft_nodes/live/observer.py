@@ -10,18 +10,24 @@ they must never slow the lockstep down or change what it does, so an :class:`Obs
   samples of the view, never holds a publisher back;
 * spins its own executor in a daemon thread, so its callbacks do not share the driver's.
 
+A framed run (``link.frame_samples`` > 1) sends its data topics packed, one message per callback
+on ``<topic>/frames`` (:mod:`spacecraft_nodes.graph.frame_packing`); :func:`watch` subscribes
+both names of such a topic and hands on every message as if it had come alone on the topic, so a
+watcher need not know how the run is framed.
+
 It is the ``observer`` of :func:`spacecraft_nodes.run.orchestrator.run_scenario` (``attach``,
 ``detach``, ``end_requested``); subclasses add their subscriptions in :meth:`subscribe`.
 """
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from spacecraft_nodes.graph.contract import load_contract
 
-__all__ = ['Observer', 'WATCH_QOS', 'recorded_topics']
+__all__ = ['Observer', 'WATCH_QOS', 'recorded_topics', 'watch']
 
 #: How an observer subscribes: best effort and volatile match every publisher's QoS and never
 #: apply back-pressure.
@@ -33,6 +39,32 @@ def recorded_topics(topics=None) -> list:
     """The contract's recorded topics (:class:`TopicSpec`), those named in ``topics`` if given."""
     wanted = None if topics is None else set(topics)
     return [t for t in load_contract().recorded() if wanted is None or t.name in wanted]
+
+
+def watch(node, spec, callback, *, raw: bool = False) -> None:
+    """Subscribe ``node`` to contract topic ``spec`` (best effort, :data:`WATCH_QOS`):
+    ``callback(msg)`` for every message, serialised bytes with ``raw``, whether the run sends the
+    topic plain or packed (module docstring)."""
+    from rclpy.serialization import deserialize_message
+
+    from spacecraft_nodes.graph.frame_packing import PackingError, frames_name, unpack
+
+    msg_class = spec.msg_class()
+    node.create_subscription(msg_class, spec.name, callback, WATCH_QOS, raw=raw)
+    if not load_contract().packable(spec):
+        return
+
+    def frames(data):
+        try:
+            messages = unpack(data)
+        except PackingError as exc:
+            node.get_logger().warning(f'{spec.name}: {exc}', throttle_duration_sec=5.0)
+            return
+        for m in messages:
+            callback(m if raw else deserialize_message(m, msg_class))
+
+    packed = dataclasses.replace(spec, packed=True)
+    node.create_subscription(packed.wire_class(), frames_name(spec.name), frames, WATCH_QOS, raw=True)
 
 
 class Observer:

@@ -13,11 +13,16 @@ import pytest
 
 from spacecraft_nodes.analysis import analyze_run
 from spacecraft_nodes.bag import read_bag
+from spacecraft_nodes.graph.contract import load_contract
+from spacecraft_nodes.graph.frame_packing import unpack
+from spacecraft_nodes.graph.messages import stamp_ns
+from spacecraft_nodes.live.observer import WATCH_QOS, Observer, watch
 from spacecraft_nodes.encoding.core.continuous_loop import simulate_continuous_loop
 from spacecraft_nodes.encoding.core.metrics import residual_jump_decades
 from spacecraft_nodes.encoding.scenario import loop_config
 from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.scenario import ScenarioError, load_scenario
+from tests.bag_messages import data_messages_by_topic
 
 T_ATTACK = 1.8
 FRAME = 10
@@ -86,14 +91,20 @@ def test_bad_frame_lengths_give_one_line_naming_the_field(overrides, problem):
 
 
 def test_multiprocess_framed_run_matches_the_framed_core_loop(tmp_path):
-    """Separate processes: inside a tick the samples, commands and sync scalars of a frame arrive
-    in whatever order the processes run, and the run is still the framed reference loop."""
+    """Separate processes: the run is still the framed reference loop, and records what the
+    in-process run records, message for message (each node takes a frame's samples in one
+    callback, so no process's timing decides what another sees first)."""
     s = load_scenario('stealthy_attack_encoded', ['encoding.start_s=0.1', 'duration_s=0.4',
                                                   'encoding_detector.calibration_window_s=0.1',
                                                   'stealthy_attack.start_s=0.3',
                                                   f'link.frame_samples={FRAME}'])
     multi = run_scenario(s, tmp_path / 'multi', log=lambda m: None)
     assert multi.ok, multi.error
+    single = run_scenario(s, tmp_path / 'single', in_process=True, log=lambda m: None)
+    assert single.ok, single.error
+    recorded = data_messages_by_topic(multi.bag_dir)
+    assert recorded == data_messages_by_topic(single.bag_dir)
+    assert len(recorded['/network/link_stats']) == s.n_ticks
     run = read_bag(multi.bag_dir)
     ref = simulate_continuous_loop(loop_config(s))
     tol = dict(rtol=1e-12, atol=1e-15)
@@ -102,3 +113,44 @@ def test_multiprocess_framed_run_matches_the_framed_core_loop(tmp_path):
     np.testing.assert_allclose(run.get('/plant/torque_applied').values, ref.u_rx[:-1], **tol)
     np.testing.assert_array_equal(run.get('/encoding_detector/alarm').column('alarm') > 0.5, ref.alarm)
     assert len(run.get('/network/stealthy_attack').stamp_s) == s.n_ticks
+
+
+class _FramesWatch(Observer):
+    """Counts what travels on /plant/measurement: plain messages, frames messages and their sizes,
+    and what :func:`watch` hands on."""
+
+    def __init__(self):
+        super().__init__()
+        self.plain = 0
+        self.frame_sizes: list[int] = []
+        self.watched_ns: list[int] = []
+
+    def subscribe(self, node, topics) -> None:
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import UInt8MultiArray
+
+        node.create_subscription(JointState, '/plant/measurement', self._plain, WATCH_QOS)
+        node.create_subscription(UInt8MultiArray, '/plant/measurement/frames',
+                                 lambda raw: self.frame_sizes.append(len(unpack(raw))), WATCH_QOS, raw=True)
+        spec = load_contract().topic('/plant/measurement')
+        watch(node, spec, lambda msg: self.watched_ns.append(stamp_ns(msg.header.stamp)))
+
+    def _plain(self, msg) -> None:
+        self.plain += 1
+
+
+def test_a_frame_travels_as_one_message_per_topic_and_watchers_see_every_sample(tmp_path):
+    s = load_scenario('stealthy_attack_encoded', ['duration_s=0.2', f'link.frame_samples={FRAME}'])
+    seen = _FramesWatch()
+    res = run_scenario(s, tmp_path / 'bag', in_process=True, realtime=0.2, log=lambda m: None, observer=seen)
+    assert res.ok, res.error
+    assert seen.plain == 0
+    # best effort: a watcher may miss some, but every frames message holds one frame's samples
+    assert len(seen.frame_sizes) > s.n_frames // 2, seen.frame_sizes
+    assert set(seen.frame_sizes) <= {1, FRAME} and FRAME in seen.frame_sizes
+    step = round(s.sample_time_s * 1e9)
+    assert len(seen.watched_ns) > s.n_ticks // 2 and seen.watched_ns == sorted(seen.watched_ns)
+    assert all(t % step == 0 for t in seen.watched_ns)
+    # the bag holds the samples themselves, under the topic's own name and type
+    run = read_bag(res.bag_dir)
+    assert len(run.get('/plant/measurement').stamp_s) == s.n_ticks
