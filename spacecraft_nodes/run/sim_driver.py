@@ -28,6 +28,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.commands import KINDS, CommandError, parse_command
+from spacecraft_nodes.graph.common import timer_callback
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.graph.messages import clock_cdr, tick_time_ns
@@ -169,7 +170,7 @@ class SimDriver(Node):
         other executors, by a guard condition."""
         self.ack_channels = channels
         if events_executor:
-            timer = self.create_timer(0.0, self._take_channel_acks, autostart=False,
+            timer = self.create_timer(0.0, timer_callback(self._take_channel_acks), autostart=False,
                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._channel_wake = timer
             channels.start(timer.reset)
@@ -214,7 +215,7 @@ class SimDriver(Node):
         self.pacer.start()
         self._phase = 'clock'  # as if tick -1 had just been published
         if self.realtime is not None:
-            self._pace_timer = self.create_timer(0.001, self.poll,
+            self._pace_timer = self.create_timer(0.001, timer_callback(self.poll),
                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.poll()
 
