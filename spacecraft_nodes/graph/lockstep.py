@@ -26,6 +26,11 @@ How an ack travels, always with the same counts at the same point:
   message, names the role (the driver then ignores ``/sim/ack`` for that role);
 * otherwise (a node started by hand, or on another host) on ``/sim/ack`` over DDS.
 
+The recorder of the driver's process takes what that process's publishers send (the driver's
+topics; in an in-process graph every lockstep topic) by a call at publication
+(:meth:`LockstepIO.record_by_call`), not as a DDS subscriber: the same bytes, counted the same
+way, without a delivery and a callback per message.
+
 The driver parses the last two strictly (:func:`~spacecraft_nodes.graph.ack.parse_ack`,
 :class:`~spacecraft_nodes.graph.ack_channel.AckDecoder`); the channel acks that reached it
 together are taken at once and the barrier tested once, which changes nothing (each ack
@@ -76,15 +81,25 @@ READY_PERIOD_S = 0.05
 READY_WARN_S = 5.0
 
 
+def _octets(msg) -> bytes:
+    """A message as the serialised bytes a subscriber receives."""
+    if type(msg) is bytes:
+        return msg
+    return bytes(msg) if isinstance(msg, (bytearray, memoryview)) else message_cdr(msg)
+
+
 class _CountingPublisher:
-    __slots__ = ('_pub', '_io', 'topic')
+    __slots__ = ('_pub', '_io', 'topic', 'record')
 
     def __init__(self, pub, io, topic):
         self._pub, self._io, self.topic = pub, io, topic
+        self.record = None   # record(topic, messages): the recorder of this process (record by call)
 
     def publish(self, msg) -> None:
         self._pub.publish(msg)
         self._io.pub_counts[self.topic] += 1
+        if self.record is not None:
+            self.record(self.topic, (_octets(msg),))
 
     def get_subscription_count(self) -> int:
         return self._pub.get_subscription_count()
@@ -100,18 +115,18 @@ class _PackingPublisher(_CountingPublisher):
         self._pending: list[bytes] = []
 
     def publish(self, msg) -> None:
-        if not isinstance(msg, bytes):
-            msg = bytes(msg) if isinstance(msg, (bytearray, memoryview)) else message_cdr(msg)
         if not self._pending:
             self._io._unsent.append(self)
-        self._pending.append(msg)
+        self._pending.append(_octets(msg))
         if not self._io._in_callback:
             self._io.send_frames()
 
     def send(self) -> None:
-        self._pub.publish(pack(self._pending))
-        self._pending = []
+        pending, self._pending = self._pending, []
+        self._pub.publish(pack(pending))
         self._io.pub_counts[self.topic] += 1
+        if self.record is not None:
+            self.record(self.topic, pending)
 
 
 class LockstepIO:
@@ -152,6 +167,9 @@ class LockstepIO:
         self._acks = acks
         # ack_sink(ack): the driver's, when it runs in this process (module docstring)
         self.ack_sink = None
+        # the recorder of this process and the topics it takes by call (record_by_call)
+        self._record_sink = None
+        self.recorded_by_call: frozenset[str] = frozenset()
         self._waited = 0
         self.roster = RosterIO(node, [role], self.contract, secret)
         self.strangers: dict[str, int] = {}   # messages refused per topic (publisher not of this run)
@@ -181,7 +199,20 @@ class LockstepIO:
         pub = self.node.create_publisher(spec.wire_class(), spec.wire_name, spec.qos.profile())
         self.pub_counts[topic] = 0
         self._pubs[topic] = (_PackingPublisher if spec.packed else _CountingPublisher)(pub, self, topic)
+        if topic in self.recorded_by_call:
+            self._pubs[topic].record = self._record_sink
         return self._pubs[topic]
+
+    def record_by_call(self, sink, topics) -> None:
+        """Hand what this node publishes on ``topics`` to ``sink(topic, messages)`` as well
+        (:meth:`spacecraft_nodes.run.recorder.Recorder.take`, the recorder of this process, which
+        then does not subscribe to them): the serialised messages of one publication (a frames
+        message's, in a framed run), counted by the recorder as one message received.  The
+        publication itself still goes out on DDS, to the other subscribers and any watcher."""
+        self._record_sink = sink
+        self.recorded_by_call = frozenset(topics)
+        for topic, pub in self._pubs.items():
+            pub.record = sink if topic in self.recorded_by_call else None
 
     def send_frames(self) -> None:
         """Send what the packed publishers hold, one frames message each (module docstring)."""
@@ -251,7 +282,9 @@ class LockstepIO:
 
     # -- acks -----------------------------------------------------------------------------
     def _expected_subscribers(self, topic: str) -> int:
-        return sum(r in self.active_roles for r in self.contract.topic(topic).barrier_subscribers)
+        by_call = topic in self.recorded_by_call   # the recorder takes it by call, not on DDS
+        return sum(r in self.active_roles and not (by_call and r == 'recorder')
+                   for r in self.contract.topic(topic).barrier_subscribers)
 
     def _expected_publishers(self, topic: str) -> int:
         return sum(r in self.active_roles for r in self.contract.topic(topic).publishers)

@@ -24,7 +24,7 @@ from std_msgs.msg import String
 
 __all__ = ['NS', 'stamp_ns', 'to_time', 'tick_time_ns', 'joint_state', 'joint_values',
            'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values',
-           'joint_state_cdr', 'wrench_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
+           'joint_state_cdr', 'wrench_cdr', 'vector3_stamped_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
            'wrench_of_cdr']
 
 NS = 1_000_000_000
@@ -188,6 +188,14 @@ def wrench_cdr(t_ns: int, torque, frame_id: str = 'body') -> bytes:
     return form.encode(t_ns, torque)
 
 
+def vector3_stamped_cdr(t_ns: int, values, frame_id: str = 'body') -> bytes:
+    """The serialised :func:`vector3_stamped` (same arguments): ``geometry_msgs/Vector3Stamped``
+    {header {stamp, frame_id}, vector}."""
+    form = _forms.get(('Vector3Stamped', frame_id)) or _form(('Vector3Stamped', frame_id), lambda: (
+        _Form().stamp().string(frame_id).float64s(3, sequence=False, values=True)))
+    return form.encode(t_ns, values)
+
+
 def clock_cdr(t_ns: int) -> bytes:
     """The serialised ``rosgraph_msgs/Clock`` of simulation time ``t_ns``."""
     return (_forms.get(('Clock',)) or _form(('Clock',), lambda: _Form().stamp())).encode(t_ns)
@@ -206,12 +214,14 @@ def string_cdr(text: str) -> bytes:
 def message_cdr(msg) -> bytes:
     """The serialised form of a message object, as a publisher sends it: through the templates
     above for the contract's usual layouts (``JointState`` with positions only, ``WrenchStamped``
-    without force, ``String``), otherwise rclpy's ``serialize_message`` (whose padding octets are
+    without force, ``Vector3Stamped``, ``String``), otherwise rclpy's ``serialize_message`` (whose padding octets are
     undefined and which may add trailing ones; every reader skips both)."""
     if type(msg) is JointState and not msg.velocity and not msg.effort:
         return joint_state_cdr(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.header.frame_id)
     if type(msg) is WrenchStamped and not (msg.wrench.force.x or msg.wrench.force.y or msg.wrench.force.z):
         return wrench_cdr(stamp_ns(msg.header.stamp), wrench_torque(msg), msg.header.frame_id)
+    if type(msg) is Vector3Stamped:
+        return vector3_stamped_cdr(stamp_ns(msg.header.stamp), vector3_values(msg), msg.header.frame_id)
     if type(msg) is String:
         return string_cdr(msg.data)
     from rclpy.serialization import serialize_message

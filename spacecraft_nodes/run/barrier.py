@@ -23,9 +23,13 @@ class Barrier:
     driver_io, recorder_io : the driver's and the recorder's LockstepIO (recorder_io may be None)
     topics : the topics of this run (None: every contract topic)
     replayed : topics the driver re-publishes in place of absent roles
+    recorded_by_call : topics the recorder takes by a call at publication
+        (:meth:`~spacecraft_nodes.run.recorder.Recorder.take`): it has them before their
+        publisher's ack, so it never lags on them and is not waited for
     """
 
-    def __init__(self, contract, roles, driver_io, recorder_io=None, topics=None, replayed=()):
+    def __init__(self, contract, roles, driver_io, recorder_io=None, topics=None, replayed=(),
+                 recorded_by_call=()):
         self.roles = list(roles)
         self.driver_io = driver_io
         self.recorder_io = recorder_io
@@ -43,7 +47,8 @@ class Barrier:
             if topics is not None and t.name not in topics:
                 continue
             pubs = ('sim_driver',) if t.name in replayed else tuple(r for r in t.publishers if r in active)
-            subs = tuple(r for r in t.barrier_subscribers if r in active)
+            subs = tuple(r for r in t.barrier_subscribers if r in active
+                         and not (r == 'recorder' and t.name in recorded_by_call))
             if pubs and subs:
                 self.plan.append((t.name, pubs, subs))
 

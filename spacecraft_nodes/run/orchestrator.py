@@ -437,8 +437,9 @@ class _GraphRun:
         rclpy.init(context=self.context)
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
         try:
+            local = {'sim_driver'} | (set(self.roles) if self.in_process else set())
             self.recorder = Recorder(self.bag_dir, self.custom, topics=self.topics, roles=self.roles,
-                                     selection=self.selection, namespace=self.namespace,
+                                     selection=self.selection, local_roles=local, namespace=self.namespace,
                                      context=self.context, parameter_overrides=flags)
         except OSError as exc:
             raise BagDirError(f'bag directory {self.bag_dir}: cannot write it ({exc.strerror or exc})') from None
@@ -447,10 +448,13 @@ class _GraphRun:
                                 namespace=self.namespace)
         self.executor.add_node(self.driver)
         self.executor.add_node(self.recorder)
+        # what this process publishes reaches the recorder by call, not over DDS (recorder.py)
+        self.driver.io.record_by_call(self.recorder.take, self.recorder.by_call)
         if self.in_process:
             self.nodes = _in_process_nodes(params, self.roles, self.context, self.namespace)
             for n in self.nodes:
                 n.io.ack_sink = self.driver.take_local_ack   # acks by call, not over DDS
+                n.io.record_by_call(self.recorder.take, self.recorder.by_call)
                 self.executor.add_node(n)
         else:   # the bag exists: their log directory can be made
             if self.hosts is not None:

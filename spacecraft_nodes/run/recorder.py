@@ -11,7 +11,9 @@ only topic that differs between two runs of the same scenario and seed, and
 :func:`~spacecraft_nodes.bag.read_bag` keeps it apart from the data (``RunData.logs``).
 
 Messages arrive serialised (``raw=True`` subscriptions) and go to the bag without being
-deserialised.  A topic is written under its name in the recorder's namespace (``/sc1/plant/measurement``
+deserialised.  The publishers of the recorder's own process (the driver's; in an in-process graph
+every node's) hand their messages over by a call instead (:meth:`Recorder.take`, ``local_roles``):
+the same bytes, counted as received in the same way, without a DDS delivery and a callback each.  A topic is written under its name in the recorder's namespace (``/sc1/plant/measurement``
 for ``--namespace sc1``, :func:`~spacecraft_nodes.graph.contract.resolve_name`).  Each is logged at the simulation time of the tick it belongs to (the driver calls
 :meth:`Recorder.set_time` before starting a tick), and the messages of one tick are written in a
 fixed order (contract topic order, then arrival order on the topic, which is publish order; on a
@@ -157,11 +159,15 @@ class Recorder(Node):
     topics : the contract topics of this run (None: every contract topic)
     roles : the roles running in this graph
     selection : what is written (None: every recorded topic and ``/rosout``)
+    local_roles : the roles whose publishers run in this process (the driver's, and in an
+        in-process graph every role): the lockstep topics only they publish are handed to
+        :meth:`take` by those publishers (:meth:`~spacecraft_nodes.graph.lockstep.LockstepIO.record_by_call`)
+        instead of being subscribed to; None: every topic is subscribed to
     """
 
     def __init__(self, bag_dir: str | Path, custom_data: dict[str, str] | None = None,
                  topics: list[str] | None = None, roles: list[str] | None = None,
-                 selection: TopicSelection | None = None, **node_kwargs):
+                 selection: TopicSelection | None = None, local_roles=None, **node_kwargs):
         super().__init__('recorder', **node_kwargs)
         self.selection = selection or TopicSelection()
         self.contract = load_contract()
@@ -186,6 +192,10 @@ class Recorder(Node):
         # arrive is not determined, so they are written in the order of their bytes
         self._by_content = {t.name for t in self.contract.recorded() if len(t.publishers) > 1}
         recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
+        #: the topics the publishers of this process hand over by a call (:meth:`take`)
+        self.by_call = frozenset() if local_roles is None else frozenset(
+            t.name for t in self.io.contract.recorded() if t.lockstep
+            and set(t.publishers) & self.io.active_roles <= set(local_roles))
         for i, topic in enumerate(recorded):
             self._order[topic.name] = i
             if self.selection.keeps(topic.name):
@@ -194,6 +204,9 @@ class Recorder(Node):
                     offered_qos_profiles=[topic.qos.rosbags_qos()])
             if topic.name == ROSOUT:
                 self._subscribe_rosout(topic)
+                continue
+            if topic.name in self.by_call:
+                self.io.sub_counts[topic.name] = 0
                 continue
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
@@ -227,6 +240,15 @@ class Recorder(Node):
         rank = 0 if topic in self._by_content else len(self._buffer)
         self._buffer.append((self._order[topic], rank, bytes(data), topic))
         self.counts[topic] += 1
+
+    def take(self, topic: str, messages) -> None:
+        """One publication of a publisher of this process (``local_roles``): its serialised
+        messages, received as one message of the topic (several for a framed run's frames
+        message).  The driver is not polled here: the publisher's own ack, or the driver itself,
+        follows."""
+        self.io.sub_counts[topic] += 1
+        for data in messages:
+            self._on_message(topic, data)
 
     def set_time(self, t_ns: int) -> None:
         """Start a new tick at ``t_ns``: write the previous tick's messages, in fixed order."""

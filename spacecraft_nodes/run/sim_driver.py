@@ -83,7 +83,8 @@ class SimDriver(Node):
                      if self._has_running_subscriber(t)
                      or (recorder is not None and (topics is None or t in topics))}
         self.barrier = Barrier(self.io.contract, self.roles, self.io,
-                               recorder.io if recorder is not None else None, topics, set(self.replay_pubs))
+                               recorder.io if recorder is not None else None, topics, set(self.replay_pubs),
+                               getattr(recorder, 'by_call', ()))
         self.pacer = Pacer(self.sample_time_s * self.frame_samples, realtime)
         # scheduled events and live commands
         self.events = schedule_events(scenario)

@@ -13,7 +13,8 @@ from spacecraft_nodes.analysis import analyze
 from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.core.loop import simulate_loop
-from spacecraft_nodes.run.orchestrator import run_scenario
+from spacecraft_nodes.live.observer import Observer
+from spacecraft_nodes.run.orchestrator import run_scenario, scenario_roles
 from spacecraft_nodes.scenario import load_scenario, node_parameters
 from tests.bag_messages import data_messages
 
@@ -198,3 +199,38 @@ def test_clock_has_only_the_subscriptions_the_contract_lists(tmp_path, test_doma
         rec.close()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+class _Subscribers(Observer):
+    """Notes, as the run starts, which nodes subscribe to some topics over DDS."""
+
+    def __init__(self, topics):
+        super().__init__()
+        self.topics = topics
+        self.names: dict[str, list[str]] = {}
+
+    def subscribe(self, node, topics) -> None:
+        self.names = {t: sorted(i.node_name for i in node.get_subscriptions_info_by_topic(t))
+                      for t in self.topics}
+
+
+def test_the_recorder_takes_its_process_s_messages_by_call_and_records_the_same_bag(tmp_path):
+    """In one process every node hands the recorder its messages by a call (no DDS subscription
+    of the recorder on any lockstep topic); across processes only the driver does.  Both record
+    the same bag, message for message."""
+    s = load_scenario('step_response', ['noise.enabled=true', 'duration_s=20', 'link.uplink.drop_probability=0.2',
+                                        'link.downlink.delay_ticks=1', 'link.downlink.jitter_ticks=2'])
+    watched = ('/clock', '/plant/state_truth', '/plant/measurement', '/controller/torque_cmd', '/sim/command')
+    single_subs, multi_subs = _Subscribers(watched), _Subscribers(watched)
+    single = run_scenario(s, tmp_path / 'single', in_process=True, log=lambda m: None, observer=single_subs)
+    multi = run_scenario(s, tmp_path / 'multi', log=lambda m: None, observer=multi_subs)
+    assert single.ok and multi.ok, (single.error, multi.error)
+    assert data_messages(single.bag_dir) == data_messages(multi.bag_dir)
+    contract = load_contract()
+    for topic in watched[:-1]:
+        assert 'recorder' not in single_subs.names[topic], single_subs.names
+        assert set(single_subs.names[topic]) == set(contract.topic(topic).subscribers) & set(scenario_roles(s))
+    assert 'recorder' not in multi_subs.names['/clock']
+    assert 'recorder' in multi_subs.names['/plant/state_truth']
+    # not a lockstep topic (anyone may command): always over DDS
+    assert 'recorder' in single_subs.names['/sim/command']
