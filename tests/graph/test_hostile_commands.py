@@ -94,10 +94,12 @@ def graph(tmp_path_factory):
     attacker = GraphProbe('commander', ('/sim/command', '/plant/command', '/network/command'))
     try:
         # every peer matched, both ways (volatile topics lose what is sent before the match):
-        # /sim/command -> driver + recorder, /plant|network/command -> the node + recorder,
-        # and the answers <- driver, plant, network; and the graph's clock is running
+        # /sim/command -> driver + recorder, /plant|network/command -> the node (the recorder
+        # takes the driver's own messages on them by a call), and the answers <- driver, plant,
+        # network; and the graph's clock is running
+        subscribers = {'/sim/command': 2, '/plant/command': 1, '/network/command': 1}
         ok = attacker.wait(lambda: any('running' in ln for ln in lines)
-                           and all(p.get_subscription_count() >= 2 for p in attacker.pubs.values())
+                           and all(p.get_subscription_count() >= subscribers[t] for t, p in attacker.pubs.items())
                            and attacker.status_sub.get_publisher_count() >= 3
                            and attacker.sim_time_s is not None, alive=run.alive)
         assert ok, run.stderr
