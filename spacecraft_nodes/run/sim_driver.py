@@ -107,6 +107,7 @@ class SimDriver(Node):
         self._channel_wake = None
         self.tick = -1           # last tick whose /clock was published
         self._phase = 'idle'     # idle | events | clock | done
+        self._polling = self._poll_again = False   # (poll: its loop)
         self.finished = False
         self.on_finished = None
         self.last_progress = time.monotonic()
@@ -221,7 +222,28 @@ class SimDriver(Node):
         self.poll()
 
     def poll(self) -> None:
-        """Advance if the graph is quiescent (called after every ack and recorded message)."""
+        """Advance if the graph is quiescent (called after every ack, and after the driver's own
+        publications).
+
+        What the driver publishes may leave the graph quiescent at once: no running node
+        subscribes to it (a replay's ``/clock``), and the recorder takes it by a call, which
+        acks nothing.  No ack would then ever come to test the barrier again, so the driver tests
+        it itself after each phase's publications, in this loop rather than by recursion (a run
+        of such ticks would otherwise nest one call per tick)."""
+        if self._polling:          # called from within the loop (a publication): test again there
+            self._poll_again = True
+            return
+        self._polling = True
+        try:
+            self._poll_again = True
+            while self._poll_again:
+                self._poll_again = False
+                self._advance()
+        finally:
+            self._polling = False
+
+    def _advance(self) -> None:
+        """One step of :meth:`poll`: publish the next phase if the barrier holds nothing back."""
         if self._phase in ('idle', 'done'):
             return
         if not self.barrier.quiescent():
@@ -279,7 +301,7 @@ class SimDriver(Node):
                 published = True
         if published:
             self._phase = 'events'
-            self.poll()
+            self._poll_again = True   # (poll's loop tests the barrier after these publications)
         else:
             self._publish_clock()
 
@@ -298,6 +320,7 @@ class SimDriver(Node):
     def _publish_clock(self) -> None:
         self._phase = 'clock'
         self.pub_clock.publish(clock_cdr(tick_time_ns(self.tick * self.frame_samples, self.sample_time_s)))
+        self._poll_again = True
 
     def _finish(self) -> None:
         self.stop()
