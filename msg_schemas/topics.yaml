@@ -21,8 +21,9 @@
 #                relative (plant/measurement), so a node in namespace /sc1 uses /sc1/plant/measurement
 #                (graph/contract.py resolve_name; the default namespace / gives the names below)
 #   pack         false: never packed into frames (a framed run, link.frame_samples > 1, sends each
-#                lockstep data topic of the nodes as one message per callback on <topic>/frames,
-#                spacecraft_nodes/graph/frame_packing.py); for topics generic tools read
+#                lockstep data topic of the nodes as one std_msgs/msg/UInt8MultiArray per callback
+#                on <topic>/frames, spacecraft_nodes/graph/frame_packing.py); for topics generic
+#                tools read
 #   fields       what each field carries, with its unit; every sample carries its sample time
 #                in header.stamp (simulation time, the /clock of the tick it was sampled in)
 schema_version: 1

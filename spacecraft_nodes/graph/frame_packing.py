@@ -23,14 +23,16 @@ counts the packed messages.  Which topics are packed: :meth:`~spacecraft_nodes.g
 Contract.resolved` (every lockstep data topic that only the graph's nodes publish, so not
 ``/clock``, the driver's events and commands, or the global ``/diagnostics``).
 
-No rclpy here: the packing is byte work, tested on its own (rclpy's deserialiser reads the same
-bytes, checked in the tests).
+The packing is byte work, tested on its own (rclpy's deserialiser reads the same bytes, checked
+in the tests); rclpy is imported only to read another encoding and to deserialise what
+:func:`unpacking` hands on.
 """
 from __future__ import annotations
 
 import struct
 
-__all__ = ['FRAMED_FLAG', 'FRAMES_SUFFIX', 'FRAMES_TYPE', 'PackingError', 'pack', 'unpack', 'frames_name']
+__all__ = ['FRAMED_FLAG', 'FRAMES_SUFFIX', 'FRAMES_TYPE', 'PackingError', 'pack', 'unpack', 'unpacking',
+           'frames_name']
 
 #: The contract flag of a framed run: true when the scenario's ``link.frame_samples`` > 1.
 FRAMED_FLAG = 'link.framed'
@@ -96,3 +98,22 @@ def unpack(raw) -> list[bytes]:
         out.append(bytes(data[at:at + n]))
         at += n
     return out
+
+
+def unpacking(callback, msg_class=None, on_error=None):
+    """A callback for frames messages: ``callback(m)`` for each message one carries, in publish
+    order (deserialised to ``msg_class``, or the serialised bytes when None); a frames message
+    that does not unpack goes to ``on_error(exc)`` (a :class:`PackingError`) and is dropped."""
+    if msg_class is not None:
+        from rclpy.serialization import deserialize_message
+
+    def unpacked(raw):
+        try:
+            messages = unpack(raw)
+        except PackingError as exc:
+            if on_error is not None:
+                on_error(exc)
+            return
+        for m in messages:
+            callback(m if msg_class is None else deserialize_message(m, msg_class))
+    return unpacked

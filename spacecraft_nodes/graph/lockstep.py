@@ -62,13 +62,12 @@ from __future__ import annotations
 import os
 
 from rclpy.clock import Clock, ClockType
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.ack import Ack, encode_ack
 from spacecraft_nodes.graph.ack_channel import ACK_FD_ENV, sender_from_environment
 from spacecraft_nodes.graph.contract import ContractError, load_contract
-from spacecraft_nodes.graph.frame_packing import PackingError, pack, unpack
+from spacecraft_nodes.graph.frame_packing import pack, unpacking
 from spacecraft_nodes.graph.messages import message_cdr
 from spacecraft_nodes.graph.roster_io import RosterIO
 
@@ -230,8 +229,11 @@ class LockstepIO:
         publishers = frozenset(spec.publishers)
         check = self.roster.enabled and not (publishers & OPEN_ROLES)
 
-        if spec.packed:
-            callback = self._unpacking(topic, callback, None if raw else spec.msg_class())
+        if spec.packed:   # each message of a frames message, as if it had come alone
+            def dropped(exc, _topic=topic):
+                self.node.get_logger().error(f'{_topic}: dropped a frames message: {exc}',
+                                             throttle_duration_sec=5.0)
+            callback = unpacking(callback, None if raw else spec.msg_class(), dropped)
 
         def counted(msg, _topic=topic, _cb=callback):
             self.sub_counts[_topic] += 1
@@ -265,20 +267,6 @@ class LockstepIO:
                                             raw=raw or spec.packed)
         self._subs[topic] = sub
         return sub
-
-    def _unpacking(self, topic: str, callback, msg_class):
-        """``callback`` for each message of a frames message (deserialised to ``msg_class``
-        unless None); a frames message that does not unpack is logged and dropped."""
-        def unpacked(raw):
-            try:
-                messages = unpack(raw)
-            except PackingError as exc:
-                self.node.get_logger().error(f'{topic}: dropped a frames message: {exc}',
-                                             throttle_duration_sec=5.0)
-                return
-            for m in messages:
-                callback(m if msg_class is None else deserialize_message(m, msg_class))
-        return unpacked
 
     # -- acks -----------------------------------------------------------------------------
     def _expected_subscribers(self, topic: str) -> int:

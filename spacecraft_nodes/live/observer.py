@@ -45,24 +45,14 @@ def watch(node, spec, callback, *, raw: bool = False) -> None:
     """Subscribe ``node`` to contract topic ``spec`` (best effort, :data:`WATCH_QOS`):
     ``callback(msg)`` for every message, serialised bytes with ``raw``, whether the run sends the
     topic plain or packed (module docstring)."""
-    from rclpy.serialization import deserialize_message
-
-    from spacecraft_nodes.graph.frame_packing import PackingError, frames_name, unpack
+    from spacecraft_nodes.graph.frame_packing import frames_name, unpacking
 
     msg_class = spec.msg_class()
     node.create_subscription(msg_class, spec.name, callback, WATCH_QOS, raw=raw)
     if not load_contract().packable(spec):
         return
-
-    def frames(data):
-        try:
-            messages = unpack(data)
-        except PackingError as exc:
-            node.get_logger().warning(f'{spec.name}: {exc}', throttle_duration_sec=5.0)
-            return
-        for m in messages:
-            callback(m if raw else deserialize_message(m, msg_class))
-
+    frames = unpacking(callback, None if raw else msg_class, lambda exc: node.get_logger().warning(
+        f'{spec.name}: {exc}', throttle_duration_sec=5.0))
     packed = dataclasses.replace(spec, packed=True)
     node.create_subscription(packed.wire_class(), frames_name(spec.name), frames, WATCH_QOS, raw=True)
 

@@ -192,9 +192,10 @@ class Recorder(Node):
         # arrive is not determined, so they are written in the order of their bytes
         self._by_content = {t.name for t in self.contract.recorded() if len(t.publishers) > 1}
         recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
-        #: the topics the publishers of this process hand over by a call (:meth:`take`)
+        #: the topics of this run the publishers of this process hand over by a call (:meth:`take`)
+        names = {t.name for t in recorded}
         self.by_call = frozenset() if local_roles is None else frozenset(
-            t.name for t in self.io.contract.recorded() if t.lockstep
+            t.name for t in self.io.contract.recorded() if t.name in names and t.lockstep
             and set(t.publishers) & self.io.active_roles <= set(local_roles))
         for i, topic in enumerate(recorded):
             self._order[topic.name] = i

@@ -12,7 +12,7 @@ from std_msgs.msg import MultiArrayDimension, String, UInt8MultiArray
 
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.frame_packing import (FRAMED_FLAG, FRAMES_TYPE, PackingError, frames_name,
-                                                  pack, unpack)
+                                                  pack, unpack, unpacking)
 from spacecraft_nodes.graph.messages import joint_state, joint_state_cdr, message_cdr, wrench
 
 MESSAGES = [joint_state_cdr(t, ('gyro_p', 'angle_phi'), (0.1 * t, -t), 'six') for t in range(5)] + [b'', b'x' * 7]
@@ -89,3 +89,15 @@ def test_a_framed_scenario_turns_the_flag_on():
     assert FRAMED_FLAG not in scenario_flags(load_scenario('stealthy_attack_encoded'))
     assert FRAMED_FLAG not in scenario_flags(load_scenario('step_response'))
     assert load_scenario('step_response').link.framed is False
+
+
+def test_unpacking_hands_on_each_message_in_order_and_reports_a_broken_frame():
+    got, errors = [], []
+    raw = unpacking(got.append, on_error=errors.append)
+    raw(pack([b'a', b'', b'bcd']))
+    assert got == [b'a', b'', b'bcd'] and errors == []
+    raw(pack([b'abc'])[:-1])                      # the last message cut short
+    assert got == [b'a', b'', b'bcd'] and len(errors) == 1 and isinstance(errors[0], PackingError)
+    typed = []
+    unpacking(typed.append, String)(pack([serialize_message(String(data=t)) for t in ('x', 'yz')]))
+    assert [m.data for m in typed] == ['x', 'yz']
