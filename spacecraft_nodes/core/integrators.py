@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from spacecraft_nodes.errors import IntegratorError
 
-__all__ = ['IntegratorError', 'rk4_step', 'rk4_advance']
+__all__ = ['IntegratorError', 'rk4_step', 'rk4_advance', 'rk4_advance_affine', 'substep_length']
 
 
 def rk4_step(f: Callable[..., ArrayLike], t: float, x: ArrayLike, h: float,
@@ -68,13 +68,55 @@ def rk4_advance(f: Callable[..., ArrayLike], t0: float, x0: ArrayLike, duration:
     IntegratorError
         If ``n_substeps`` is not a positive integer or ``duration`` is not finite.
     """
+    h = substep_length(duration, n_substeps)
+    x = np.asarray(x0, dtype=float)
+    for k in range(int(n_substeps)):
+        x = rk4_step(f, t0 + k * h, x, h, *args)
+    return x
+
+
+def substep_length(duration: float, n_substeps: int) -> float:
+    """The RK4 step ``h = duration / n_substeps`` of :func:`rk4_advance`, s.
+
+    Raises
+    ------
+    IntegratorError
+        If ``n_substeps`` is not a positive integer or ``duration`` is not finite.
+    """
     if isinstance(n_substeps, bool) or not isinstance(n_substeps, (int, np.integer)) \
             or n_substeps < 1:
         raise IntegratorError(f'n_substeps must be a positive integer, got {n_substeps!r}')
     if not np.isfinite(duration):
         raise IntegratorError(f'duration must be finite, got {duration}')
-    h = float(duration) / int(n_substeps)
+    return float(duration) / int(n_substeps)
+
+
+def rk4_advance_affine(A_t: NDArray, x0: ArrayLike, duration: float, n_substeps: int,
+                       *held: ArrayLike) -> NDArray[np.float64]:
+    """:func:`rk4_advance` of the affine system ``x' = x A^T + c_1 + c_2 + ...`` with the terms
+    ``c_i`` held over the interval (an LTI model with its held inputs, ``c = u B^T``).
+
+    The same map as :func:`rk4_advance` with ``f = lambda t, x: ((x @ A_t + c_1) + c_2) ...``,
+    operation for operation, so it reproduces that call bit for bit; the held terms are computed
+    once by the caller rather than at each of the ``4 n_substeps`` evaluations.  ``A_t`` is the
+    transposed system matrix as the caller's right-hand side uses it (its memory layout selects
+    the matrix-product kernel, so pass the same array, e.g. ``A.T``).
+    """
+    h = substep_length(duration, n_substeps)
     x = np.asarray(x0, dtype=float)
-    for k in range(int(n_substeps)):
-        x = rk4_step(f, t0 + k * h, x, h, *args)
+
+    def f(x):
+        dx = x @ A_t
+        for c in held:
+            dx = dx + c
+        return dx
+
+    half = 0.5 * h
+    sixth = h / 6.0
+    for _ in range(int(n_substeps)):
+        k1 = f(x)
+        k2 = f(x + half * k1)
+        k3 = f(x + half * k2)
+        k4 = f(x + h * k3)
+        x = x + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x

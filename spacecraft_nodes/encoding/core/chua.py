@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from spacecraft_nodes.errors import ChuaError
-from spacecraft_nodes.core.integrators import rk4_advance, rk4_step
+from spacecraft_nodes.core.integrators import rk4_advance, rk4_step, substep_length
 
 __all__ = [
     'ChuaError', 'ChuaParameters', 'COUPLINGS', 'DEFAULT_LC', 'DEFAULT_TIME_SCALE',
@@ -165,6 +165,48 @@ def chua_rhs(t: float, state: NDArray, params: ChuaParameters) -> NDArray[np.flo
     out = state @ lin_t
     out[..., 0] += kink * (np.abs(x + params.bp) - np.abs(x - params.bp))
     return out
+
+
+def _advance_one_circuit(state: NDArray, duration: float, n_substeps: int, params: ChuaParameters,
+                         drive: NDArray | None = None) -> NDArray[np.float64]:
+    """:func:`rk4_advance` of one circuit (``state`` of shape ``(3,)``) on Python floats.
+
+    The master's :func:`chua_rhs`, or with ``drive = e_n * coupling_vector`` the slave's
+    :func:`slave_rhs`, integrated by the same RK4 map operation for operation (the product with
+    ``lin_t`` summed over its rows in order, then the kink, then the drive; the stages and the
+    update as in :func:`~spacecraft_nodes.core.integrators.rk4_step`).  A single circuit is three
+    numbers, for which numpy's per-call overhead is most of the cost of the array version; a batch
+    of circuits takes the array path.
+    """
+    h = substep_length(duration, n_substeps)
+    lin_t, kink = _rhs_constants(params)
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = lin_t.tolist()
+    kink = float(kink)
+    bp = float(params.bp)
+    d0, d1, d2 = (0.0, 0.0, 0.0) if drive is None else drive.tolist()
+    driven = drive is not None
+
+    def rhs(x, y, z):
+        f0 = x * a00 + y * a10 + z * a20
+        f1 = x * a01 + y * a11 + z * a21
+        f2 = x * a02 + y * a12 + z * a22
+        f0 = f0 + kink * (abs(x + bp) - abs(x - bp))
+        if driven:
+            return f0 + d0, f1 + d1, f2 + d2
+        return f0, f1, f2
+
+    half = 0.5 * h
+    sixth = h / 6.0
+    x, y, z = state.tolist()
+    for _ in range(int(n_substeps)):
+        k1x, k1y, k1z = rhs(x, y, z)
+        k2x, k2y, k2z = rhs(x + half * k1x, y + half * k1y, z + half * k1z)
+        k3x, k3y, k3z = rhs(x + half * k2x, y + half * k2y, z + half * k2z)
+        k4x, k4y, k4z = rhs(x + h * k3x, y + h * k3y, z + h * k3z)
+        x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+        y = y + sixth * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+        z = z + sixth * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+    return np.array((x, y, z))
 
 
 def _coupling_vector(lc, coupling: str, params: ChuaParameters) -> NDArray[np.float64]:
@@ -327,7 +369,10 @@ class ChuaMaster:
 
     def advance(self, t: float, duration: float, n_substeps: int) -> None:
         """Integrate over ``[t, t + duration]`` with ``n_substeps`` RK4 steps."""
-        self.state = rk4_advance(chua_rhs, t, self.state, duration, n_substeps, self.params)
+        if self.state.shape == (3,):
+            self.state = _advance_one_circuit(self.state, duration, n_substeps, self.params)
+        else:
+            self.state = rk4_advance(chua_rhs, t, self.state, duration, n_substeps, self.params)
 
 
 class ChuaSlave:
@@ -380,8 +425,13 @@ class ChuaSlave:
 
     def advance(self, t: float, duration: float, n_substeps: int) -> None:
         """Integrate over ``[t, t + duration]`` with the latched ``e_n`` held."""
-        self.state = rk4_advance(slave_rhs, t, self.state, duration, n_substeps, self.e_held,
-                                 self.coupling_vector, self.params)
+        if self.state.shape == (3,) and self.coupling_vector.shape == (3,):
+            drive = np.asarray(self.e_held)[..., None] * self.coupling_vector
+            self.state = _advance_one_circuit(self.state, duration, n_substeps, self.params,
+                                              drive)
+        else:
+            self.state = rk4_advance(slave_rhs, t, self.state, duration, n_substeps, self.e_held,
+                                     self.coupling_vector, self.params)
 
 
 @dataclass(frozen=True)

@@ -66,11 +66,11 @@ from spacecraft_nodes.core.control import (DAMPING_RATIO, DEFAULT_OBSERVER_POLES
                                           diagonal_observer_gain, pd_gains)
 from spacecraft_nodes.core.detector import CalibratedThreshold, Detector
 from spacecraft_nodes.encoding.core.encoding import TIME_TOLERANCE_S, Decoder, Encoder, EncodingParameters
-from spacecraft_nodes.core.integrators import rk4_advance
+from spacecraft_nodes.core.integrators import rk4_advance_affine
 from spacecraft_nodes.core.link import DEFAULT_FRAME_SAMPLES, actuation_latency_samples
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
 from spacecraft_nodes.core.sensors import sensor_suite
-from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, StealthyAttackParameters, linear_rhs
+from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, StealthyAttackParameters
 
 __all__ = [
     'LoopConfigError', 'DEFAULT_LINK_RATE_HZ', 'DEFAULT_SUBSTEPS', 'DEFAULT_OBSERVER_POLES',
@@ -91,7 +91,10 @@ def observer_rhs(t: float, x_hat: NDArray, A: NDArray, B: NDArray, u: NDArray, L
     """``x_hat' = A x_hat + B u + L nu`` with the held input ``u`` and held innovation ``nu``.
 
     The first two terms are evaluated exactly as in :func:`~.stealthy_attack.linear_rhs` (the
-    plant), so ``nu = 0`` reproduces the plant's RK4 map bit for bit.
+    plant), so ``nu = 0`` reproduces the plant's RK4 map bit for bit.  :class:`ObserverPD`
+    integrates it with :func:`~spacecraft_nodes.core.integrators.rk4_advance_affine` (the same
+    map, the held ``u B^T`` and ``nu L^T`` computed once per period), as :class:`AttitudePlant`
+    and the attacker's copy integrate :func:`~.stealthy_attack.linear_rhs`.
     """
     return (x_hat @ A.T + u @ B.T) + nu @ L.T
 
@@ -128,8 +131,8 @@ class AttitudePlant:
 
     def advance(self, t: float, duration: float) -> None:
         """Integrate over ``[t, t + duration]`` with the held torque."""
-        self.x = rk4_advance(linear_rhs, t, self.x, duration, self.n_substeps, self.A, self.B,
-                             self.u_held)
+        self.x = rk4_advance_affine(self.A.T, self.x, duration, self.n_substeps,
+                                    self.u_held @ self.B.T)
 
 
 class ObserverPD:
@@ -188,8 +191,8 @@ class ObserverPD:
         if not self._sampled and self._sent:
             self._sent.append(self._sent[-1])   # no command of this period: the plant holds
         self._sampled = False
-        self.x_hat = rk4_advance(observer_rhs, t, self.x_hat, duration, self.n_substeps,
-                                 self.A, self.B, self.applied_input(), self.L, self.nu)
+        self.x_hat = rk4_advance_affine(self.A.T, self.x_hat, duration, self.n_substeps,
+                                        self.applied_input() @ self.B.T, self.nu @ self.L.T)
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from spacecraft_nodes.errors import AttackError
-from spacecraft_nodes.core.integrators import rk4_advance
+from spacecraft_nodes.core.integrators import rk4_advance_affine
 from spacecraft_nodes.core.model import AXES
 
 __all__ = ['AttackError', 'StealthyAttackParameters', 'StealthyAttacker', 'linear_rhs',
@@ -110,7 +110,11 @@ def attack_setpoint_rad(params: StealthyAttackParameters, K: ArrayLike) -> float
 
 
 def linear_rhs(t: float, x: NDArray, A: NDArray, B: NDArray, u: NDArray) -> NDArray[np.float64]:
-    """``x' = A x + B u`` for row-stacked states ``x (..., n)`` and a held input ``u (..., m)``."""
+    """``x' = A x + B u`` for row-stacked states ``x (..., n)`` and a held input ``u (..., m)``.
+
+    The plant, the observer's model and the attacker's copy integrate it with
+    :func:`~spacecraft_nodes.core.integrators.rk4_advance_affine` (``A.T`` and the held ``u B^T``):
+    the same RK4 map, with ``u B^T`` computed once per period instead of at every stage."""
     return x @ A.T + u @ B.T
 
 
@@ -177,5 +181,5 @@ class StealthyAttacker:
 
     def advance(self, t: float, duration: float) -> None:
         """Integrate ``x_a' = A x_a + B u_a,n`` over the link period with ``u_a,n`` held."""
-        self.x_a = rk4_advance(linear_rhs, t, self.x_a, duration, self.n_substeps, self.A, self.B,
-                               self.u_a)
+        self.x_a = rk4_advance_affine(self.A.T, self.x_a, duration, self.n_substeps,
+                                      self.u_a @ self.B.T)

@@ -51,6 +51,32 @@ def test_slave_with_zero_innovation_reproduces_the_master_bit_for_bit():
     assert np.array_equal(slave.state, master.state)
 
 
+def test_one_circuit_integrates_as_the_array_right_hand_side_does():
+    """A single master or slave (three Python floats) against rk4_advance of chua_rhs / slave_rhs
+    on the array: the same map, so one period from anywhere on the attractor agrees to rounding,
+    and over 2 s of chaos the two stay on the attractor together (no bit equality asserted)."""
+    rng = np.random.default_rng(11)
+    states = attractor_state(P) + rng.normal(scale=0.5, size=(200, 3))
+    for s in states:
+        master = ChuaMaster(P, s)
+        master.advance(0.0, 1e-3, 4)
+        np.testing.assert_allclose(master.state, rk4_advance(chua_rhs, 0.0, s, 1e-3, 4, P),
+                                   rtol=1e-13, atol=1e-13)
+        slave = ChuaSlave(P, 8.0, s)
+        e = slave.receive(s[0] + rng.normal())
+        slave.advance(0.0, 1e-3, 4)
+        np.testing.assert_allclose(
+            slave.state, rk4_advance(slave_rhs, 0.0, s, 1e-3, 4, e, slave.coupling_vector, P),
+            rtol=1e-13, atol=1e-13)
+    single, batch = ChuaMaster(P), ChuaMaster(P, np.tile(attractor_state(P), (2, 1)))
+    for k in range(2000):
+        single.advance(k * 1e-3, 1e-3, 4)
+        batch.advance(k * 1e-3, 1e-3, 4)
+        if k < 100:   # before chaos has amplified the last bits
+            np.testing.assert_allclose(batch.state[0], single.state, rtol=1e-9, atol=1e-9)
+    assert abs(single.xi) < XI_BOUND and np.all(np.abs(batch.xi) < XI_BOUND)
+
+
 def test_attractor_is_the_double_scroll_within_the_xi_bound():
     m = ChuaMaster(P)
     xs = []

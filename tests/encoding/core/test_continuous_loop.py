@@ -13,7 +13,7 @@ from spacecraft_nodes.encoding.core.continuous_loop import (
 from spacecraft_nodes.core.control import diagonal_observer_gain, pd_gains
 from spacecraft_nodes.encoding.core.metrics import (
     detection_delay_s, relative_trajectory_difference, residual_floor, residual_jump_decades)
-from spacecraft_nodes.core.integrators import IntegratorError, rk4_advance, rk4_step
+from spacecraft_nodes.core.integrators import IntegratorError, rk4_advance, rk4_advance_affine, rk4_step
 from spacecraft_nodes.core.model import NOMINAL_INERTIA_KG_M2, continuous_model
 from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttackParameters
 
@@ -177,3 +177,30 @@ def test_rk4_is_fourth_order_and_exact_for_the_double_integrator():
     assert batch.shape == (4, 2)
     with pytest.raises(IntegratorError, match='n_substeps must be a positive integer'):
         rk4_advance(f, 0.0, 1.0, 1.0, 0)
+
+
+def test_the_affine_rk4_is_rk4_of_the_linear_right_hand_side_with_held_terms():
+    """rk4_advance_affine(A.T, x, T, n, u B^T, nu L^T) against rk4_advance of
+    x' = (x A^T + u B^T) + nu L^T evaluated at every stage: one RK4 map (agreement to rounding, on
+    one state and on a batch), exact for the held-torque double integrator, same errors."""
+    rng = np.random.default_rng(5)
+    A, B, C = continuous_model()
+    L = rng.normal(size=(6, 3))
+    for shape in ((), (4,)):
+        x = rng.normal(size=shape + (6,))
+        u, nu = rng.normal(size=shape + (3,)), rng.normal(size=shape + (3,))
+        want = rk4_advance(lambda t, z: (z @ A.T + u @ B.T) + nu @ L.T, 0.0, x, 1e-3, 4)
+        got = rk4_advance_affine(A.T, x, 1e-3, 4, u @ B.T, nu @ L.T)
+        assert got.shape == x.shape
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-16)
+        np.testing.assert_allclose(rk4_advance_affine(A.T, x, 0.2, 3, u @ B.T),
+                                   rk4_advance(lambda t, z: z @ A.T + u @ B.T, 0.0, x, 0.2, 3),
+                                   rtol=1e-14, atol=1e-16)
+    u = np.array([0.5, -1.0, 2.0])
+    x1 = rk4_advance_affine(A.T, np.zeros(6), 3.0, 1, u @ B.T)
+    assert np.allclose(x1[3:], 0.5 * (B[:3] @ u) * 9.0, rtol=1e-14)
+    np.testing.assert_array_equal(rk4_advance_affine(A.T, x1, 0.0, 2), x1)   # a zero-length step
+    with pytest.raises(IntegratorError, match='n_substeps must be a positive integer'):
+        rk4_advance_affine(A.T, x1, 1.0, 0)
+    with pytest.raises(IntegratorError, match='duration must be finite'):
+        rk4_advance_affine(A.T, x1, float('nan'), 1)
