@@ -47,7 +47,8 @@ from spacecraft_nodes.encoding.core.stealthy_attack import StealthyAttacker, Ste
 from spacecraft_nodes.encoding.scenario import NO_END_S
 from spacecraft_nodes.graph.commands import CommandError
 from spacecraft_nodes.graph.hooks import Hook
-from spacecraft_nodes.graph.messages import (joint_state, joint_state_cdr, joint_values, stamp_ns, tick_time_ns, wrench,
+from spacecraft_nodes.graph.messages import (joint_state, joint_state_cdr, joint_state_view, joint_values, stamp_ns,
+                                             tick_time_ns, wrench,
                                              wrench_torque)
 
 __all__ = ['ContinuousPlant', 'PlantEncoding', 'NetworkEncoding', 'ControllerEncoding']
@@ -300,7 +301,7 @@ class NetworkEncoding(Hook):
         if self._latency:
             self._publish_truth(slot)
         y = joint_values(msg) + self._latched.get(slot, (None, self.attacker.y_a))[1]
-        return joint_state(stamp_ns(msg.header.stamp), msg.name, y, msg.header.frame_id)
+        return joint_state_view(stamp_ns(msg.header.stamp), msg.name, y, msg.header.frame_id)
 
     def forward_command(self, slot: int, msg):
         """A torque command entering the link in slot ``slot`` with ``u_a`` added (a new message)."""

@@ -24,8 +24,7 @@ Contract.resolved` (every lockstep data topic that only the graph's nodes publis
 ``/clock``, the driver's events and commands, or the global ``/diagnostics``).
 
 The packing is byte work, tested on its own (rclpy's deserialiser reads the same bytes, checked
-in the tests); rclpy is imported only to read another encoding and to deserialise what
-:func:`unpacking` hands on.
+in the tests); rclpy is imported only to read another encoding.
 """
 from __future__ import annotations
 
@@ -100,13 +99,12 @@ def unpack(raw) -> list[bytes]:
     return out
 
 
-def unpacking(callback, msg_class=None, on_error=None):
+def unpacking(callback, decode=None, on_error=None):
     """A callback for frames messages: ``callback(m)`` for each message one carries, in publish
-    order (deserialised to ``msg_class``, or the serialised bytes when None); a frames message
-    that does not unpack goes to ``on_error(exc)`` (a :class:`PackingError`) and is dropped."""
-    if msg_class is not None:
-        from rclpy.serialization import deserialize_message
-
+    order (``decode(m)`` of its serialised bytes, or the bytes when None, e.g.
+    :func:`spacecraft_nodes.graph.messages.decoder`); a frames message that does not unpack goes
+    to ``on_error(exc)`` (a :class:`PackingError`) and is dropped, and so does each carried
+    message that does not decode."""
     def unpacked(raw):
         try:
             messages = unpack(raw)
@@ -114,6 +112,13 @@ def unpacking(callback, msg_class=None, on_error=None):
             if on_error is not None:
                 on_error(exc)
             return
-        for m in messages:
-            callback(m if msg_class is None else deserialize_message(m, msg_class))
+        for i, m in enumerate(messages):
+            if decode is not None:
+                try:
+                    m = decode(m)
+                except Exception as exc:   # noqa: BLE001 - bytes from the wire, any decoder
+                    if on_error is not None:
+                        on_error(PackingError(f'message {i} of the frame does not decode: {exc}'))
+                    continue
+            callback(m)
     return unpacked

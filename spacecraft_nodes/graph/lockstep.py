@@ -68,7 +68,7 @@ from spacecraft_nodes.graph.ack import Ack, encode_ack
 from spacecraft_nodes.graph.ack_channel import ACK_FD_ENV, sender_from_environment
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.frame_packing import pack, unpacking
-from spacecraft_nodes.graph.messages import message_cdr
+from spacecraft_nodes.graph.messages import decoder, joint_state_of_cdr, message_cdr, wire_form
 from spacecraft_nodes.graph.roster_io import RosterIO
 
 __all__ = ['LockstepIO', 'READY_PERIOD_S', 'OPEN_ROLES']
@@ -95,7 +95,7 @@ class _CountingPublisher:
         self.record = None   # record(topic, messages): the recorder of this process (record by call)
 
     def publish(self, msg) -> None:
-        self._pub.publish(msg)
+        self._pub.publish(wire_form(msg))
         self._io.pub_counts[self.topic] += 1
         if self.record is not None:
             self.record(self.topic, (_octets(msg),))
@@ -229,11 +229,14 @@ class LockstepIO:
         publishers = frozenset(spec.publishers)
         check = self.roster.enabled and not (publishers & OPEN_ROLES)
 
+        decode = None if raw else decoder(spec.msg_class())
         if spec.packed:   # each message of a frames message, as if it had come alone
             def dropped(exc, _topic=topic):
                 self.node.get_logger().error(f'{_topic}: dropped a frames message: {exc}',
                                              throttle_duration_sec=5.0)
-            callback = unpacking(callback, None if raw else spec.msg_class(), dropped)
+            callback = unpacking(callback, decode, dropped)
+        elif decode is joint_state_of_cdr:   # read from the bytes (messages.JointStateView)
+            callback, raw = self._reading(topic, callback), True
 
         def counted(msg, _topic=topic, _cb=callback):
             self.sub_counts[_topic] += 1
@@ -267,6 +270,19 @@ class LockstepIO:
                                             raw=raw or spec.packed)
         self._subs[topic] = sub
         return sub
+
+    def _reading(self, topic: str, callback):
+        """``callback`` of the JointState read from a raw message; bytes that are not one are
+        logged and dropped (still counted: the message arrived)."""
+        def read(raw):
+            try:
+                msg = joint_state_of_cdr(raw)
+            except ValueError as exc:
+                self.node.get_logger().error(f'{topic}: dropped a message: {exc}',
+                                             throttle_duration_sec=5.0)
+                return
+            callback(msg)
+        return read
 
     # -- acks -----------------------------------------------------------------------------
     def _expected_subscribers(self, topic: str) -> int:

@@ -9,7 +9,9 @@ more than the packing.  The bytes come from a template built once per layout (me
 names, frame, number of values; :class:`_Form` says how); each message copies the template and
 packs its stamp and values into it.  A subscriber (and the bag) reads the same message either way.
 The readers ``*_of_cdr`` take the few fields a hot callback uses straight from the bytes of a raw
-subscription (other encodings than little-endian CDR go through rclpy's deserialiser).
+subscription (other encodings than little-endian CDR go through rclpy's deserialiser);
+:func:`joint_state_of_cdr` reads a whole ``JointState`` into a read-only
+:class:`JointStateView`, which the lockstep hands the nodes in place of rclpy's message.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from std_msgs.msg import String
 __all__ = ['NS', 'stamp_ns', 'to_time', 'tick_time_ns', 'joint_state', 'joint_values',
            'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values',
            'joint_state_cdr', 'wrench_cdr', 'vector3_stamped_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
-           'wrench_of_cdr']
+           'wrench_of_cdr', 'JointStateView', 'joint_state_of_cdr', 'joint_state_view', 'decoder', 'wire_form']
 
 NS = 1_000_000_000
 
@@ -203,6 +205,166 @@ def clock_cdr(t_ns: int) -> bytes:
 
 _LITTLE_ENDIAN_CDR = b'\x00\x01\x00\x00'
 _TORQUE = struct.Struct('<3d')
+_UINT32 = struct.Struct('<I')
+
+
+class _Stamp:
+    """``builtin_interfaces/Time`` as read from the bytes: ``sec``, ``nanosec``."""
+    __slots__ = ('sec', 'nanosec')
+
+    def __init__(self, sec: int, nanosec: int):
+        self.sec, self.nanosec = sec, nanosec
+
+
+class _Header:
+    """``std_msgs/Header`` as read from the bytes: ``stamp``, ``frame_id``."""
+    __slots__ = ('stamp', 'frame_id')
+
+    def __init__(self, stamp: _Stamp, frame_id: str):
+        self.stamp, self.frame_id = stamp, frame_id
+
+
+class JointStateView:
+    """A received ``sensor_msgs/JointState`` read from its serialised form (:func:`joint_state_of_cdr`).
+
+    The fields a callback reads, as an rclpy message has them (``header.stamp.sec``,
+    ``header.stamp.nanosec``, ``header.frame_id``, ``name``, ``position``, ``velocity``,
+    ``effort``; the sequences as tuples), and ``cdr``, the bytes it was read from, which is what a
+    publisher sends when the view is published on (forwarded unchanged): rclpy's deserialiser
+    builds a message field by field through its validating setters, several times the cost of
+    reading the bytes.  Read-only: build a new message to send other values.
+    """
+    __slots__ = ('header', 'name', 'position', 'velocity', 'effort', 'cdr')
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f'a received JointState is read-only (setting {name!r}); build a new '
+                             'message (messages.joint_state)')
+
+    def __repr__(self) -> str:
+        return (f'JointStateView(stamp_ns={stamp_ns(self.header.stamp)}, '
+                f'frame_id={self.header.frame_id!r}, name={self.name!r}, position={self.position!r}, '
+                f'velocity={self.velocity!r}, effort={self.effort!r})')
+
+
+def _cdr_string(raw, at: int) -> tuple[str, int]:
+    at += -(at - 4) % 4
+    (n,) = _UINT32.unpack_from(raw, at)
+    if n < 1 or at + 4 + n > len(raw):
+        raise ValueError(f'string of {n} octets at {at} overruns the message')
+    return raw[at + 4:at + 3 + n].decode(), at + 4 + n
+
+
+def _cdr_float64s(raw, at: int) -> tuple[tuple, int]:
+    at += -(at - 4) % 4
+    (n,) = _UINT32.unpack_from(raw, at)
+    at += 4
+    if not n:
+        return (), at
+    at += -(at - 4) % 8
+    if at + 8 * n > len(raw):
+        raise ValueError(f'{n} float64 at {at} overrun the message')
+    return struct.unpack_from(f'<{n}d', raw, at), at + 8 * n
+
+
+def joint_state_of_cdr(raw: bytes) -> JointStateView:
+    """The serialised ``sensor_msgs/JointState`` ``raw`` as a :class:`JointStateView`.
+
+    Little-endian CDR (XCDR1) read field by field with the alignment :class:`_Form` writes; other
+    encodings go through rclpy's deserialiser.  Raises ``ValueError`` for bytes that are not a
+    JointState.
+    """
+    raw = bytes(raw)
+    little_endian = raw.startswith(_LITTLE_ENDIAN_CDR)
+    for layout in _layouts.get(len(raw), ()) if little_endian else ():
+        # a layout read before: only the stamp and the values are new
+        if raw.startswith(layout.prefix, 12) and raw.endswith(layout.suffix):
+            sec, nanosec = _STAMP.unpack_from(raw, 4)
+            return _view(raw, sec * NS + nanosec, layout.frame_id, layout.names,
+                         layout.values.unpack_from(raw, layout.values_at), (), ())
+    if not little_endian:
+        from rclpy.serialization import deserialize_message
+        try:
+            msg = deserialize_message(raw, JointState)
+        except Exception as exc:   # noqa: BLE001 - rclpy raises its own error types
+            raise ValueError(f'not a serialised sensor_msgs/JointState: {exc}') from None
+        return _view(raw, stamp_ns(msg.header.stamp), msg.header.frame_id, tuple(msg.name),
+                     tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+    try:
+        sec, nanosec = _STAMP.unpack_from(raw, 4)
+        frame_id, at = _cdr_string(raw, 12)
+        at += -(at - 4) % 4
+        (count,) = _UINT32.unpack_from(raw, at)
+        at += 4
+        names = []
+        for _ in range(count):
+            name, at = _cdr_string(raw, at)
+            names.append(name)
+        position, at = _cdr_float64s(raw, at)
+        after_values = at
+        velocity, at = _cdr_float64s(raw, at)
+        effort, at = _cdr_float64s(raw, at)
+    except (struct.error, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f'not a serialised sensor_msgs/JointState: {exc}') from None
+    names = tuple(names)
+    if not velocity and not effort and at == len(raw):
+        _remember(raw, frame_id, names, len(position), after_values)
+    return _view(raw, sec * NS + nanosec, frame_id, names, position, velocity, effort)
+
+
+class _Layout:
+    """A JointState layout read once (frame, names, number of positions, no velocity or effort):
+    the bytes around the stamp and the positions, which the next message of the layout repeats."""
+    __slots__ = ('prefix', 'suffix', 'frame_id', 'names', 'values', 'values_at')
+
+
+_layouts: dict[int, list[_Layout]] = {}   # by message length
+
+
+def _remember(raw: bytes, frame_id: str, names: tuple, n: int, end: int) -> None:
+    if sum(map(len, _layouts.values())) >= _FORMS_MAX:
+        _layouts.clear()
+    layout = _Layout()
+    layout.values = struct.Struct(f'<{n}d')
+    layout.values_at = end - layout.values.size
+    layout.prefix = raw[12:layout.values_at]       # frame_id, names, count (and its padding)
+    layout.suffix = raw[end:]                      # the empty velocity and effort
+    layout.frame_id, layout.names = frame_id, names
+    _layouts.setdefault(len(raw), []).append(layout)
+
+
+def _view(raw, t_ns, frame_id, names, position, velocity, effort) -> JointStateView:
+    view = JointStateView.__new__(JointStateView)
+    set_field = object.__setattr__
+    set_field(view, 'header', _Header(_Stamp(*divmod(int(t_ns), NS)), frame_id))
+    set_field(view, 'name', names)
+    set_field(view, 'position', position)
+    set_field(view, 'velocity', velocity)
+    set_field(view, 'effort', effort)
+    set_field(view, 'cdr', raw)
+    return view
+
+
+def joint_state_view(t_ns: int, names, values, frame_id: str = '') -> JointStateView:
+    """The message :func:`joint_state` builds (same arguments), as the :class:`JointStateView` a
+    subscriber would read from its bytes (:func:`joint_state_cdr`): for a node that passes a new
+    message on (a link attacker's), without building an rclpy message."""
+    if type(values) is np.ndarray:
+        values = values.tolist()
+    names, values = tuple(names), tuple(float(v) for v in values)
+    return _view(joint_state_cdr(t_ns, names, values, frame_id), t_ns, frame_id, names, values,
+                 (), ())
+
+
+def decoder(msg_class):
+    """``decode(raw)``: the received message of type ``msg_class`` from its serialised bytes --
+    a :class:`JointStateView` for ``sensor_msgs/JointState``, else rclpy's deserialiser."""
+    if msg_class is JointState:
+        return joint_state_of_cdr
+    from rclpy.serialization import deserialize_message
+
+    def decode(raw, _cls=msg_class):
+        return deserialize_message(raw, _cls)
+    return decode
 
 
 def string_cdr(text: str) -> bytes:
@@ -216,6 +378,8 @@ def message_cdr(msg) -> bytes:
     above for the contract's usual layouts (``JointState`` with positions only, ``WrenchStamped``
     without force, ``Vector3Stamped``, ``String``), otherwise rclpy's ``serialize_message`` (whose padding octets are
     undefined and which may add trailing ones; every reader skips both)."""
+    if type(msg) is JointStateView:
+        return msg.cdr
     if type(msg) is JointState and not msg.velocity and not msg.effort:
         return joint_state_cdr(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.header.frame_id)
     if type(msg) is WrenchStamped and not (msg.wrench.force.x or msg.wrench.force.y or msg.wrench.force.z):
@@ -226,6 +390,12 @@ def message_cdr(msg) -> bytes:
         return string_cdr(msg.data)
     from rclpy.serialization import serialize_message
     return serialize_message(msg)
+
+
+def wire_form(msg):
+    """What a publisher hands rclpy for ``msg``: a received :class:`JointStateView`'s bytes, any
+    other message (or bytes) as it is."""
+    return msg.cdr if type(msg) is JointStateView else msg
 
 
 def clock_ns_of_cdr(raw: bytes) -> int:

@@ -46,12 +46,13 @@ def watch(node, spec, callback, *, raw: bool = False) -> None:
     ``callback(msg)`` for every message, serialised bytes with ``raw``, whether the run sends the
     topic plain or packed (module docstring)."""
     from spacecraft_nodes.graph.frame_packing import frames_name, unpacking
+    from spacecraft_nodes.graph.messages import decoder
 
     msg_class = spec.msg_class()
     node.create_subscription(msg_class, spec.name, callback, WATCH_QOS, raw=raw)
     if not load_contract().packable(spec):
         return
-    frames = unpacking(callback, None if raw else msg_class, lambda exc: node.get_logger().warning(
+    frames = unpacking(callback, None if raw else decoder(msg_class), lambda exc: node.get_logger().warning(
         f'{spec.name}: {exc}', throttle_duration_sec=5.0))
     packed = dataclasses.replace(spec, packed=True)
     node.create_subscription(packed.wire_class(), frames_name(spec.name), frames, WATCH_QOS, raw=True)

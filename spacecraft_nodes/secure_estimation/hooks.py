@@ -32,7 +32,7 @@ from rclpy.parameter import Parameter
 from spacecraft_nodes.core.sensors import sensor_suite
 from spacecraft_nodes.graph.commands import CommandError
 from spacecraft_nodes.graph.hooks import Hook, declare_entries
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns, tick_time_ns
+from spacecraft_nodes.graph.messages import joint_state_cdr, joint_state_view, joint_values, stamp_ns, tick_time_ns
 from spacecraft_nodes.secure_estimation.core.sensor_attacks import (BiasAttack, RampAttack, ReplayAttack,
                                                                     SensorAttackError, SensorAttackSchedule,
                                                                     SinusoidAttack)
@@ -111,7 +111,7 @@ class NetworkSensorAttacks(Hook):
             try:
                 y_att, a = self.schedule.apply(t_ns * 1e-9, y)
                 if a.any():
-                    msg = joint_state(t_ns, msg.name, y_att, msg.header.frame_id)
+                    msg = joint_state_view(t_ns, msg.name, y_att, msg.header.frame_id)
             except SensorAttackError as exc:
                 self.log.error(f"the scenario's sensor attacks are switched off at "
                                f't={t_ns * 1e-9:.3f} s: {exc}')
@@ -120,7 +120,7 @@ class NetworkSensorAttacks(Hook):
                 a = None
         if self.publish_truth:
             values = a if a is not None else np.zeros(len(y))
-            self.pub_truth.publish(joint_state(t_ns, msg.name, values, msg.header.frame_id))
+            self.pub_truth.publish(joint_state_cdr(t_ns, msg.name, values, msg.header.frame_id))
         return msg
 
     # ------------------------------------------------------------------ live commands

@@ -13,7 +13,7 @@ from std_msgs.msg import MultiArrayDimension, String, UInt8MultiArray
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.graph.frame_packing import (FRAMED_FLAG, FRAMES_TYPE, PackingError, frames_name,
                                                   pack, unpack, unpacking)
-from spacecraft_nodes.graph.messages import joint_state, joint_state_cdr, message_cdr, wrench
+from spacecraft_nodes.graph.messages import decoder, joint_state, joint_state_cdr, message_cdr, wrench
 
 MESSAGES = [joint_state_cdr(t, ('gyro_p', 'angle_phi'), (0.1 * t, -t), 'six') for t in range(5)] + [b'', b'x' * 7]
 
@@ -99,5 +99,11 @@ def test_unpacking_hands_on_each_message_in_order_and_reports_a_broken_frame():
     raw(pack([b'abc'])[:-1])                      # the last message cut short
     assert got == [b'a', b'', b'bcd'] and len(errors) == 1 and isinstance(errors[0], PackingError)
     typed = []
-    unpacking(typed.append, String)(pack([serialize_message(String(data=t)) for t in ('x', 'yz')]))
+    unpacking(typed.append, decoder(String))(pack([serialize_message(String(data=t)) for t in ('x', 'yz')]))
     assert [m.data for m in typed] == ['x', 'yz']
+    # a carried message that does not decode is reported and skipped, the others go on
+    states, errors = [], []
+    good = [joint_state_cdr(t, ('a',), (float(t),)) for t in (1, 2)]
+    unpacking(states.append, decoder(JointState), errors.append)(pack([good[0], b'\x00\x01\x00\x00!', good[1]]))
+    assert [s.position for s in states] == [(1.0,), (2.0,)]
+    assert len(errors) == 1 and 'message 1 of the frame does not decode' in str(errors[0])

@@ -8,8 +8,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from spacecraft_nodes.graph.messages import (clock_cdr, clock_ns_of_cdr, joint_state, joint_state_cdr,
-                                             to_time, wrench, wrench_cdr, wrench_of_cdr)
+from spacecraft_nodes.graph.messages import (
+    JointStateView, clock_cdr, clock_ns_of_cdr, decoder, joint_state, joint_state_cdr,
+    joint_state_of_cdr, message_cdr, stamp_ns, to_time, wire_form, wrench, wrench_cdr, wrench_of_cdr)
 
 # stamps: zero, below a second, exactly a second, a long run; names and frames of every length
 # modulo 4, so that every padding of the layout occurs
@@ -51,3 +52,44 @@ def test_wrench_and_clock_forms_and_readers(frame_id):
 def test_a_wrong_number_of_torque_components_is_refused():
     with pytest.raises(Exception):
         wrench_cdr(0, [1.0, 2.0])
+
+
+def _same(view, msg) -> bool:
+    return (stamp_ns(view.header.stamp) == stamp_ns(msg.header.stamp)
+            and view.header.frame_id == msg.header.frame_id and list(view.name) == list(msg.name)
+            and [list(getattr(view, f)) for f in ('position', 'velocity', 'effort')]
+            == [list(getattr(msg, f)) for f in ('position', 'velocity', 'effort')])
+
+
+def test_a_joint_state_reads_from_its_bytes_as_rclpy_reads_it():
+    """Every layout (names and frames of each length modulo 4, empty and full sequences, non-ASCII
+    names), written by rclpy and by the template, read twice (the second read takes the layout
+    remembered from the first); a view forwards its own bytes."""
+    rng = np.random.default_rng(8)
+    for names, frame_id in LAYOUTS + ((('φ', 'θψ'), 'ünï'),):
+        for t_ns in STAMPS_NS:
+            values = list(rng.normal(size=len(names)))
+            for raw in (joint_state_cdr(t_ns, names, values, frame_id),
+                        serialize_message(joint_state(t_ns, names, values, frame_id))):
+                for _ in range(2):
+                    view = joint_state_of_cdr(raw)
+                    assert _same(view, deserialize_message(raw, JointState))
+                    assert message_cdr(view) == wire_form(view) == raw
+            full = joint_state(t_ns, names, values, frame_id)
+            full.velocity, full.effort = [1.5, -2.0], [3.25]
+            raw = serialize_message(full)
+            assert _same(joint_state_of_cdr(raw), full) and _same(joint_state_of_cdr(raw), full)
+    assert decoder(JointState) is joint_state_of_cdr
+    assert decoder(WrenchStamped)(wrench_cdr(7, [1.0, 2.0, 3.0])) == wrench(7, [1.0, 2.0, 3.0])
+
+
+def test_a_received_joint_state_is_read_only_and_bad_bytes_are_refused_with_one_line():
+    raw = joint_state_cdr(5, ('a', 'b'), (1.0, 2.0), 'f')
+    view = joint_state_of_cdr(raw)
+    assert isinstance(view, JointStateView) and view.position == (1.0, 2.0)
+    with pytest.raises(AttributeError, match='read-only'):
+        view.position = (3.0, 4.0)
+    for bad in (b'', b'\x00\x01\x00\x00', raw[:20], raw[:-5], b'\x00\x00\x00\x00' + raw[4:]):
+        with pytest.raises(ValueError, match='^not a serialised sensor_msgs/JointState') as err:
+            joint_state_of_cdr(bad)
+        assert '\n' not in str(err.value)
