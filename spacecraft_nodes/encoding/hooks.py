@@ -48,8 +48,7 @@ from spacecraft_nodes.encoding.scenario import NO_END_S
 from spacecraft_nodes.graph.commands import CommandError
 from spacecraft_nodes.graph.hooks import Hook
 from spacecraft_nodes.graph.messages import (joint_state, joint_state_cdr, joint_state_view, joint_values, stamp_ns,
-                                             tick_time_ns, wrench,
-                                             wrench_torque)
+                                             tick_time_ns, wrench_torque, wrench_view)
 
 __all__ = ['ContinuousPlant', 'PlantEncoding', 'NetworkEncoding', 'ControllerEncoding']
 
@@ -311,7 +310,7 @@ class NetworkEncoding(Hook):
             slot = self.host.slot_of(msg) + self._latency
         self._latch(slot)
         u = wrench_torque(msg) + self._latched.get(slot, (self.attacker.u_a, None))[0]
-        return wrench(stamp_ns(msg.header.stamp), u, msg.header.frame_id)
+        return wrench_view(stamp_ns(msg.header.stamp), u, msg.header.frame_id)
 
 
 class ControllerEncoding(Hook):

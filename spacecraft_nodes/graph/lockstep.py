@@ -68,7 +68,7 @@ from spacecraft_nodes.graph.ack import Ack, encode_ack
 from spacecraft_nodes.graph.ack_channel import ACK_FD_ENV, sender_from_environment
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.frame_packing import pack, unpacking
-from spacecraft_nodes.graph.messages import decoder, joint_state_of_cdr, message_cdr, wire_form
+from spacecraft_nodes.graph.messages import READERS, decoder, message_cdr, wire_form
 from spacecraft_nodes.graph.roster_io import RosterIO
 
 __all__ = ['LockstepIO', 'READY_PERIOD_S', 'OPEN_ROLES']
@@ -235,8 +235,8 @@ class LockstepIO:
                 self.node.get_logger().error(f'{_topic}: dropped a frames message: {exc}',
                                              throttle_duration_sec=5.0)
             callback = unpacking(callback, decode, dropped)
-        elif decode is joint_state_of_cdr:   # read from the bytes (messages.JointStateView)
-            callback, raw = self._reading(topic, callback), True
+        elif decode in READERS.values():   # read from the bytes (a view, messages.READERS)
+            callback, raw = self._reading(topic, callback, decode), True
 
         def counted(msg, _topic=topic, _cb=callback):
             self.sub_counts[_topic] += 1
@@ -271,12 +271,12 @@ class LockstepIO:
         self._subs[topic] = sub
         return sub
 
-    def _reading(self, topic: str, callback):
-        """``callback`` of the JointState read from a raw message; bytes that are not one are
-        logged and dropped (still counted: the message arrived)."""
+    def _reading(self, topic: str, callback, decode):
+        """``callback`` of the view ``decode`` reads from a raw message; bytes that are not one
+        are logged and dropped (still counted: the message arrived)."""
         def read(raw):
             try:
-                msg = joint_state_of_cdr(raw)
+                msg = decode(raw)
             except ValueError as exc:
                 self.node.get_logger().error(f'{topic}: dropped a message: {exc}',
                                              throttle_duration_sec=5.0)

@@ -10,8 +10,9 @@ names, frame, number of values; :class:`_Form` says how); each message copies th
 packs its stamp and values into it.  A subscriber (and the bag) reads the same message either way.
 The readers ``*_of_cdr`` take the few fields a hot callback uses straight from the bytes of a raw
 subscription (other encodings than little-endian CDR go through rclpy's deserialiser);
-:func:`joint_state_of_cdr` reads a whole ``JointState`` into a read-only
-:class:`JointStateView`, which the lockstep hands the nodes in place of rclpy's message.
+:func:`joint_state_of_cdr` and :func:`wrench_stamped_of_cdr` read a whole message into a read-only
+view (:class:`JointStateView`, :class:`WrenchStampedView`), which the lockstep hands the nodes in
+place of rclpy's message.
 """
 from __future__ import annotations
 
@@ -27,7 +28,8 @@ from std_msgs.msg import String
 __all__ = ['NS', 'stamp_ns', 'to_time', 'tick_time_ns', 'joint_state', 'joint_values',
            'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values',
            'joint_state_cdr', 'wrench_cdr', 'vector3_stamped_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
-           'wrench_of_cdr', 'JointStateView', 'joint_state_of_cdr', 'joint_state_view', 'decoder', 'wire_form']
+           'wrench_of_cdr', 'JointStateView', 'joint_state_of_cdr', 'joint_state_view', 'WrenchStampedView',
+           'wrench_stamped_of_cdr', 'wrench_view', 'READERS', 'decoder', 'wire_form']
 
 NS = 1_000_000_000
 
@@ -355,11 +357,97 @@ def joint_state_view(t_ns: int, names, values, frame_id: str = '') -> JointState
                  (), ())
 
 
+class _Vector3:
+    """``geometry_msgs/Vector3`` as read from the bytes: ``x``, ``y``, ``z``."""
+    __slots__ = ('x', 'y', 'z')
+
+    def __init__(self, x: float, y: float, z: float):
+        self.x, self.y, self.z = x, y, z
+
+
+class _Wrench:
+    """``geometry_msgs/Wrench`` as read from the bytes: ``force``, ``torque``."""
+    __slots__ = ('force', 'torque')
+
+    def __init__(self, force: _Vector3, torque: _Vector3):
+        self.force, self.torque = force, torque
+
+
+class WrenchStampedView:
+    """A received ``geometry_msgs/WrenchStamped`` read from its serialised form
+    (:func:`wrench_stamped_of_cdr`): ``header.stamp``, ``header.frame_id``, ``wrench.force``,
+    ``wrench.torque`` (``x``, ``y``, ``z``) as an rclpy message has them, and ``cdr``, its bytes
+    (sent as they are when the view is published on).  Read-only, as :class:`JointStateView`."""
+    __slots__ = ('header', 'wrench', 'cdr')
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f'a received WrenchStamped is read-only (setting {name!r}); build a '
+                             'new message (messages.wrench)')
+
+    def __repr__(self) -> str:
+        f, t = self.wrench.force, self.wrench.torque
+        return (f'WrenchStampedView(stamp_ns={stamp_ns(self.header.stamp)}, '
+                f'frame_id={self.header.frame_id!r}, force={(f.x, f.y, f.z)}, '
+                f'torque={(t.x, t.y, t.z)})')
+
+
+_SIX_FLOAT64 = struct.Struct('<6d')
+
+
+def wrench_stamped_of_cdr(raw: bytes) -> WrenchStampedView:
+    """The serialised ``geometry_msgs/WrenchStamped`` ``raw`` as a :class:`WrenchStampedView`
+    (little-endian CDR read directly, other encodings through rclpy's deserialiser); raises
+    ``ValueError`` for bytes that are not one."""
+    raw = bytes(raw)
+    if not raw.startswith(_LITTLE_ENDIAN_CDR):
+        from rclpy.serialization import deserialize_message
+        try:
+            msg = deserialize_message(raw, WrenchStamped)
+        except Exception as exc:   # noqa: BLE001 - rclpy raises its own error types
+            raise ValueError(f'not a serialised geometry_msgs/WrenchStamped: {exc}') from None
+        f, t = msg.wrench.force, msg.wrench.torque
+        return wrench_stamped_view_of(raw, stamp_ns(msg.header.stamp), msg.header.frame_id,
+                                      (f.x, f.y, f.z, t.x, t.y, t.z))
+    try:
+        sec, nanosec = _STAMP.unpack_from(raw, 4)
+        frame_id, at = _cdr_string(raw, 12)
+        at += -(at - 4) % 8
+        values = _SIX_FLOAT64.unpack_from(raw, at)
+    except (struct.error, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f'not a serialised geometry_msgs/WrenchStamped: {exc}') from None
+    return wrench_stamped_view_of(raw, sec * NS + nanosec, frame_id, values)
+
+
+def wrench_stamped_view_of(raw: bytes, t_ns: int, frame_id: str, values) -> WrenchStampedView:
+    view = WrenchStampedView.__new__(WrenchStampedView)
+    set_field = object.__setattr__
+    set_field(view, 'header', _Header(_Stamp(*divmod(int(t_ns), NS)), frame_id))
+    set_field(view, 'wrench', _Wrench(_Vector3(*values[:3]), _Vector3(*values[3:])))
+    set_field(view, 'cdr', raw)
+    return view
+
+
+def wrench_view(t_ns: int, torque, frame_id: str = 'body') -> WrenchStampedView:
+    """The message :func:`wrench` builds (same arguments) as the :class:`WrenchStampedView` a
+    subscriber would read from its bytes (:func:`wrench_cdr`)."""
+    if type(torque) is np.ndarray:
+        torque = torque.tolist()
+    x, y, z = (float(v) for v in torque)
+    return wrench_stamped_view_of(wrench_cdr(t_ns, (x, y, z), frame_id), t_ns, frame_id,
+                                  (0.0, 0.0, 0.0, x, y, z))
+
+
+#: The readers of the message types a node receives as views (:func:`decoder`).
+READERS = {JointState: joint_state_of_cdr, WrenchStamped: wrench_stamped_of_cdr}
+_VIEWS = (JointStateView, WrenchStampedView)
+
+
 def decoder(msg_class):
     """``decode(raw)``: the received message of type ``msg_class`` from its serialised bytes --
-    a :class:`JointStateView` for ``sensor_msgs/JointState``, else rclpy's deserialiser."""
-    if msg_class is JointState:
-        return joint_state_of_cdr
+    a view (:class:`JointStateView`, :class:`WrenchStampedView`) for the types in
+    :data:`READERS`, else rclpy's deserialiser."""
+    if msg_class in READERS:
+        return READERS[msg_class]
     from rclpy.serialization import deserialize_message
 
     def decode(raw, _cls=msg_class):
@@ -378,7 +466,7 @@ def message_cdr(msg) -> bytes:
     above for the contract's usual layouts (``JointState`` with positions only, ``WrenchStamped``
     without force, ``Vector3Stamped``, ``String``), otherwise rclpy's ``serialize_message`` (whose padding octets are
     undefined and which may add trailing ones; every reader skips both)."""
-    if type(msg) is JointStateView:
+    if type(msg) in _VIEWS:
         return msg.cdr
     if type(msg) is JointState and not msg.velocity and not msg.effort:
         return joint_state_cdr(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.header.frame_id)
@@ -393,9 +481,9 @@ def message_cdr(msg) -> bytes:
 
 
 def wire_form(msg):
-    """What a publisher hands rclpy for ``msg``: a received :class:`JointStateView`'s bytes, any
-    other message (or bytes) as it is."""
-    return msg.cdr if type(msg) is JointStateView else msg
+    """What a publisher hands rclpy for ``msg``: a received view's bytes (:class:`JointStateView`,
+    :class:`WrenchStampedView`), any other message (or bytes) as it is."""
+    return msg.cdr if type(msg) in _VIEWS else msg
 
 
 def clock_ns_of_cdr(raw: bytes) -> int:

@@ -10,7 +10,8 @@ from sensor_msgs.msg import JointState
 
 from spacecraft_nodes.graph.messages import (
     JointStateView, clock_cdr, clock_ns_of_cdr, decoder, joint_state, joint_state_cdr,
-    joint_state_of_cdr, message_cdr, stamp_ns, to_time, wire_form, wrench, wrench_cdr, wrench_of_cdr)
+    joint_state_of_cdr, message_cdr, stamp_ns, to_time, wire_form, wrench, wrench_cdr, wrench_of_cdr,
+    wrench_stamped_of_cdr, wrench_torque, wrench_view)
 
 # stamps: zero, below a second, exactly a second, a long run; names and frames of every length
 # modulo 4, so that every padding of the layout occurs
@@ -80,7 +81,7 @@ def test_a_joint_state_reads_from_its_bytes_as_rclpy_reads_it():
             raw = serialize_message(full)
             assert _same(joint_state_of_cdr(raw), full) and _same(joint_state_of_cdr(raw), full)
     assert decoder(JointState) is joint_state_of_cdr
-    assert decoder(WrenchStamped)(wrench_cdr(7, [1.0, 2.0, 3.0])) == wrench(7, [1.0, 2.0, 3.0])
+    assert decoder(Clock)(clock_cdr(7)) == Clock(clock=to_time(7))   # other types: rclpy's message
 
 
 def test_a_received_joint_state_is_read_only_and_bad_bytes_are_refused_with_one_line():
@@ -93,3 +94,29 @@ def test_a_received_joint_state_is_read_only_and_bad_bytes_are_refused_with_one_
         with pytest.raises(ValueError, match='^not a serialised sensor_msgs/JointState') as err:
             joint_state_of_cdr(bad)
         assert '\n' not in str(err.value)
+
+
+@pytest.mark.parametrize('frame_id', ['', 'b', 'body', 'abcde', 'abcdefgh'])
+def test_a_wrench_reads_from_its_bytes_as_rclpy_reads_it(frame_id):
+    rng = np.random.default_rng(9)
+    for t_ns in STAMPS_NS:
+        full = wrench(t_ns, rng.normal(size=3), frame_id)
+        full.wrench.force.x, full.wrench.force.z = 2.5, -1.0
+        for msg in (full, wrench(t_ns, rng.normal(size=3), frame_id)):
+            raw = serialize_message(msg)
+            view = decoder(WrenchStamped)(raw)
+            assert stamp_ns(view.header.stamp) == stamp_ns(msg.header.stamp)
+            assert view.header.frame_id == frame_id
+            for part in ('force', 'torque'):
+                got, want = getattr(view.wrench, part), getattr(msg.wrench, part)
+                assert (got.x, got.y, got.z) == (want.x, want.y, want.z)
+            assert wire_form(view) == message_cdr(view) == raw
+        u = rng.normal(size=3)
+        made = wrench_view(t_ns, u, frame_id)
+        assert made.cdr == wrench_cdr(t_ns, u, frame_id)
+        assert np.array_equal(wrench_torque(made), wrench_torque(deserialize_message(made.cdr, WrenchStamped)))
+    with pytest.raises(AttributeError, match='read-only'):
+        made.wrench = None
+    for bad in (b'', wrench_cdr(1, u, frame_id)[:-3]):
+        with pytest.raises(ValueError, match='^not a serialised geometry_msgs/WrenchStamped'):
+            wrench_stamped_of_cdr(bad)
