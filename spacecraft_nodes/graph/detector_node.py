@@ -46,7 +46,7 @@ from spacecraft_nodes.graph.common import run_node
 from spacecraft_nodes.graph.diagnostics import DiagnosticsReporter
 from spacecraft_nodes.graph.read_only import refuse_parameter_changes
 from spacecraft_nodes.graph.lockstep import LockstepIO
-from spacecraft_nodes.graph.messages import joint_state, joint_values, stamp_ns
+from spacecraft_nodes.graph.messages import joint_state_cdr, joint_values, stamp_ns
 from spacecraft_nodes.scenario import default_node_parameters
 
 __all__ = ['DetectorNode', 'EncodingDetectorNode', 'main', 'main_encoding', 'Source', 'MU_ALARM_NAMES']
@@ -148,7 +148,7 @@ class DetectorNode(Node):
             self._latched = True
             self.get_logger().warning(f'alarm latched at t={t:.3f} s: residual {r[0]:.3e} > mu '
                                       f'{float(det.thresholds[0]):.3e}')
-        self.pub_alarm.publish(joint_state(
+        self.pub_alarm.publish(joint_state_cdr(
             t_ns, MU_ALARM_NAMES, (float(alarm), float(det.armed(t)), float(det.thresholds[0]),
                                    float(r[0]), float(det.floor[0])), self.role))
         armed = det.armed(t)
@@ -202,7 +202,7 @@ class DetectorNode(Node):
             det = src.detector
             if det is None:
                 det = src.build(list(msg.name))
-                self.pub_thresholds.publish(joint_state(t_ns, src.channels, det.thresholds, src.name))
+                self.pub_thresholds.publish(joint_state_cdr(t_ns, src.channels, det.thresholds, src.name))
             if list(msg.name) != list(det.channel_names):
                 raise DetectorError(f'channels {list(msg.name)} differ from {list(det.channel_names)}')
             events = det.update(t_ns / 1e9, r)
@@ -228,8 +228,8 @@ class DetectorNode(Node):
         active = det.active
         any_active = bool(active.any()) or any(s.detector is not None and s.detector.active.any()
                                                for s in self.sources.values() if s is not src)
-        self.pub_alarm.publish(joint_state(t_ns, ['alarm', *src.channels],
-                                           [float(any_active), *active.astype(float)], src.name))
+        self.pub_alarm.publish(joint_state_cdr(t_ns, ['alarm', *src.channels],
+                                               [float(any_active), *active.astype(float)], src.name))
         src.last_residual = r
         built = [s for s in self.sources.values() if s.detector is not None]
         key = tuple((s.name, s.detector.active.tobytes(), s.detector.confirming.tobytes()) for s in built)

@@ -30,6 +30,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from spacecraft_nodes.errors import EncodingError, EncodingGuardError
@@ -171,10 +173,31 @@ class _Coder:
         return self.enabled & (t >= self.start_time_s - TIME_TOLERANCE_S)
 
     def _apply(self, fn, u, xi, t):
+        if self.eps.ndim == 0 and np.ndim(xi) == 0:
+            return self._apply_one(fn, u, xi, t)
         active = self.is_active(t)
         eps = np.where(active, self.eps, 0.0)
         out, clipped = fn(u, xi, eps, self.guard)
         clipped = clipped & active
+        self.last_guard_active = clipped
+        self.guard_count = self.guard_count + clipped
+        return out
+
+
+    def _apply_one(self, fn, u, xi, t):
+        """:meth:`_apply` for one coder and one ``xi`` on Python floats: the guard
+        (:func:`guard_xi`) and the factor ``1 + eps xi_g`` formed as the array functions form
+        them, applied to each torque component (numpy's per-call cost dominates at this size)."""
+        active = bool(self.enabled) and t >= self.start_time_s - TIME_TOLERANCE_S
+        eps = float(self.eps) if active else 0.0
+        xi = float(xi)
+        limit = float(self.guard) / eps if eps > 0 else math.inf
+        clipped = abs(xi) > limit
+        xi_used = min(max(xi, -limit), limit)
+        factor = 1.0 + eps * xi_used
+        u = np.asarray(u, dtype=float).tolist()
+        out = np.array([c * factor for c in u] if fn is encode else [c / factor for c in u])
+        clipped = np.bool_(clipped and active)
         self.last_guard_active = clipped
         self.guard_count = self.guard_count + clipped
         return out

@@ -186,7 +186,8 @@ def test_the_affine_rk4_is_rk4_of_the_linear_right_hand_side_with_held_terms():
     rng = np.random.default_rng(5)
     A, B, C = continuous_model()
     L = rng.normal(size=(6, 3))
-    for shape in ((), (4,)):
+    dense = rng.normal(size=(6, 6))
+    for shape, A in (((), A), ((4,), A), ((), dense), ((3,), dense)):
         x = rng.normal(size=shape + (6,))
         u, nu = rng.normal(size=shape + (3,)), rng.normal(size=shape + (3,))
         want = rk4_advance(lambda t, z: (z @ A.T + u @ B.T) + nu @ L.T, 0.0, x, 1e-3, 4)
@@ -196,6 +197,7 @@ def test_the_affine_rk4_is_rk4_of_the_linear_right_hand_side_with_held_terms():
         np.testing.assert_allclose(rk4_advance_affine(A.T, x, 0.2, 3, u @ B.T),
                                    rk4_advance(lambda t, z: z @ A.T + u @ B.T, 0.0, x, 0.2, 3),
                                    rtol=1e-14, atol=1e-16)
+    A, B, C = continuous_model()
     u = np.array([0.5, -1.0, 2.0])
     x1 = rk4_advance_affine(A.T, np.zeros(6), 3.0, 1, u @ B.T)
     assert np.allclose(x1[3:], 0.5 * (B[:3] @ u) * 9.0, rtol=1e-14)

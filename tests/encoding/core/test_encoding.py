@@ -133,3 +133,25 @@ def test_guard_counts_are_integers():
     for t in (0.0, 0.001, 0.002):
         enc.encode(t, np.tile(U, (2, 1)), np.array([10.0, 0.0]))
     assert enc.guard_count.tolist() == [3, 0] and enc.guard_count.dtype.kind == 'i'
+
+
+def test_one_coder_computes_what_a_batch_of_one_computes():
+    """A single encoder/decoder (the graph's; Python floats) against the same coder as a batch of
+    one (arrays): the same outputs to rounding, the same guard flags and counts, before and after
+    the start, clipping or not, eps = 0 an identity, non-finite xi propagated."""
+    rng = np.random.default_rng(12)
+    for eps in (0.0, 0.15, 0.3):
+        p = EncodingParameters(eps=eps, allow_clipping_on_attractor=True)
+        for cls, call in ((Encoder, 'encode'), (Decoder, 'decode')):
+            one, batch = cls(p, start_time_s=0.5), cls([p], start_time_s=0.5)
+            for t in np.arange(0.0, 1.0, 0.05):
+                u, xi = rng.normal(size=3), rng.normal(scale=5.0)
+                got = getattr(one, call)(t, u, xi)
+                want = getattr(batch, call)(t, u[None, :], np.array([xi]))[0]
+                np.testing.assert_allclose(got, want, rtol=1e-15, atol=0.0)
+                assert bool(one.last_guard_active) == bool(batch.last_guard_active[0])
+                assert int(one.guard_count) == int(batch.guard_count[0])
+            nan_in = (getattr(one, call)(1.0, U, float('nan')),
+                      getattr(batch, call)(1.0, U[None, :], np.array([float('nan')]))[0])
+            assert np.isnan(nan_in[0]).all() and np.isnan(nan_in[1]).all()
+    assert np.array_equal(Encoder(EncodingParameters(eps=0.0), 0.0).encode(1.0, U, 3.0), U)
