@@ -369,7 +369,7 @@ def test_the_detector_is_generic_a_second_source_with_its_own_sigma_and_floor(mo
     """Another layer adds a source with parameters and one contract line (detector subscribes to
     its residual topic): here /controller/residual (one channel, noise-free: sigma 0, floor)."""
     from spacecraft_nodes.graph.contract import load_contract
-    from spacecraft_nodes.graph.messages import joint_state
+    from spacecraft_nodes.graph.messages import joint_state, joint_state_of_cdr
     from spacecraft_nodes.graph.detector_node import DetectorNode
 
     contract = load_contract()
@@ -390,9 +390,10 @@ def test_the_detector_is_generic_a_second_source_with_its_own_sigma_and_floor(mo
         enc = node.sources['/controller/residual']
         published = []
 
-        class Capture:
+        class Capture:   # a message as a subscriber reads it (alarms go out serialised)
             def __init__(self, convert):
-                self.publish = lambda m: published.append(convert(m))
+                self.publish = lambda m: published.append(
+                    convert(joint_state_of_cdr(m) if isinstance(m, bytes) else m))
 
         node.pub_events = Capture(lambda m: json.loads(m.data))
         node.pub_alarm = Capture(lambda m: ('alarm', list(m.name), list(m.position)))
