@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 from spacecraft_nodes.errors import BagError
+from spacecraft_nodes.yamlio import load_yaml
 
 __all__ = ['Series', 'RunData', 'LogLine', 'read_bag', 'BagError', 'Recovery', 'needs_recovery',
            'recover_bag', 'being_recorded', 'bag_namespace', 'BAG_ROOT', 'default_bag_dir', 'bags_of', 'newest_bag', 'resolve_bag']
@@ -45,12 +45,6 @@ BAG_ROOT = Path('bags')
 _STAMP = re.compile(r'-(\d{8}-\d{6}(?:-\d{6}(?:-\d+)?)?)$')
 #: rcl_interfaces/msg/Log levels by number
 LOG_LEVELS = {10: 'DEBUG', 20: 'INFO', 30: 'WARN', 40: 'ERROR', 50: 'FATAL'}
-
-
-def load_yaml(text: str):
-    """``yaml.safe_load`` with libyaml's parser where PyYAML has it (the same documents, several
-    times faster on a bag's metadata)."""
-    return yaml.load(text, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
 
 
 def _safe_name(name: str) -> str:
@@ -382,7 +376,12 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
     from rosbags.typesys import get_typestore
 
     from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC
+    from spacecraft_nodes.graph.messages import joint_state_of_cdr, wrench_stamped_of_cdr
     from spacecraft_nodes.run.recorder import ROSOUT, TYPESTORE
+
+    # the hot types read straight from their bytes (the fields _row takes, as rosbags reads them)
+    READERS = {'sensor_msgs/msg/JointState': joint_state_of_cdr,
+               'geometry_msgs/msg/WrenchStamped': wrench_stamped_of_cdr}
 
     path = Path(path)
     if needs_recovery(path):
@@ -412,7 +411,8 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
             if topics is None or DIAGNOSTICS_TOPIC in topics:
                 data.diagnostics = []
             for conn, log_ns, raw in (reader.messages(connections=conns) if conns else ()):
-                msg = reader.deserialize(raw, conn.msgtype)
+                read = READERS.get(conn.msgtype)
+                msg = read(raw) if read is not None else reader.deserialize(raw, conn.msgtype)
                 if named[conn.id] == DIAGNOSTICS_TOPIC:   # read here, not in a second pass
                     data.diagnostics.append((_stamp(msg), [(st.name, int(st.level), st.message)
                                                            for st in msg.status]))

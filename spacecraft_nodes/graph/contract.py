@@ -24,9 +24,9 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 from spacecraft_nodes.errors import ContractError
 from spacecraft_nodes.graph.frame_packing import FRAMED_FLAG, frames_name
+from spacecraft_nodes.yamlio import load_yaml
 
 __all__ = ['ContractError', 'QosSpec', 'TopicSpec', 'RoleSpec', 'Contract', 'load_contract', 'schema_dir',
            'DEFAULT_NAMESPACE', 'validate_namespace', 'resolve_name', 'contract_name']
@@ -350,10 +350,10 @@ def load_contract(path: str | None = None) -> Contract:
     """
     file = Path(path) if path else schema_dir() / 'topics.yaml'
     with open(file, encoding='utf-8') as fh:
-        raw = yaml.safe_load(fh)
+        raw = load_yaml(fh)
     extra = []
     for layer in sorted(file.parent.glob('*.yaml')):
         if layer.name != file.name:
             with open(layer, encoding='utf-8') as fh:
-                extra.append((str(layer), yaml.safe_load(fh) or {}))
+                extra.append((str(layer), load_yaml(fh) or {}))
     return _parse(raw, str(file), extra)

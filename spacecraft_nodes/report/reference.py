@@ -15,6 +15,8 @@ from typing import Any
 
 import yaml
 
+from spacecraft_nodes.yamlio import load_yaml
+
 from spacecraft_nodes.errors import SpacecraftNodesError
 
 __all__ = ['ReferenceTableError', 'ReferenceItem', 'Verdict', 'CHECKS', 'load_reference', 'judge']
@@ -103,7 +105,7 @@ def load_reference(path: str | Path | None = None) -> tuple[ReferenceItem, ...]:
                 from None
         source = path.name
     try:
-        doc = yaml.safe_load(text)
+        doc = load_yaml(text)
     except yaml.YAMLError as exc:
         raise ReferenceTableError(f'{source}: not valid YAML ({exc})'.split('\n')[0]) from None
     if not isinstance(doc, dict) or not isinstance(doc.get('items'), list):

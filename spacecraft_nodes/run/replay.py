@@ -14,11 +14,10 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
-import yaml
-
 from spacecraft_nodes.errors import ReplayError
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.scenario import Scenario, ScenarioError, apply_overrides
+from spacecraft_nodes.yamlio import load_yaml
 
 __all__ = ['ReplaySource', 'ReplayError', 'replay_bag', 'DYNAMICS_ROLES', 'register']
 
@@ -47,12 +46,12 @@ class ReplaySource:
 
 
 def _scenario_of(bag: Path, overrides) -> Scenario:
-    meta = yaml.safe_load((bag / 'metadata.yaml').read_text()) or {}
+    meta = load_yaml((bag / 'metadata.yaml').read_text()) or {}
     custom = meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {}
     text = custom.get('spacecraft_nodes.scenario')
     if not text:
         raise ReplayError(f'{bag}: the bag has no spacecraft_nodes scenario in its custom_data')
-    raw = apply_overrides(yaml.safe_load(text), overrides or [], f'{bag.name} (recorded scenario)')
+    raw = apply_overrides(load_yaml(text), overrides or [], f'{bag.name} (recorded scenario)')
     try:
         return Scenario.model_validate(raw)
     except Exception as exc:
@@ -84,7 +83,7 @@ def replay_bag(bag: str | Path, out_bag: str | Path, *, roles: list[str] | None 
                           f'({", ".join(r for r in contract.graph_roles(lambda p: True) if r not in DYNAMICS_ROLES)})')
     if not roles:
         raise ReplayError(f'{bag}: the recorded scenario ran no estimator or detector; name them with --roles')
-    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    meta = load_yaml((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     in_bag = {t['topic_metadata']['name'] for t in meta['topics_with_message_count'] if t['message_count'] > 0}
     # a bag recorded in a ROS namespace (spacecraft run --namespace) is replayed by its contract names
     from spacecraft_nodes.bag import bag_namespace
