@@ -24,8 +24,6 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import yaml
-
-from spacecraft_nodes.yamlio import load_yaml
 from pydantic import Field, ValidationError, create_model, model_validator
 
 from spacecraft_nodes.scenario_base import shipped_file, shipped_names
@@ -277,7 +275,7 @@ def _set_path(data: dict, dotted: str, value, source: str) -> None:
 def parse_value(raw: str):
     """A ``--set`` value: YAML scalar/flow syntax, plus numbers YAML 1.1 reads as text (``1e-3``)."""
     try:
-        value = load_yaml(raw) if raw.strip() else ''
+        value = yaml.safe_load(raw) if raw.strip() else ''
     except yaml.YAMLError:
         return raw
     except RecursionError:
@@ -308,7 +306,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None,
     source = path.name
     try:
         with open(path, encoding='utf-8') as fh:
-            raw = load_yaml(fh)
+            raw = yaml.safe_load(fh)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f': line {mark.line + 1}' if mark else ''

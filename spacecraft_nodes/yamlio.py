@@ -1,8 +1,11 @@
 """Reading YAML: PyYAML's safe loader with libyaml's parser where PyYAML was built with it.
 
 The same documents as ``yaml.safe_load`` (the constructors are the safe ones either way), several
-times faster on the contract, the scenarios and a bag's metadata, which every run reads; PyYAML's
-pure-Python parser is the fallback.
+times faster on the files the package ships or writes and reads back at every run: the topic
+contract, a bag's metadata (and the scenario recorded in it), the report's reference.  PyYAML's pure-Python
+parser is the fallback.  Files users write (scenarios, ``--set`` values, campaigns, formations) keep
+``yaml.safe_load``: its error marks are the line numbers their one-line errors quote, and it
+refuses pathologically deep nesting with a ``RecursionError`` the loaders turn into such an error.
 """
 from __future__ import annotations
 

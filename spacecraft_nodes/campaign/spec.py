@@ -36,8 +36,6 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 import yaml
-
-from spacecraft_nodes.yamlio import load_yaml
 from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
 from spacecraft_nodes.errors import SpacecraftNodesError
@@ -295,7 +293,7 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
     path = resolve_campaign_path(name_or_path)
     source = path.name
     try:
-        raw = load_yaml(path.read_text(encoding='utf-8'))
+        raw = yaml.safe_load(path.read_text(encoding='utf-8'))
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f': line {mark.line + 1}' if mark else ''

@@ -47,8 +47,6 @@ from pathlib import Path
 
 import yaml
 
-from spacecraft_nodes.yamlio import load_yaml
-
 from spacecraft_nodes.errors import ContractError, ScenarioError
 from spacecraft_nodes.scenario_base import shipped_file, shipped_names
 
@@ -81,7 +79,7 @@ def formation_file(name_or_path) -> Path | None:
     shipped = shipped_file(FOLDER, name_or_path)
     if shipped is not None and Path(str(name_or_path)).is_file():
         try:
-            raw = load_yaml(shipped.read_text(encoding='utf-8'))
+            raw = yaml.safe_load(shipped.read_text(encoding='utf-8'))
         except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError):
             return None    # the scenario loader reports what is wrong with the file
         return shipped if isinstance(raw, dict) and set(raw) == {'formation'} else None
@@ -102,7 +100,7 @@ def load_formation(name_or_path, seed: int | None = None) -> Formation:
         raise ScenarioError(f'formation error: {name_or_path}: no such formation file')
     src = path.name
     try:
-        doc = load_yaml(path.read_text(encoding='utf-8'))['formation']
+        doc = yaml.safe_load(path.read_text(encoding='utf-8'))['formation']
         members = doc['members']
         if not isinstance(members, dict) or len(members) < 2:
             raise ScenarioError(f'formation error: {src}: members: give two or more, name: {{scenario: ...}}')
@@ -261,7 +259,7 @@ def analyze_formation(path) -> dict:
     from spacecraft_nodes.analysis import analyze_run
     from spacecraft_nodes.bag import read_bag
 
-    record = load_yaml((Path(path) / FORMATION_RECORD).read_text()) or {}
+    record = yaml.safe_load((Path(path) / FORMATION_RECORD).read_text()) or {}
     members = {}
     for name, info in (record.get('members') or {}).items():
         bag = Path(path) / str(info.get('bag', name))
