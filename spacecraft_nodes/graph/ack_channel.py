@@ -15,7 +15,19 @@ Wire format (one datagram per frame; :func:`decode` is strict like
 * layout ``b'L' + JSON {"pub": [topic, ...], "sub": [topic, ...]}``: the order of the counts in the
   count frames that follow (sent before the first count frame and whenever the node's topics change);
 * counts ``b'C' + ready (one octet, 0 or 1) + one little-endian uint64 per topic`` (pub then sub, in
-  layout order), each below 2**53.
+  layout order), each below 2**53;
+* records ``b'R' + more (one octet, 0 or 1) + a piece of a record payload``: what the node
+  published on the topics the driver's recorder takes from this channel (environment variable
+  :data:`RECORD_TOPICS_ENV`, set by the orchestrator) since its last ack, sent just before that
+  ack.  A payload longer than :data:`RECORD_PIECE_OCTETS` goes in several frames, each but the
+  last with ``more`` = 1; the whole payload is a sequence of groups ``uint16 topic index (in the
+  pub layout) + uint32 n + n x (uint32 octets + the message's serialised bytes)``
+  (little-endian), at most :data:`MAX_RECORD_OCTETS`.
+
+The recorder of the driver's process then needs no DDS subscription to those topics: the same
+bytes as the node published, in publish order, handed over with the ack that counts them
+(:class:`Record`; :meth:`spacecraft_nodes.run.recorder.Recorder.take`), so each of the node's
+publications reaches one reader on DDS instead of two.
 
 On the driver's side a reader thread (:class:`AckChannels`) waits on every node's socket and queues
 the frames; ``wake()`` makes the driver's executor drain the queue in its own thread
@@ -37,16 +49,35 @@ import threading
 
 from spacecraft_nodes.graph.ack import MAX_ACK_OCTETS, MAX_COUNT, MAX_TOPICS, Ack, AckError, _is_topic
 
-__all__ = ['ACK_FD_ENV', 'REWAKE_S', 'AckSender', 'AckDecoder', 'AckChannels', 'sender_from_environment']
+__all__ = ['ACK_FD_ENV', 'RECORD_TOPICS_ENV', 'REWAKE_S', 'RECORD_PIECE_OCTETS', 'MAX_RECORD_OCTETS',
+           'Record', 'AckSender', 'AckDecoder', 'AckChannels', 'sender_from_environment',
+           'record_topics_from_environment']
 
 #: ``role:fd`` of the inherited ack socket of a node process.
 ACK_FD_ENV = 'SPACECRAFT_ACK_FD'
 
+#: Comma-separated topics whose publications a node sends on its ack channel, for the recorder.
+RECORD_TOPICS_ENV = 'SPACECRAFT_RECORD_TOPICS'
+
+#: Largest piece of a record payload in one frame (a datagram well inside the socket's buffer).
+RECORD_PIECE_OCTETS = 65536
+
+#: Largest record payload (all the pieces of one ack's records); a node never comes near it.
+MAX_RECORD_OCTETS = 64 * 1024 * 1024
+
 #: While queued frames wait undrained, the reader wakes the driver again this often (s).
 REWAKE_S = 0.005
 
-_LAYOUT, _COUNTS = b'L'[0], b'C'[0]
+_LAYOUT, _COUNTS, _RECORDS = b'L'[0], b'C'[0], b'R'[0]
 _COUNT = struct.Struct('<Q')
+_GROUP = struct.Struct('<HI')
+_OCTETS = struct.Struct('<I')
+_LARGEST_FRAME = max(MAX_ACK_OCTETS, 2 + RECORD_PIECE_OCTETS)
+
+
+class Record(collections.namedtuple('Record', 'role topic messages')):
+    """Messages a node process published on ``topic`` (serialised bytes, in publish order),
+    received on its ack channel."""
 
 
 class AckSender:
@@ -57,9 +88,16 @@ class AckSender:
         self.sock = sock
         self._layout = None
         self._struct = None
+        self._index: dict[str, int] = {}   # topic -> its place in the pub layout
+        self._records: list = []           # (topic, [bytes]) since the last ack
         self.broken = False   # the driver's end is gone (run over): acks are dropped
 
+    def record(self, topic: str, messages) -> None:
+        """Keep one publication's serialised messages, sent with the next :meth:`send`."""
+        self._records.append((topic, messages))
+
     def send(self, ready: bool, pub: dict, sub: dict) -> None:
+        """One ack: the layout if it is new, the records kept since the last ack, the counts."""
         if self.broken:
             return
         layout = (tuple(pub), tuple(sub))
@@ -69,10 +107,30 @@ class AckSender:
                                                  separators=(',', ':')).encode())
                 self._layout = layout
                 self._struct = struct.Struct(f'<2c{len(pub) + len(sub)}Q')
+                self._index = {t: i for i, t in enumerate(layout[0])}
+            if self._records:
+                self._send_records()
             self.sock.send(self._struct.pack(b'C', b'\x01' if ready else b'\x00',
                                              *pub.values(), *sub.values()))
         except OSError:
             self.broken = True
+
+    def _send_records(self) -> None:
+        records, self._records = self._records, []
+        parts = []
+        for topic, messages in records:
+            parts.append(_GROUP.pack(self._index[topic], len(messages)))
+            for m in messages:
+                parts.append(_OCTETS.pack(len(m)))
+                parts.append(m)
+        payload = b''.join(parts)
+        if len(payload) <= RECORD_PIECE_OCTETS:
+            self.sock.send(b'R\x00' + payload)
+            return
+        view = memoryview(payload)
+        for at in range(0, len(payload), RECORD_PIECE_OCTETS):
+            more = b'\x01' if at + RECORD_PIECE_OCTETS < len(payload) else b'\x00'
+            self.sock.send(b''.join((b'R', more, view[at:at + RECORD_PIECE_OCTETS])))
 
     def close(self) -> None:
         self.sock.close()
@@ -103,15 +161,56 @@ def sender_from_environment(role: str, environ=os.environ) -> AckSender | None:
     return AckSender(sock)
 
 
+def record_topics_from_environment(environ=os.environ) -> frozenset[str]:
+    """The topics this process sends on its ack channel for the recorder (:data:`RECORD_TOPICS_ENV`)."""
+    return frozenset(t for t in environ.get(RECORD_TOPICS_ENV, '').split(',') if _is_topic(t))
+
+
 class AckDecoder:
     """The driver's strict reader of one role's channel: :meth:`decode` turns a frame into an
-    :class:`~spacecraft_nodes.graph.ack.Ack` (None for a layout frame) or raises AckError."""
+    :class:`~spacecraft_nodes.graph.ack.Ack`, a list of :class:`Record` (a record frame that
+    completes a payload), or None (a layout frame, a record piece), or raises AckError."""
 
     def __init__(self, role: str):
         self.role = role
         self._pub: tuple = ()
         self._sub: tuple = ()
         self._struct = None
+        self._pieces: list[bytes] = []
+        self._piece_octets = 0
+
+    def _records(self, frame) -> list[Record] | None:
+        if len(frame) < 2 or frame[1] not in (0, 1):
+            raise AckError('record frame without its "more" octet (0 or 1)')
+        self._piece_octets += len(frame) - 2
+        if self._piece_octets > MAX_RECORD_OCTETS:
+            self._pieces, self._piece_octets = [], 0
+            raise AckError(f'record payload over {MAX_RECORD_OCTETS} octets')
+        self._pieces.append(bytes(frame[2:]))
+        if frame[1]:
+            return None
+        payload = b''.join(self._pieces)
+        self._pieces, self._piece_octets = [], 0
+        out, at, n = [], 0, len(payload)
+        while at < n:
+            if at + _GROUP.size > n:
+                raise AckError('record payload ends inside a group header')
+            index, count = _GROUP.unpack_from(payload, at)
+            at += _GROUP.size
+            if index >= len(self._pub):
+                raise AckError(f'record of topic index {index}, the layout has {len(self._pub)} topics')
+            messages = []
+            for _ in range(count):
+                if at + _OCTETS.size > n:
+                    raise AckError('record payload ends inside a message length')
+                (size,) = _OCTETS.unpack_from(payload, at)
+                at += _OCTETS.size
+                if at + size > n:
+                    raise AckError('record payload ends inside a message')
+                messages.append(payload[at:at + size])
+                at += size
+            out.append(Record(self.role, self._pub[index], messages))
+        return out
 
     def _names(self, doc, key) -> tuple:
         names = doc[key]
@@ -126,12 +225,16 @@ class AckDecoder:
             raise AckError(f'layout "{key}" names a topic twice')
         return tuple(names)
 
-    def decode(self, frame) -> Ack | None:
+    def decode(self, frame) -> Ack | list[Record] | None:
         if not isinstance(frame, (bytes, bytearray)) or not frame:
             raise AckError('empty ack frame')
+        kind = frame[0]
+        if kind == _RECORDS:
+            if len(frame) > 2 + RECORD_PIECE_OCTETS:
+                raise AckError(f'oversized record frame ({len(frame)} octets, at most {2 + RECORD_PIECE_OCTETS})')
+            return self._records(frame)
         if len(frame) > MAX_ACK_OCTETS:
             raise AckError(f'oversized ack frame ({len(frame)} octets, at most {MAX_ACK_OCTETS})')
-        kind = frame[0]
         if kind == _LAYOUT:
             try:
                 doc = json.loads(bytes(frame[1:]).decode('utf-8'))
@@ -165,7 +268,7 @@ class AckChannels:
     ``subprocess.Popen(pass_fds=...)``); :meth:`spawned` closes the child's end here once the child
     has it.  :meth:`start` runs the reader thread, which queues ``(role, frame)`` and calls
     ``wake()`` (thread-safe: wakes the driver's executor); :meth:`drain` (in the executor's thread)
-    returns the queued acks, decoded, and the errors of the frames it refused.
+    returns the queued acks and records, decoded, and the errors of the frames it refused.
     """
 
     def __init__(self):
@@ -217,7 +320,7 @@ class AckChannels:
                 if role is None:
                     return
                 try:
-                    frame = key.fileobj.recv(MAX_ACK_OCTETS + 1)
+                    frame = key.fileobj.recv(_LARGEST_FRAME + 1)
                 except OSError:
                     frame = b''
                 if not frame:          # the child has gone: nothing more to read from it
@@ -229,7 +332,8 @@ class AckChannels:
                 wake()
 
     def drain(self) -> tuple[list, list]:
-        """(acks, errors) of the frames queued since the last call, in arrival order."""
+        """(acks and records, errors) of the frames queued since the last call, in arrival order
+        (a node's records come before the ack that counts them)."""
         acks, errors = [], []
         queue = self._queue
         while queue:
@@ -239,7 +343,9 @@ class AckChannels:
             except AckError as exc:
                 errors.append(f'ignored ack from {role} (its channel): {exc}')
                 continue
-            if ack is not None:
+            if type(ack) is list:
+                acks += ack
+            elif ack is not None:
                 acks.append(ack)
         return acks, errors
 

@@ -29,7 +29,9 @@ How an ack travels, always with the same counts at the same point:
 The recorder of the driver's process takes what that process's publishers send (the driver's
 topics; in an in-process graph every lockstep topic) by a call at publication
 (:meth:`LockstepIO.record_by_call`), not as a DDS subscriber: the same bytes, counted the same
-way, without a delivery and a callback per message.
+way, without a delivery and a callback per message.  A node process with an ack channel sends
+what it publishes on the topics the orchestrator names (``SPACECRAFT_RECORD_TOPICS``) with its
+next ack, on the channel, so each of its publications has one DDS reader, the node it is for.
 
 The driver parses the last two strictly (:func:`~spacecraft_nodes.graph.ack.parse_ack`,
 :class:`~spacecraft_nodes.graph.ack_channel.AckDecoder`); the channel acks that reached it
@@ -65,7 +67,8 @@ from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.ack import Ack, encode_ack
-from spacecraft_nodes.graph.ack_channel import ACK_FD_ENV, sender_from_environment
+from spacecraft_nodes.graph.ack_channel import (ACK_FD_ENV, RECORD_TOPICS_ENV, record_topics_from_environment,
+                                                sender_from_environment)
 from spacecraft_nodes.graph.contract import ContractError, load_contract
 from spacecraft_nodes.graph.frame_packing import pack, unpacking
 from spacecraft_nodes.graph.messages import READERS, decoder, message_cdr, wire_form
@@ -81,10 +84,18 @@ READY_WARN_S = 5.0
 
 
 def _octets(msg) -> bytes:
-    """A message as the serialised bytes a subscriber receives."""
+    """A message as serialised bytes (what a publisher sends)."""
     if type(msg) is bytes:
         return msg
     return bytes(msg) if isinstance(msg, (bytearray, memoryview)) else message_cdr(msg)
+
+
+def _padded(data: bytes) -> bytes:
+    """Serialised bytes as a subscriber in another process receives them: with zero octets up to
+    a multiple of 4, as Fast DDS pads a payload it sends between processes (a ``std_msgs/String``
+    of 5 characters: 14 octets published, 16 received; within one process it delivers the 14)."""
+    pad = -len(data) % 4
+    return data + bytes(pad) if pad else data
 
 
 class _CountingPublisher:
@@ -178,6 +189,9 @@ class LockstepIO:
         if acks and handed and self.ack_channel is None:
             node.get_logger().warning(f'{ACK_FD_ENV}={handed} is not an ack socket of role {role!r}: '
                                       'acking on /sim/ack')
+        if self.ack_channel is not None:   # the recorder takes these from the channel, not DDS
+            self.record_by_call(self._record_on_channel, record_topics_from_environment())
+            os.environ.pop(RECORD_TOPICS_ENV, None)
         self._ack_pub = None
         if acks and self.ack_channel is None:
             ack = self.contract.topic('/sim/ack')
@@ -213,6 +227,17 @@ class LockstepIO:
         for topic, pub in self._pubs.items():
             pub.record = sink if topic in self.recorded_by_call else None
 
+    def _record_on_channel(self, topic: str, messages) -> None:
+        """The record-by-call sink of a node process with an ack channel: the messages go with
+        its next ack (:mod:`~spacecraft_nodes.graph.ack_channel`), as the recorder would have
+        received them over DDS (:func:`_padded`); a publication outside a counted callback is
+        acked (and so sent) at once."""
+        if type(self._pubs[topic]) is _CountingPublisher:   # (a frames message's are not padded)
+            messages = [_padded(m) for m in messages]
+        self.ack_channel.record(topic, messages)
+        if not self._in_callback:
+            self.ack(ready=self.started)
+
     def send_frames(self) -> None:
         """Send what the packed publishers hold, one frames message each (module docstring)."""
         unsent, self._unsent = self._unsent, []
@@ -245,9 +270,9 @@ class LockstepIO:
             try:
                 _cb(msg)
             finally:
-                self._in_callback = False
                 if self._unsent:
                     self.send_frames()
+                self._in_callback = False
                 if self._acks:
                     self.ack()
                 if self.on_received is not None:

@@ -49,7 +49,7 @@ import yaml
 
 from spacecraft_nodes import __version__
 from spacecraft_nodes.errors import BagDirError
-from spacecraft_nodes.graph.ack_channel import AckChannels
+from spacecraft_nodes.graph.ack_channel import RECORD_TOPICS_ENV, AckChannels
 from spacecraft_nodes.graph.common import graph_executor
 from spacecraft_nodes.graph.contract import DEFAULT_NAMESPACE, load_contract, validate_namespace
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
@@ -129,11 +129,12 @@ class _Processes:
 
     ``ack_channels``: each node gets an inherited socket for its lockstep acks
     (:mod:`spacecraft_nodes.graph.ack_channel`), on the forked and the spawned path alike; only
-    where the driver runs beside the processes (not for a segment of ``--hosts`` started apart)."""
+    where the driver runs beside the processes (not for a segment of ``--hosts`` started apart).
+    ``record_topics``: each role's topics that the recorder takes from its ack channel."""
 
     def __init__(self, roles, params: dict, workdir: Path, log_dir: Path, env: dict, hosts=None,
                  deferred: bool = False, namespace: str = DEFAULT_NAMESPACE,
-                 ack_channels: bool = False):
+                 ack_channels: bool = False, record_topics: dict | None = None):
         contract = load_contract()
         self.procs: dict = {}
         self.logs: dict[str, Path] = {}
@@ -156,7 +157,8 @@ class _Processes:
             role_env = env if hosts is None else hosts.environment(role, env)
             ack_fd = None if self.acks is None else self.acks.create(role)
             if ack_fd is not None:
-                role_env = {**role_env, **self.acks.environment(role)}
+                role_env = {**role_env, **self.acks.environment(role),
+                            RECORD_TOPICS_ENV: ','.join(sorted((record_topics or {}).get(role, ())))}
             self._specs[role] = forkserver.ChildSpec(
                 contract.roles[role].module, ['--ros-args', '-r', f'__node:={role}', '-r', f'__ns:={namespace}',
                                              '--params-file', str(pfile)],
@@ -406,7 +408,7 @@ class _GraphRun:
         from rclpy.executors import Executor
         from rclpy.parameter import Parameter
 
-        from spacecraft_nodes.run.recorder import Recorder
+        from spacecraft_nodes.run.recorder import Recorder, recorded_by_call
         from spacecraft_nodes.run.sim_driver import SimDriver
 
         if self.hosts is not None:   # the segments' namespaces; this process is the link's
@@ -428,18 +430,24 @@ class _GraphRun:
         link_secrets = self.secrets if security.enabled else None
         params = _role_parameters(self.scenario, self.roles, link_secrets, self.hosts)
         flags = [Parameter('contract_flags', value=','.join(scenario_flags(self.scenario)))]
+        # the roles that hand the recorder what they publish, not over DDS (recorder.py): the
+        # driver, the nodes of this process, the node processes with an ack channel
+        local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
+        by_call = {'sim_driver', *local}
+        contract = load_contract().resolved(scenario_flags(self.scenario))
+        by_channel = recorded_by_call(contract, {*self.roles, 'sim_driver', 'recorder'}, by_call)
+        record_topics = {r: [t for t in by_channel if r in contract.topic(t).publishers] for r in local}
         if not self.in_process:   # before rclpy.init here: the node processes may then be forked
             self.workdir = tempfile.TemporaryDirectory(prefix='spacecraft_run_')
-            local = self.roles if self.hosts is None else self.hosts.local_roles(self.roles)
             self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
-                                    self.hosts, deferred=True, namespace=self.namespace, ack_channels=True)
+                                    self.hosts, deferred=True, namespace=self.namespace, ack_channels=True,
+                                    record_topics=record_topics)
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
         try:
-            local = {'sim_driver'} | (set(self.roles) if self.in_process else set())
             self.recorder = Recorder(self.bag_dir, self.custom, topics=self.topics, roles=self.roles,
-                                     selection=self.selection, local_roles=local, namespace=self.namespace,
+                                     selection=self.selection, local_roles=by_call, namespace=self.namespace,
                                      context=self.context, parameter_overrides=flags)
         except OSError as exc:
             raise BagDirError(f'bag directory {self.bag_dir}: cannot write it ({exc.strerror or exc})') from None

@@ -12,8 +12,10 @@ only topic that differs between two runs of the same scenario and seed, and
 
 Messages arrive serialised (``raw=True`` subscriptions) and go to the bag without being
 deserialised.  The publishers of the recorder's own process (the driver's; in an in-process graph
-every node's) hand their messages over by a call instead (:meth:`Recorder.take`, ``local_roles``):
-the same bytes, counted as received in the same way, without a DDS delivery and a callback each.  A topic is written under its name in the recorder's namespace (``/sc1/plant/measurement``
+every node's) hand their messages over by a call instead (:meth:`Recorder.take`, ``local_roles``),
+and the node processes the orchestrator started send theirs with their acks, on their ack
+channels (:mod:`spacecraft_nodes.graph.ack_channel`): the same bytes, counted as received in the
+same way, without a DDS delivery and a callback each (:func:`recorded_by_call` says which topics).  A topic is written under its name in the recorder's namespace (``/sc1/plant/measurement``
 for ``--namespace sc1``, :func:`~spacecraft_nodes.graph.contract.resolve_name`).  Each is logged at the simulation time of the tick it belongs to (the driver calls
 :meth:`Recorder.set_time` before starting a tick), and the messages of one tick are written in a
 fixed order (contract topic order, then arrival order on the topic, which is publish order; on a
@@ -49,7 +51,7 @@ from spacecraft_nodes.errors import BagError
 from spacecraft_nodes.graph.contract import load_contract, resolve_name
 from spacecraft_nodes.graph.lockstep import LockstepIO
 
-__all__ = ['Recorder', 'TopicSelection', 'TYPESTORE', 'ROS_DISTRO', 'ROSOUT', 'SYNC_PERIOD_S',
+__all__ = ['Recorder', 'recorded_by_call', 'TopicSelection', 'TYPESTORE', 'ROS_DISTRO', 'ROSOUT', 'SYNC_PERIOD_S',
            'PENDING_CUSTOM_DATA', 'stamp_ros_distro']
 
 TYPESTORE = Stores.ROS2_KILTED
@@ -149,6 +151,14 @@ class _Fsyncer:
         os.close(self._fd)
 
 
+def recorded_by_call(contract, active_roles, local_roles) -> frozenset[str]:
+    """The recorded lockstep topics whose running publishers (of ``active_roles``) are all of
+    ``local_roles``, the roles that hand what they publish to :meth:`Recorder.take`."""
+    active, local = set(active_roles), set(local_roles)
+    return frozenset(t.name for t in contract.recorded()
+                     if t.lockstep and set(t.publishers) & active <= local)
+
+
 class Recorder(Node):
     """The bag writer of a run (module docstring).
 
@@ -159,10 +169,10 @@ class Recorder(Node):
     topics : the contract topics of this run (None: every contract topic)
     roles : the roles running in this graph
     selection : what is written (None: every recorded topic and ``/rosout``)
-    local_roles : the roles whose publishers run in this process (the driver's, and in an
-        in-process graph every role): the lockstep topics only they publish are handed to
-        :meth:`take` by those publishers (:meth:`~spacecraft_nodes.graph.lockstep.LockstepIO.record_by_call`)
-        instead of being subscribed to; None: every topic is subscribed to
+    local_roles : the roles whose publishers hand their messages to :meth:`take` (the driver's,
+        in an in-process graph every role, and the node processes with an ack channel): the
+        lockstep topics only they publish (:func:`recorded_by_call`) are not subscribed to;
+        None: every topic is subscribed to
     """
 
     def __init__(self, bag_dir: str | Path, custom_data: dict[str, str] | None = None,
@@ -192,11 +202,10 @@ class Recorder(Node):
         # arrive is not determined, so they are written in the order of their bytes
         self._by_content = {t.name for t in self.contract.recorded() if len(t.publishers) > 1}
         recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
-        #: the topics of this run the publishers of this process hand over by a call (:meth:`take`)
+        #: the topics of this run handed over by a call (:meth:`take`), not subscribed to
         names = {t.name for t in recorded}
-        self.by_call = frozenset() if local_roles is None else frozenset(
-            t.name for t in self.io.contract.recorded() if t.name in names and t.lockstep
-            and set(t.publishers) & self.io.active_roles <= set(local_roles))
+        self.by_call = frozenset() if local_roles is None else recorded_by_call(
+            self.io.contract, self.io.active_roles, local_roles) & names
         for i, topic in enumerate(recorded):
             self._order[topic.name] = i
             if self.selection.keeps(topic.name):

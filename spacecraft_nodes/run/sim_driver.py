@@ -27,6 +27,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from spacecraft_nodes.graph.ack_channel import Record
 from spacecraft_nodes.graph.commands import KINDS, CommandError, parse_command
 from spacecraft_nodes.graph.common import timer_callback
 from spacecraft_nodes.graph.contract import load_contract
@@ -184,12 +185,23 @@ class SimDriver(Node):
         if self._channel_wake is not None:
             self._channel_wake.cancel()   # before draining: a frame queued after it wakes us again
         acks, errors = self.ack_channels.drain()
+        for ack in acks:
+            if type(ack) is not Record:
+                self.barrier.take(ack)
+            elif self._recorded_from_channel(ack):   # before the ack that counts it
+                self.recorder.take(ack.topic, ack.messages)
+            else:
+                errors.append(f'ignored a record from {ack.role} on {ack.topic}: the recorder '
+                              'does not take that topic from its channel')
         for error in errors:
             self.get_logger().error(error, throttle_duration_sec=2.0)
-        for ack in acks:
-            self.barrier.take(ack)
         if acks:
             self.poll()
+
+    def _recorded_from_channel(self, record) -> bool:
+        return (self.recorder is not None and record.topic in self.recorder.by_call
+                and record.topic in self.recorder.io.sub_counts
+                and record.role in self.io.contract.topic(record.topic).publishers)
 
     def take_local_ack(self, ack) -> None:
         """An ack handed over by a node of this process (``LockstepIO.ack_sink``, in-process graphs)."""

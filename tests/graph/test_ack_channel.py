@@ -12,8 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spacecraft_nodes.graph.ack import MAX_ACK_OCTETS, Ack, AckError
-from spacecraft_nodes.graph.ack_channel import (ACK_FD_ENV, AckChannels, AckDecoder, AckSender,
-                                                sender_from_environment)
+from spacecraft_nodes.graph.ack_channel import (ACK_FD_ENV, RECORD_PIECE_OCTETS, RECORD_TOPICS_ENV,
+                                                AckChannels, AckDecoder, AckSender, Record,
+                                                record_topics_from_environment, sender_from_environment)
 
 
 def _pair():
@@ -87,6 +88,7 @@ def test_hostile_frames_are_rejected_with_a_reason(frames, reason):
 @settings(max_examples=400, deadline=None)
 @given(st.lists(st.one_of(st.binary(max_size=64),
                           st.binary(max_size=40).map(lambda b: b'C' + b),
+                          st.binary(max_size=40).map(lambda b: b'R' + b),
                           st.lists(st.text(max_size=8), max_size=3).map(lambda n: _layout(n, n[:1]))),
                 max_size=6))
 def test_decoder_only_ever_raises_ack_error(frames):
@@ -96,7 +98,9 @@ def test_decoder_only_ever_raises_ack_error(frames):
             ack = decoder.decode(f)
         except AckError:
             continue
-        if ack is not None:
+        if isinstance(ack, list):   # records
+            assert all(isinstance(r, Record) and r.topic == '/a' for r in ack)
+        elif ack is not None:
             assert ack.role == 'plant' and isinstance(ack.ready, bool)
             assert all(isinstance(v, int) and 0 <= v < 2 ** 53 for v in (*ack.pub.values(), *ack.sub.values()))
 
@@ -173,3 +177,81 @@ def test_a_lost_wake_is_repeated_until_the_driver_drains_the_queue():
     finally:
         sender.close()
         channels.close()
+
+
+def _drain_frames(sock, n):
+    return [sock.recv(70000) for _ in range(n)]
+
+
+def test_records_go_before_the_ack_that_counts_them_and_decode_to_the_published_bytes():
+    a, b = _pair()
+    sender, decoder = AckSender(a), AckDecoder('plant')
+    pub, sub = {'/plant/measurement': 2, '/diagnostics': 1}, {'/clock': 1}
+    sender.record('/plant/measurement', (b'\x00\x01\x00\x00first',))
+    sender.record('/diagnostics', (b'', b'two', b'three'))   # (a frames message: several at once)
+    sender.record('/plant/measurement', (b'second',))
+    sender.send(True, pub, sub)
+    sender.send(True, pub, sub)                              # nothing recorded since: no record frame
+    frames = _drain_frames(b, 4)
+    assert [f[:1] for f in frames] == [b'L', b'R', b'C', b'C']
+    out = [decoder.decode(f) for f in frames]
+    assert out[0] is None
+    assert out[1] == [Record('plant', '/plant/measurement', [b'\x00\x01\x00\x00first']),
+                      Record('plant', '/diagnostics', [b'', b'two', b'three']),
+                      Record('plant', '/plant/measurement', [b'second'])]
+    assert out[2] == Ack('plant', True, pub, sub)
+
+
+def test_a_record_payload_larger_than_a_frame_goes_in_pieces_and_comes_back_whole():
+    a, b = _pair()
+    sender, decoder = AckSender(a), AckDecoder('network')
+    big = bytes(range(256)) * (3 * RECORD_PIECE_OCTETS // 256 + 7)
+    sender.record('/network/link_stats', (big, b'small'))
+    # (sent from a thread: the pieces together overflow the socket's buffer until they are read)
+    sending = threading.Thread(target=sender.send, args=(True, {'/network/link_stats': 2}, {}))
+    sending.start()
+    frames = _drain_frames(b, 6)
+    sending.join(timeout=60)
+    assert [f[:1] for f in frames] == [b'L', b'R', b'R', b'R', b'R', b'C']
+    assert all(len(f) <= 2 + RECORD_PIECE_OCTETS for f in frames)
+    out = [decoder.decode(f) for f in frames]
+    assert out[:4] == [None] * 4      # the layout, then pieces with "more" set
+    assert out[4] == [Record('network', '/network/link_stats', [big, b'small'])]
+    assert out[5].pub == {'/network/link_stats': 2}
+
+
+@pytest.mark.parametrize('frame, reason', [
+    (b'R', 'more'),
+    (b'R\x02', 'more'),
+    (b'R\x00\x05', 'group header'),
+    (b'R\x00' + struct.pack('<HI', 9, 1), 'topic index'),
+    (b'R\x00' + struct.pack('<HI', 0, 1) + b'\x01', 'message length'),
+    (b'R\x00' + struct.pack('<HI', 0, 1) + struct.pack('<I', 10) + b'short', 'inside a message'),
+    (b'R\x00' + bytes(RECORD_PIECE_OCTETS + 1), 'oversized record frame'),
+])
+def test_a_malformed_record_frame_is_refused_with_its_reason(frame, reason):
+    decoder = AckDecoder('plant')
+    decoder.decode(_layout(['/plant/measurement'], []))
+    with pytest.raises(AckError, match=reason):
+        decoder.decode(frame)
+    # the channel goes on: the next well-formed record decodes
+    assert decoder.decode(b'R\x00' + struct.pack('<HI', 0, 1) + struct.pack('<I', 2) + b'ok') == \
+        [Record('plant', '/plant/measurement', [b'ok'])]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(max_size=300))
+def test_any_record_frame_decodes_or_raises_only_ack_error(junk):
+    decoder = AckDecoder('plant')
+    decoder.decode(_layout(['/plant/measurement', '/diagnostics'], ['/clock']))
+    try:
+        out = decoder.decode(b'R' + junk)
+    except AckError:
+        return
+    assert out is None or all(isinstance(r, Record) for r in out)
+
+
+def test_the_record_topics_come_from_the_environment_and_only_topic_names_count():
+    assert record_topics_from_environment({RECORD_TOPICS_ENV: '/plant/measurement,,not a topic,/diagnostics'}) \
+        == {'/plant/measurement', '/diagnostics'}
+    assert record_topics_from_environment({}) == frozenset()

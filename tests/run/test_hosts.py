@@ -236,8 +236,9 @@ _PROBE = textwrap.dedent('''
             for _ in range(len(seen['clock']) - n):
                 w = WrenchStamped(); w.header.stamp.sec = FORGED_S; w.wrench.torque.y = 0.5
                 pub.publish(w); forged += 1
-        # count from the tick at which the stranger had found the plant's writer (or the recorder)
-        if start is None and node.count_publishers('/plant/state_truth') and (pub is None or matched):
+        # count from the tick at which the stranger had found the plant's writer (its own writer
+        # may match no reader at all: the recorder takes the network's commands from its ack channel)
+        if start is None and node.count_publishers('/plant/state_truth'):
             start = len(seen['clock'])
         if start is not None and len(seen['clock']) - start >= ticks:
             break
@@ -263,7 +264,8 @@ def _probe(graph: GraphProcess, segment: str, module: str, discovery: str, ticks
 def test_a_publisher_in_the_ground_segment_reaches_nothing_on_the_plant_command_topic(namespaces, tmp_path):
     """With the discovery server every participant learns of every other, so the stranger in the
     ground namespace knows the plant's endpoints: still nothing flows between it and the space
-    segment, and the recorder (in the link namespace, reachable) refuses it by the roster."""
+    segment, and the recorder (in the link namespace, reachable) records none of it: it takes
+    the network's commands from the network's ack channel, not over DDS."""
     overrides = ['duration_s=60']
     split = GraphProcess('run', 'step_response', '--bag', str(tmp_path / 'split'), '--hosts', 'split',
                          '--discovery', 'server', '--realtime', '2', *sum((['--set', o] for o in overrides), []))
