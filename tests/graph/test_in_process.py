@@ -215,9 +215,9 @@ class _Subscribers(Observer):
 
 
 def test_the_recorder_takes_its_process_s_messages_by_call_and_records_the_same_bag(tmp_path):
-    """In one process every node hands the recorder its messages by a call (no DDS subscription
-    of the recorder on any lockstep topic); across processes only the driver does.  Both record
-    the same bag, message for message."""
+    """In one process every node hands the recorder its messages by a call; across processes the
+    driver does, and the node processes send theirs with their acks: in neither is the recorder
+    a DDS subscriber of a lockstep topic.  Both record the same bag, message for message."""
     s = load_scenario('step_response', ['noise.enabled=true', 'duration_s=20', 'link.uplink.drop_probability=0.2',
                                         'link.downlink.delay_ticks=1', 'link.downlink.jitter_ticks=2'])
     watched = ('/clock', '/plant/state_truth', '/plant/measurement', '/controller/torque_cmd', '/sim/command')
@@ -230,7 +230,7 @@ def test_the_recorder_takes_its_process_s_messages_by_call_and_records_the_same_
     for topic in watched[:-1]:
         assert 'recorder' not in single_subs.names[topic], single_subs.names
         assert set(single_subs.names[topic]) == set(contract.topic(topic).subscribers) & set(scenario_roles(s))
-    assert 'recorder' not in multi_subs.names['/clock']
-    assert 'recorder' in multi_subs.names['/plant/state_truth']
+        # (the recorder runs in the watcher's process: its subscriptions would be listed at once)
+        assert 'recorder' not in multi_subs.names[topic], multi_subs.names
     # not a lockstep topic (anyone may command): always over DDS
     assert 'recorder' in single_subs.names['/sim/command']
