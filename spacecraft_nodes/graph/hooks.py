@@ -21,6 +21,14 @@ controller, per sample      ``control(msg) -> bool``  (True: the hook computed a
 and once, at construction, ``plant_model() -> model | None`` (plant: a hook may provide the
 model the node steps, e.g. the RK4 continuous-time plant).  Live commands: a hook registers a
 handler for its command kind with :meth:`Host.handle`.
+
+A ``msg`` handed to a hook is the received message as a read-only view read from its bytes
+(:class:`~spacecraft_nodes.graph.messages.JointStateView`,
+:class:`~spacecraft_nodes.graph.messages.WrenchStampedView`: the fields of the rclpy message) or
+what an earlier hook returned; a hook that changes the values returns a new message
+(:func:`~spacecraft_nodes.graph.messages.joint_state_view`,
+:func:`~spacecraft_nodes.graph.messages.wrench_view`, or the rclpy builders ``joint_state`` and
+``wrench``), and one that does not returns ``msg`` itself, which then goes on as its own bytes.
 """
 from __future__ import annotations
 
