@@ -376,12 +376,9 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
     from rosbags.typesys import get_typestore
 
     from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC
-    from spacecraft_nodes.graph.messages import joint_state_of_cdr, wrench_stamped_of_cdr
+    # the hot types are read straight from their bytes (the fields _row takes, as rosbags reads them)
+    from spacecraft_nodes.graph.messages import READERS_BY_TYPE
     from spacecraft_nodes.run.recorder import ROSOUT, TYPESTORE
-
-    # the hot types read straight from their bytes (the fields _row takes, as rosbags reads them)
-    READERS = {'sensor_msgs/msg/JointState': joint_state_of_cdr,
-               'geometry_msgs/msg/WrenchStamped': wrench_stamped_of_cdr}
 
     path = Path(path)
     if needs_recovery(path):
@@ -411,7 +408,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
             if topics is None or DIAGNOSTICS_TOPIC in topics:
                 data.diagnostics = []
             for conn, log_ns, raw in (reader.messages(connections=conns) if conns else ()):
-                read = READERS.get(conn.msgtype)
+                read = READERS_BY_TYPE.get(conn.msgtype)
                 msg = read(raw) if read is not None else reader.deserialize(raw, conn.msgtype)
                 if named[conn.id] == DIAGNOSTICS_TOPIC:   # read here, not in a second pass
                     data.diagnostics.append((_stamp(msg), [(st.name, int(st.level), st.message)

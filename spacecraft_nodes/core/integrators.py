@@ -92,46 +92,43 @@ def substep_length(duration: float, n_substeps: int) -> float:
     return float(duration) / int(n_substeps)
 
 
-#: States up to this size take the Python-float path of :func:`rk4_advance_affine`.
-_FLOAT_PATH_MAX_STATES = 16
-
-
 @lru_cache(maxsize=64)
-def _columns(shape: tuple, octets: bytes) -> tuple:
-    """Per column ``j`` of ``A_t``, the pairs ``(k, A_t[k, j])`` with a non-zero entry, ``k`` rising."""
+def _single_entry_columns(shape: tuple, octets: bytes):
+    """Per column ``j`` of ``A_t`` (C order, ``octets``), its one non-zero entry ``(k, A_t[k, j])``
+    (``(0, 0.0)`` for an empty column), or None if a column has more than one."""
     a = np.frombuffer(octets, dtype=float).reshape(shape).tolist()
-    return tuple(tuple((k, row[j]) for k, row in enumerate(a) if row[j] != 0.0)
-                 for j in range(shape[1]))
+    columns = []
+    for j in range(shape[1]):
+        entries = [(k, row[j]) for k, row in enumerate(a) if row[j] != 0.0]
+        if len(entries) > 1:
+            return None
+        columns.append(entries[0] if entries else (0, 0.0))
+    return tuple(columns)
 
 
-def _rk4_affine_on_floats(A_t, x, h: float, n: int, held) -> NDArray[np.float64]:
-    """:func:`rk4_advance_affine` of one state on Python floats (numpy's per-call cost is most of
-    the array version's time for a handful of states): each product ``(x A_t)_j`` summed from
-    +0 over the column's non-zero entries in row order, then the held terms added one after the
-    other, and the stages and the update as :func:`rk4_step` forms them.  Skipping the structural
-    zeros changes no finite sum; a column with at most one non-zero entry (every column of the
-    attitude model's ``A^T``) gives the single rounded product whatever the kernel, so the result
-    is the array version's; a denser ``A`` may differ from it in the last bits (the kernels' sums
-    differ among themselves), and is the same on every CPU."""
-    A_t = np.ascontiguousarray(A_t, dtype=float)
-    columns = _columns(A_t.shape, A_t.tobytes())
-    held_terms = []
-    for term in held:
-        term = np.asarray(term, dtype=float)
-        held_terms.append((term if term.shape == x.shape else np.broadcast_to(term, x.shape)).tolist())
-    if all(len(col) <= 1 for col in columns) and len(held_terms) <= 2:
-        f = _sparse_rhs(columns, held_terms)
+def _rk4_affine_on_floats(columns, x, h: float, n: int, held) -> NDArray[np.float64]:
+    """:func:`rk4_advance_affine` of one state on Python floats, when every column of ``A_t`` has
+    at most one non-zero entry (every column of the attitude model's ``A^T``); numpy's per-call
+    cost is most of the array version's time for a handful of states.  Each product
+    ``(x A_t)_j`` is ``0 + x_k a`` (an empty column as ``x_0 * 0``): the single rounded product,
+    summed from +0 as every matrix-product kernel sums it, so the result is the array version's
+    on any CPU; then the held terms are added one after the other, and the stages and the update
+    are formed as :func:`rk4_step` forms them."""
+    index = [k for k, _ in columns]
+    coef = [a for _, a in columns]
+    held = [np.asarray(term, dtype=float) for term in held]
+    held = [(c if c.shape == x.shape else np.broadcast_to(c, x.shape)).tolist() for c in held]
+    if len(held) == 2:
+        c1, c2 = held
+        def f(z):
+            return [((0.0 + z[k] * a) + b) + c for k, a, b, c in zip(index, coef, c1, c2)]
+    elif len(held) == 1:
+        (c1,) = held
+        def f(z):
+            return [(0.0 + z[k] * a) + b for k, a, b in zip(index, coef, c1)]
     else:
         def f(z):
-            out = []
-            for j, col in enumerate(columns):
-                s = 0.0   # accumulated from +0, as the matrix-product kernels do
-                for k, a in col:
-                    s = s + z[k] * a
-                for t in held_terms:
-                    s = s + t[j]
-                out.append(s)
-            return out
+            return [0.0 + z[k] * a for k, a in zip(index, coef)]
 
     half = 0.5 * h
     sixth = h / 6.0
@@ -146,21 +143,6 @@ def _rk4_affine_on_floats(A_t, x, h: float, n: int, held) -> NDArray[np.float64]
     return np.array(z)
 
 
-def _sparse_rhs(columns, held_terms):
-    """The right-hand side of :func:`_rk4_affine_on_floats` when every column of ``A_t`` has at
-    most one non-zero entry: ``((0 + z_k a) + c1_j) + c2_j`` per column (an empty column as
-    ``z_0 * 0``, the +0 sum a kernel forms), in one comprehension."""
-    index = [col[0][0] if col else 0 for col in columns]
-    coef = [col[0][1] if col else 0.0 for col in columns]
-    if len(held_terms) == 2:
-        c1, c2 = held_terms
-        return lambda z: [((0.0 + z[k] * a) + b) + c for k, a, b, c in zip(index, coef, c1, c2)]
-    if len(held_terms) == 1:
-        (c1,) = held_terms
-        return lambda z: [(0.0 + z[k] * a) + b for k, a, b in zip(index, coef, c1)]
-    return lambda z: [0.0 + z[k] * a for k, a in zip(index, coef)]
-
-
 def rk4_advance_affine(A_t: NDArray, x0: ArrayLike, duration: float, n_substeps: int,
                        *held: ArrayLike) -> NDArray[np.float64]:
     """:func:`rk4_advance` of the affine system ``x' = x A^T + c_1 + c_2 + ...`` with the terms
@@ -170,12 +152,17 @@ def rk4_advance_affine(A_t: NDArray, x0: ArrayLike, duration: float, n_substeps:
     operation for operation, so it reproduces that call bit for bit; the held terms are computed
     once by the caller rather than at each of the ``4 n_substeps`` evaluations.  ``A_t`` is the
     transposed system matrix as the caller's right-hand side uses it (its memory layout selects
-    the matrix-product kernel, so pass the same array, e.g. ``A.T``).
+    the matrix-product kernel, so pass the same array, e.g. ``A.T``).  One state of a model whose
+    ``A_t`` has at most one non-zero entry per column, with at most two held terms, is stepped on
+    Python floats (:func:`_rk4_affine_on_floats`, the same result); anything else on arrays.
     """
     h = substep_length(duration, n_substeps)
     x = np.asarray(x0, dtype=float)
-    if x.ndim == 1 and A_t.shape == (x.size, x.size) and x.size <= _FLOAT_PATH_MAX_STATES:
-        return _rk4_affine_on_floats(A_t, x, h, int(n_substeps), held)
+    if x.ndim == 1 and A_t.shape == (x.size, x.size) and len(held) <= 2:
+        a = np.ascontiguousarray(A_t, dtype=float)
+        columns = _single_entry_columns(a.shape, a.tobytes())
+        if columns is not None:
+            return _rk4_affine_on_floats(columns, x, h, int(n_substeps), held)
 
     def f(x):
         dx = x @ A_t

@@ -29,7 +29,7 @@ __all__ = ['NS', 'stamp_ns', 'to_time', 'tick_time_ns', 'joint_state', 'joint_va
            'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values',
            'joint_state_cdr', 'wrench_cdr', 'vector3_stamped_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
            'wrench_of_cdr', 'JointStateView', 'joint_state_of_cdr', 'joint_state_view', 'WrenchStampedView',
-           'wrench_stamped_of_cdr', 'wrench_view', 'READERS', 'decoder', 'wire_form']
+           'wrench_stamped_of_cdr', 'wrench_view', 'READERS', 'READERS_BY_TYPE', 'decoder', 'wire_form']
 
 NS = 1_000_000_000
 
@@ -206,7 +206,6 @@ def clock_cdr(t_ns: int) -> bytes:
 
 
 _LITTLE_ENDIAN_CDR = b'\x00\x01\x00\x00'
-_TORQUE = struct.Struct('<3d')
 _UINT32 = struct.Struct('<I')
 
 
@@ -281,16 +280,17 @@ def joint_state_of_cdr(raw: bytes) -> JointStateView:
         # a layout read before: only the stamp and the values are new
         if raw.startswith(layout.prefix, 12) and raw.endswith(layout.suffix):
             sec, nanosec = _STAMP.unpack_from(raw, 4)
-            return _view(raw, sec * NS + nanosec, layout.frame_id, layout.names,
-                         layout.values.unpack_from(raw, layout.values_at), (), ())
+            return _joint_state_view(raw, sec * NS + nanosec, layout.frame_id, layout.names,
+                                     layout.values.unpack_from(raw, layout.values_at), (), ())
     if not little_endian:
         from rclpy.serialization import deserialize_message
         try:
             msg = deserialize_message(raw, JointState)
         except Exception as exc:   # noqa: BLE001 - rclpy raises its own error types
             raise ValueError(f'not a serialised sensor_msgs/JointState: {exc}') from None
-        return _view(raw, stamp_ns(msg.header.stamp), msg.header.frame_id, tuple(msg.name),
-                     tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+        return _joint_state_view(raw, stamp_ns(msg.header.stamp), msg.header.frame_id,
+                                 tuple(msg.name), tuple(msg.position), tuple(msg.velocity),
+                                 tuple(msg.effort))
     try:
         sec, nanosec = _STAMP.unpack_from(raw, 4)
         frame_id, at = _cdr_string(raw, 12)
@@ -310,7 +310,7 @@ def joint_state_of_cdr(raw: bytes) -> JointStateView:
     names = tuple(names)
     if not velocity and not effort and at == len(raw):
         _remember(raw, frame_id, names, len(position), after_values)
-    return _view(raw, sec * NS + nanosec, frame_id, names, position, velocity, effort)
+    return _joint_state_view(raw, sec * NS + nanosec, frame_id, names, position, velocity, effort)
 
 
 class _Layout:
@@ -334,7 +334,7 @@ def _remember(raw: bytes, frame_id: str, names: tuple, n: int, end: int) -> None
     _layouts.setdefault(len(raw), []).append(layout)
 
 
-def _view(raw, t_ns, frame_id, names, position, velocity, effort) -> JointStateView:
+def _joint_state_view(raw, t_ns, frame_id, names, position, velocity, effort) -> JointStateView:
     view = JointStateView.__new__(JointStateView)
     set_field = object.__setattr__
     set_field(view, 'header', _Header(_Stamp(*divmod(int(t_ns), NS)), frame_id))
@@ -353,8 +353,8 @@ def joint_state_view(t_ns: int, names, values, frame_id: str = '') -> JointState
     if type(values) is np.ndarray:
         values = values.tolist()
     names, values = tuple(names), tuple(float(v) for v in values)
-    return _view(joint_state_cdr(t_ns, names, values, frame_id), t_ns, frame_id, names, values,
-                 (), ())
+    return _joint_state_view(joint_state_cdr(t_ns, names, values, frame_id), t_ns, frame_id, names,
+                             values, (), ())
 
 
 class _Vector3:
@@ -406,8 +406,8 @@ def wrench_stamped_of_cdr(raw: bytes) -> WrenchStampedView:
         except Exception as exc:   # noqa: BLE001 - rclpy raises its own error types
             raise ValueError(f'not a serialised geometry_msgs/WrenchStamped: {exc}') from None
         f, t = msg.wrench.force, msg.wrench.torque
-        return wrench_stamped_view_of(raw, stamp_ns(msg.header.stamp), msg.header.frame_id,
-                                      (f.x, f.y, f.z, t.x, t.y, t.z))
+        return _wrench_stamped_view(raw, stamp_ns(msg.header.stamp), msg.header.frame_id,
+                                    (f.x, f.y, f.z, t.x, t.y, t.z))
     try:
         sec, nanosec = _STAMP.unpack_from(raw, 4)
         frame_id, at = _cdr_string(raw, 12)
@@ -415,10 +415,10 @@ def wrench_stamped_of_cdr(raw: bytes) -> WrenchStampedView:
         values = _SIX_FLOAT64.unpack_from(raw, at)
     except (struct.error, UnicodeDecodeError, ValueError) as exc:
         raise ValueError(f'not a serialised geometry_msgs/WrenchStamped: {exc}') from None
-    return wrench_stamped_view_of(raw, sec * NS + nanosec, frame_id, values)
+    return _wrench_stamped_view(raw, sec * NS + nanosec, frame_id, values)
 
 
-def wrench_stamped_view_of(raw: bytes, t_ns: int, frame_id: str, values) -> WrenchStampedView:
+def _wrench_stamped_view(raw: bytes, t_ns: int, frame_id: str, values) -> WrenchStampedView:
     view = WrenchStampedView.__new__(WrenchStampedView)
     set_field = object.__setattr__
     set_field(view, 'header', _Header(_Stamp(*divmod(int(t_ns), NS)), frame_id))
@@ -433,12 +433,15 @@ def wrench_view(t_ns: int, torque, frame_id: str = 'body') -> WrenchStampedView:
     if type(torque) is np.ndarray:
         torque = torque.tolist()
     x, y, z = (float(v) for v in torque)
-    return wrench_stamped_view_of(wrench_cdr(t_ns, (x, y, z), frame_id), t_ns, frame_id,
-                                  (0.0, 0.0, 0.0, x, y, z))
+    return _wrench_stamped_view(wrench_cdr(t_ns, (x, y, z), frame_id), t_ns, frame_id,
+                                (0.0, 0.0, 0.0, x, y, z))
 
 
 #: The readers of the message types a node receives as views (:func:`decoder`).
 READERS = {JointState: joint_state_of_cdr, WrenchStamped: wrench_stamped_of_cdr}
+#: The same readers by interface type name, as a bag names its connections' types.
+READERS_BY_TYPE = {'sensor_msgs/msg/JointState': joint_state_of_cdr,
+                   'geometry_msgs/msg/WrenchStamped': wrench_stamped_of_cdr}
 _VIEWS = (JointStateView, WrenchStampedView)
 
 
@@ -496,13 +499,7 @@ def clock_ns_of_cdr(raw: bytes) -> int:
 
 
 def wrench_of_cdr(raw: bytes) -> tuple[int, np.ndarray]:
-    """(stamp in ns, torque) of a serialised ``geometry_msgs/WrenchStamped`` (:func:`wrench_torque`)."""
-    if raw[:4] != _LITTLE_ENDIAN_CDR:
-        from rclpy.serialization import deserialize_message
-        msg = deserialize_message(raw, WrenchStamped)
-        return stamp_ns(msg.header.stamp), wrench_torque(msg)
-    sec, nanosec = _STAMP.unpack_from(raw, 4)
-    (frame_octets,) = struct.unpack_from('<I', raw, 12)
-    force_at = 16 + frame_octets
-    force_at += -(force_at - 4) % 8
-    return sec * NS + nanosec, np.array(_TORQUE.unpack_from(raw, force_at + 24))
+    """(stamp in ns, torque) of a serialised ``geometry_msgs/WrenchStamped`` (:func:`wrench_torque`
+    of :func:`wrench_stamped_of_cdr`)."""
+    view = wrench_stamped_of_cdr(raw)
+    return stamp_ns(view.header.stamp), wrench_torque(view)
