@@ -26,7 +26,7 @@ setup(
     python_requires='>=3.11',
     entry_points={
         'console_scripts': [
-            'spacecraft = spacecraft_nodes.cli:main',
+            'spacecraft = spacecraft_nodes.cli:console_main',
             'plant_node = spacecraft_nodes.graph.plant_node:main',
             'network_node = spacecraft_nodes.graph.network_node:main',
             'controller_node = spacecraft_nodes.graph.controller_node:main',

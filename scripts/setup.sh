@@ -10,3 +10,8 @@ if [ ! -x "$here/.venv/bin/python" ]; then
 fi
 "$here/.venv/bin/python" -m pip install -q --disable-pip-version-check -r "$here/requirements.txt"
 "$here/.venv/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e "$here"
+# the package's bytecode, as pip writes it for an installed package: an editable install has
+# none, and where PYTHONDONTWRITEBYTECODE is set (CI images) Python would otherwise compile
+# every module of every command anew (0.2-0.3 s a command, measured).  A .pyc records its
+# source's size and time, so an edited module is compiled again, never read stale.
+"$here/.venv/bin/python" -m compileall -q "$here/spacecraft_nodes"

@@ -38,7 +38,8 @@ from pathlib import Path
 
 from spacecraft_nodes.errors import SpacecraftNodesError
 
-__all__ = ['main', 'build_parser', 'sweeps']
+__all__ = ['main', 'console_main', 'build_parser', 'sweeps']
+
 
 def sweeps() -> dict:
     """Every sweep: name -> :class:`~spacecraft_nodes.layers.Sweep` (the layers', then the link's)."""
@@ -387,5 +388,31 @@ def main(argv=None) -> int:
         return 0
 
 
+def console_main() -> None:
+    """The ``spacecraft`` command (and ``python -m spacecraft_nodes.cli``): :func:`main`, then
+    the end of the process without the interpreter's teardown.
+
+    When the command has returned, what it wrote is closed (the bag is closed and synced before
+    the summary is printed); what is left is the exit handlers, which run here, and the output,
+    which is flushed.  The process then ends with ``os._exit``: freeing every module and, after
+    a run, the middleware's static state (Fast DDS's factories) added 0.2-0.3 s to each command
+    on a 2-core machine, and nothing a caller can see.  While another thread is still alive
+    (which the usual exit would wait for) the process ends the usual way."""
+    code = main()   # argparse's --help and usage errors raise SystemExit: the usual way
+    import threading
+
+    if threading.active_count() > 1:
+        sys.exit(code)
+    import atexit
+
+    atexit._run_exitfuncs()   # what sys.exit would run: logging's flush, weakref finalizers
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # a closed pipe or stream: nothing left to deliver
+            pass
+    os._exit(0 if code is None else code if isinstance(code, int) else 1)   # as sys.exit reads it
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    console_main()
