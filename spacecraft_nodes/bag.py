@@ -36,7 +36,7 @@ import numpy as np
 from spacecraft_nodes.errors import BagError
 from spacecraft_nodes.yamlio import load_yaml
 
-__all__ = ['Series', 'RunData', 'LogLine', 'read_bag', 'BagError', 'Recovery', 'needs_recovery',
+__all__ = ['Series', 'RunData', 'LogLine', 'read_bag', 'bag_topics', 'bag_messages', 'BagError', 'Recovery', 'needs_recovery',
            'recover_bag', 'being_recorded', 'bag_namespace', 'BAG_ROOT', 'default_bag_dir', 'bags_of', 'newest_bag', 'resolve_bag']
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -362,21 +362,67 @@ def bag_namespace(topic_names, namespace: str | None = None) -> str:
     return found.pop() if found else '/'
 
 
+def _bag_information(path: Path) -> dict:
+    """The ``rosbag2_bagfile_information`` of the bag directory ``path``'s ``metadata.yaml``."""
+    meta = load_yaml((path / 'metadata.yaml').read_text()) or {}
+    return meta.get('rosbag2_bagfile_information') or {}
+
+
+def bag_topics(info: dict) -> list[tuple[str, str, int]]:
+    """``(topic, type, message count)`` of every topic of a bag, from its metadata ``info``
+    (:func:`_bag_information`; rosbag2's ``topics_with_message_count``, topics without messages
+    included)."""
+    return [(t['topic_metadata']['name'], t['topic_metadata']['type'], int(t.get('message_count', 0)))
+            for t in info.get('topics_with_message_count') or ()]
+
+
+def bag_messages(path: str | Path, topics, info: dict | None = None):
+    """``(topic, log time ns, CDR bytes)`` of every message on ``topics`` (full names) in the bag
+    directory ``path``: in log-time order, ties in the order they were written (as rosbags'
+    reader yields them), file after file of a split bag.
+
+    Read from the MCAP files with the ``mcap`` library's indexed reader, chunk by chunk in file
+    order, then sorted by log time (a stable sort: the order of ``mcap``'s and rosbags' own
+    log-time iteration, whose per-message heap in Python took longer than reading).  rosbags'
+    ``AnyReader`` would first parse the metadata's QoS strings with ruamel.yaml and every message
+    definition in the bag: reading a ``step_response`` bag took 0.19 s that way, 0.08 s this
+    (measured)."""
+    from mcap.reader import make_reader
+
+    path = Path(path)
+    info = _bag_information(path) if info is None else info
+    storage = info.get('storage_identifier')
+    if storage != 'mcap':
+        raise BagError(f'{path}: a {storage or "unknown"} bag: only MCAP bags are read (as spacecraft run writes them)')
+    if info.get('compression_format'):
+        raise BagError(f'{path}: its files are compressed ({info["compression_format"]}): not read here')
+    wanted = list(topics)
+    for name in info.get('relative_file_paths') or ():
+        with open(path / name, 'rb') as fh:
+            found = [(message.log_time, channel.topic, message.data) for _, channel, message
+                     in make_reader(fh).iter_messages(topics=wanted, log_time_order=False)]
+        found.sort(key=_log_time)
+        for log_ns, topic, raw in found:
+            yield topic, log_ns, raw
+
+
+def _log_time(item) -> int:
+    return item[0]
+
+
 def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = True,
              namespace: str | None = None) -> RunData:
     """Load the tabular topics of the bag at ``path`` (all, or only ``topics``, contract names).
 
     A bag whose recording was killed is first rebuilt with :func:`recover_bag` (``recover=True``).
     The topics of the run's namespace (``namespace``, or the bag's own, :func:`bag_namespace`) are
-    keyed by their contract names; other namespaces' topics are left out.
+    keyed by their contract names; other namespaces' topics are left out.  The hot message types
+    are read straight from their bytes (:data:`~spacecraft_nodes.graph.messages.READERS_BY_TYPE`,
+    the fields :func:`_row` takes, as rosbags reads them), the others with rosbags' typestore.
     """
     from spacecraft_nodes.graph.contract import contract_name, load_contract
 
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import get_typestore
-
     from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC
-    # the hot types are read straight from their bytes (the fields _row takes, as rosbags reads them)
     from spacecraft_nodes.graph.messages import READERS_BY_TYPE
     from spacecraft_nodes.run.recorder import ROSOUT, TYPESTORE
 
@@ -390,38 +436,47 @@ def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = 
     data = RunData(path)
     rows: dict[str, list] = {}
     try:
-        meta = load_yaml((path / 'metadata.yaml').read_text()) or {}
-        data.custom = dict(meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {})
-        with AnyReader([path], default_typestore=get_typestore(TYPESTORE)) as reader:
-            data.namespace = ns = bag_namespace([c.topic for c in reader.connections], namespace)
-            contract = load_contract()
-            # contract name of each connection in the run's namespace (a topic the contract does
-            # not know keeps its name when the run has none)
-            named = {c.id: contract_name(c.topic, ns, contract) or (c.topic if ns == '/' else None)
-                     for c in reader.connections}
-            conns = [c for c in reader.connections
-                     if named[c.id] is not None and (topics is None or named[c.id] in topics)]
-            for conn in conns:
-                if named[conn.id] != ROSOUT:
-                    data.counts[named[conn.id]] = data.counts.get(named[conn.id], 0) + conn.msgcount
-            # messages(connections=[]) would iterate every topic
-            if topics is None or DIAGNOSTICS_TOPIC in topics:
-                data.diagnostics = []
-            for conn, log_ns, raw in (reader.messages(connections=conns) if conns else ()):
-                read = READERS_BY_TYPE.get(conn.msgtype)
-                msg = read(raw) if read is not None else reader.deserialize(raw, conn.msgtype)
-                if named[conn.id] == DIAGNOSTICS_TOPIC:   # read here, not in a second pass
-                    data.diagnostics.append((_stamp(msg), [(st.name, int(st.level), st.message)
-                                                           for st in msg.status]))
-                    continue
-                if named[conn.id] == ROSOUT:
-                    data.logs.append(LogLine(log_ns * 1e-9, LOG_LEVELS.get(int(msg.level), str(msg.level)),
-                                             msg.name, msg.msg))
-                    continue
-                row = _row(conn.msgtype, msg)
-                if row is not None:
-                    rows.setdefault(named[conn.id], []).append((row[0], log_ns * 1e-9, row[1], row[2]))
-    except Exception as exc:  # rosbags raises several reader errors; name the bag, keep one line
+        info = _bag_information(path)
+        data.custom = dict(info.get('custom_data') or {})
+        bag = bag_topics(info)
+        data.namespace = ns = bag_namespace([topic for topic, _, _ in bag], namespace)
+        contract = load_contract()
+        # contract name of each topic in the run's namespace (a topic the contract does not know
+        # keeps its name when the run has none)
+        named = {topic: contract_name(topic, ns, contract) or (topic if ns == '/' else None)
+                 for topic, _, _ in bag}
+        kept = {topic: msgtype for topic, msgtype, _ in bag
+                if named[topic] is not None and (topics is None or named[topic] in topics)}
+        for topic, _, count in bag:
+            if topic in kept and named[topic] != ROSOUT:
+                data.counts[named[topic]] = data.counts.get(named[topic], 0) + count
+        if topics is None or DIAGNOSTICS_TOPIC in topics:
+            data.diagnostics = []
+        deserialize = None
+        for topic, log_ns, raw in bag_messages(path, kept, info):
+            msgtype = kept[topic]
+            read = READERS_BY_TYPE.get(msgtype)
+            if read is not None:
+                msg = read(raw)
+            else:
+                if deserialize is None:
+                    from rosbags.typesys import get_typestore
+
+                    deserialize = get_typestore(TYPESTORE).deserialize_cdr
+                msg = deserialize(raw, msgtype)
+            name = named[topic]
+            if name == DIAGNOSTICS_TOPIC:   # read here, not in a second pass
+                data.diagnostics.append((_stamp(msg), [(st.name, int(st.level), st.message)
+                                                       for st in msg.status]))
+                continue
+            if name == ROSOUT:
+                data.logs.append(LogLine(log_ns * 1e-9, LOG_LEVELS.get(int(msg.level), str(msg.level)),
+                                         msg.name, msg.msg))
+                continue
+            row = _row(msgtype, msg)
+            if row is not None:
+                rows.setdefault(name, []).append((row[0], log_ns * 1e-9, row[1], row[2]))
+    except Exception as exc:  # the readers raise several errors; name the bag, keep one line
         if isinstance(exc, BagError):
             raise
         raise BagError(f'{path}: cannot read bag ({type(exc).__name__}: {exc})') from None

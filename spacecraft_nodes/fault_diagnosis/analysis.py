@@ -62,18 +62,15 @@ def read_string_topic(path, topic: str) -> list[tuple[int, str]]:
     path = Path(path)
     if not (path / 'metadata.yaml').is_file():
         return []
-    from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore
 
+    from spacecraft_nodes.bag import bag_messages
     from spacecraft_nodes.run.recorder import TYPESTORE
 
+    deserialize = get_typestore(TYPESTORE).deserialize_cdr
     out = []
-    with AnyReader([path], default_typestore=get_typestore(TYPESTORE)) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        if not conns:  # messages(connections=[]) would iterate every topic
-            return []
-        for conn, t_ns, raw in reader.messages(connections=conns):
-            out.append((int(t_ns), reader.deserialize(raw, conn.msgtype).data))
+    for _, t_ns, raw in bag_messages(path, [topic]):
+        out.append((int(t_ns), deserialize(raw, 'std_msgs/msg/String').data))
     return out
 
 

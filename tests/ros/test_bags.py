@@ -152,3 +152,50 @@ def test_a_bag_still_being_recorded_is_never_recovered_under_its_recorder(tmp_pa
     assert not being_recorded(bag) and not needs_recovery(bag)
     assert resolve_bag('step_response', tmp_path) == bag
     assert read_bag(bag).counts['/clock'] == 0
+
+
+def test_the_bag_is_read_in_the_order_rosbags_reads_it(tmp_path, full_bag):
+    # bag_messages reads the MCAP with the mcap library and sorts by log time; rosbags' own reader
+    # is the reference: the same messages, bytes and order (ties in the order they were written),
+    # for a recorded bag and for one written out of time order across chunks
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore
+
+    from spacecraft_nodes.bag import bag_messages
+    from spacecraft_nodes.run.recorder import TYPESTORE
+
+    typestore = get_typestore(TYPESTORE)
+    shuffled = tmp_path / 'shuffled'
+    writer = Writer(shuffled, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conns = [writer.add_connection(t, 'std_msgs/msg/String', typestore=typestore) for t in ('/a', '/b')]
+    String = typestore.types['std_msgs/msg/String']
+    for i, t_ns in enumerate([5, 3, 3, 9, 1, 3, 7, 1] * 40):   # ties and steps back
+        writer.write(conns[i % 2], t_ns, typestore.serialize_cdr(String(data=str(i)), String.__msgtype__))
+        if i % 50 == 49:   # several chunks (as the recorder ends them), overlapping in time
+            writer.storage.close_chunk()
+    writer.close()
+
+    for bag in (full_bag, shuffled):
+        with AnyReader([bag]) as reader:
+            expected = [(c.topic, t_ns, bytes(raw)) for c, t_ns, raw in reader.messages()]
+            topics = {c.topic for c in reader.connections}
+        got = [(topic, t_ns, bytes(raw)) for topic, t_ns, raw in bag_messages(bag, topics)]
+        assert len(got) > 50 and got == expected
+    assert [m for m in got if m[0] == '/b'] == list(bag_messages(shuffled, ['/b']))
+
+
+def test_a_bag_in_another_storage_is_refused_in_one_line(tmp_path, full_bag, capfd):
+    import shutil
+
+    bag = tmp_path / 'sqlite'
+    shutil.copytree(full_bag, bag)
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    meta['rosbag2_bagfile_information']['storage_identifier'] = 'sqlite3'
+    (bag / 'metadata.yaml').write_text(yaml.safe_dump(meta))
+    with pytest.raises(BagError, match='a sqlite3 bag: only MCAP bags are read'):
+        read_bag(bag)
+    assert cli.main(['analyze', str(bag)]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'sqlite3' in err[0]
