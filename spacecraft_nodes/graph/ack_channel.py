@@ -22,7 +22,11 @@ Wire format (one datagram per frame; :func:`decode` is strict like
   ack.  A payload longer than :data:`RECORD_PIECE_OCTETS` goes in several frames, each but the
   last with ``more`` = 1; the whole payload is a sequence of groups ``uint16 topic index (in the
   pub layout) + uint32 n + n x (uint32 octets + the message's serialised bytes)``
-  (little-endian), at most :data:`MAX_RECORD_OCTETS`.
+  (little-endian), at most :data:`MAX_RECORD_OCTETS`;
+* records and counts ``b'A' + ready + the counts + a whole record payload``: the two above in one
+  datagram, which is how an ack goes whose records fit in :data:`RECORD_PIECE_OCTETS` with the
+  counts (every ack of the shipped graphs): the driver's reader wakes once per ack, not twice
+  (a wake of its thread and of the driver's executor costs more than the frame's bytes).
 
 The recorder of the driver's process then needs no DDS subscription to those topics: the same
 bytes as the node published, in publish order, handed over with the ack that counts them
@@ -68,7 +72,7 @@ MAX_RECORD_OCTETS = 64 * 1024 * 1024
 #: While queued frames wait undrained, the reader wakes the driver again this often (s).
 REWAKE_S = 0.005
 
-_LAYOUT, _COUNTS, _RECORDS = b'L'[0], b'C'[0], b'R'[0]
+_LAYOUT, _COUNTS, _RECORDS, _RECORDS_AND_COUNTS = b'L'[0], b'C'[0], b'R'[0], b'A'[0]
 _COUNT = struct.Struct('<Q')
 _GROUP = struct.Struct('<HI')
 _OCTETS = struct.Struct('<I')
@@ -108,14 +112,20 @@ class AckSender:
                 self._layout = layout
                 self._struct = struct.Struct(f'<2c{len(pub) + len(sub)}Q')
                 self._index = {t: i for i, t in enumerate(layout[0])}
-            if self._records:
-                self._send_records()
-            self.sock.send(self._struct.pack(b'C', b'\x01' if ready else b'\x00',
-                                             *pub.values(), *sub.values()))
+            flag = b'\x01' if ready else b'\x00'
+            if not self._records:
+                self.sock.send(self._struct.pack(b'C', flag, *pub.values(), *sub.values()))
+                return
+            payload = self._record_payload()
+            if self._struct.size + len(payload) <= 2 + RECORD_PIECE_OCTETS:   # one datagram
+                self.sock.send(self._struct.pack(b'A', flag, *pub.values(), *sub.values()) + payload)
+                return
+            self._send_pieces(payload)
+            self.sock.send(self._struct.pack(b'C', flag, *pub.values(), *sub.values()))
         except OSError:
             self.broken = True
 
-    def _send_records(self) -> None:
+    def _record_payload(self) -> bytes:
         records, self._records = self._records, []
         parts = []
         for topic, messages in records:
@@ -123,10 +133,9 @@ class AckSender:
             for m in messages:
                 parts.append(_OCTETS.pack(len(m)))
                 parts.append(m)
-        payload = b''.join(parts)
-        if len(payload) <= RECORD_PIECE_OCTETS:
-            self.sock.send(b'R\x00' + payload)
-            return
+        return b''.join(parts)
+
+    def _send_pieces(self, payload: bytes) -> None:
         view = memoryview(payload)
         for at in range(0, len(payload), RECORD_PIECE_OCTETS):
             more = b'\x01' if at + RECORD_PIECE_OCTETS < len(payload) else b'\x00'
@@ -169,7 +178,8 @@ def record_topics_from_environment(environ=os.environ) -> frozenset[str]:
 class AckDecoder:
     """The driver's strict reader of one role's channel: :meth:`decode` turns a frame into an
     :class:`~spacecraft_nodes.graph.ack.Ack`, a list of :class:`Record` (a record frame that
-    completes a payload), or None (a layout frame, a record piece), or raises AckError."""
+    completes a payload; a records-and-counts frame: its records, then the Ack they precede), or
+    None (a layout frame, a record piece), or raises AckError."""
 
     def __init__(self, role: str):
         self.role = role
@@ -191,6 +201,9 @@ class AckDecoder:
             return None
         payload = b''.join(self._pieces)
         self._pieces, self._piece_octets = [], 0
+        return self._payload_records(payload)
+
+    def _payload_records(self, payload) -> list[Record]:
         out, at, n = [], 0, len(payload)
         while at < n:
             if at + _GROUP.size > n:
@@ -225,7 +238,7 @@ class AckDecoder:
             raise AckError(f'layout "{key}" names a topic twice')
         return tuple(names)
 
-    def decode(self, frame) -> Ack | list[Record] | None:
+    def decode(self, frame) -> Ack | list | None:
         if not isinstance(frame, (bytes, bytearray)) or not frame:
             raise AckError('empty ack frame')
         kind = frame[0]
@@ -233,6 +246,15 @@ class AckDecoder:
             if len(frame) > 2 + RECORD_PIECE_OCTETS:
                 raise AckError(f'oversized record frame ({len(frame)} octets, at most {2 + RECORD_PIECE_OCTETS})')
             return self._records(frame)
+        if kind == _RECORDS_AND_COUNTS:
+            if len(frame) > 2 + RECORD_PIECE_OCTETS:
+                raise AckError(f'oversized records-and-counts frame ({len(frame)} octets, '
+                               f'at most {2 + RECORD_PIECE_OCTETS})')
+            if self._pieces:
+                self._pieces, self._piece_octets = [], 0
+                raise AckError('records-and-counts frame while a record payload is incomplete')
+            ack = self._counts(frame[:2 + self._struct.size] if self._struct is not None else frame)
+            return [*self._payload_records(bytes(frame[2 + self._struct.size:])), ack]
         if len(frame) > MAX_ACK_OCTETS:
             raise AckError(f'oversized ack frame ({len(frame)} octets, at most {MAX_ACK_OCTETS})')
         if kind == _LAYOUT:
@@ -247,6 +269,10 @@ class AckDecoder:
             return None
         if kind != _COUNTS:
             raise AckError(f'unknown ack frame kind {bytes(frame[:1])!r}')
+        return self._counts(frame)
+
+    def _counts(self, frame) -> Ack:
+        """The counts frame ``frame`` (of either kind: its kind octet is not read)."""
         if self._struct is None:
             raise AckError('ack counts before any layout')
         if len(frame) != 2 + self._struct.size:

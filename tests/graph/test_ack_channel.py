@@ -191,15 +191,65 @@ def test_records_go_before_the_ack_that_counts_them_and_decode_to_the_published_
     sender.record('/diagnostics', (b'', b'two', b'three'))   # (a frames message: several at once)
     sender.record('/plant/measurement', (b'second',))
     sender.send(True, pub, sub)
-    sender.send(True, pub, sub)                              # nothing recorded since: no record frame
-    frames = _drain_frames(b, 4)
-    assert [f[:1] for f in frames] == [b'L', b'R', b'C', b'C']
+    sender.send(True, pub, sub)                              # nothing recorded since: counts only
+    frames = _drain_frames(b, 3)
+    # the records and the ack that counts them in one datagram (one wake of the driver)
+    assert [f[:1] for f in frames] == [b'L', b'A', b'C']
     out = [decoder.decode(f) for f in frames]
     assert out[0] is None
     assert out[1] == [Record('plant', '/plant/measurement', [b'\x00\x01\x00\x00first']),
                       Record('plant', '/diagnostics', [b'', b'two', b'three']),
-                      Record('plant', '/plant/measurement', [b'second'])]
+                      Record('plant', '/plant/measurement', [b'second']),
+                      Ack('plant', True, pub, sub)]
     assert out[2] == Ack('plant', True, pub, sub)
+
+
+def test_records_that_fill_a_frame_with_the_counts_go_apart_from_them():
+    # the largest payload that fits beside the counts goes with them; one octet more, apart
+    a, b = _pair()
+    sender, decoder = AckSender(a), AckDecoder('plant')
+    pub = {'/plant/measurement': 1}
+    fits = RECORD_PIECE_OCTETS - 8 - 10                      # counts: one uint64; group + length: 10
+    for size, kinds in ((fits, [b'L', b'A']), (fits + 1, [b'R', b'C'])):
+        sender.record('/plant/measurement', (bytes(size),))
+        sender.send(False, pub, {})
+        frames = _drain_frames(b, len(kinds))
+        assert [f[:1] for f in frames] == kinds
+        assert all(len(f) <= 2 + RECORD_PIECE_OCTETS for f in frames)
+        decoded = []
+        for f in frames:
+            out = decoder.decode(f)
+            decoded += out if isinstance(out, list) else [] if out is None else [out]
+        assert decoded == [Record('plant', '/plant/measurement', [bytes(size)]), Ack('plant', False, pub, {})]
+
+
+@pytest.mark.parametrize('frame, reason', [
+    (b'A', 'before any layout'),
+    (b'A\x01' + struct.pack('<Q', 1), None),
+    (b'A\x01' + struct.pack('<Q', 1) + b'\x05', 'group header'),
+    (b'A\x01\x01', 'counts frame of'),
+    (b'A\x02' + struct.pack('<Q', 1), 'ready'),
+    (b'A\x01' + struct.pack('<Q', 1) + bytes(RECORD_PIECE_OCTETS), 'oversized records-and-counts'),
+])
+def test_a_malformed_records_and_counts_frame_is_refused_with_its_reason(frame, reason):
+    decoder = AckDecoder('plant')
+    if reason != 'before any layout':
+        decoder.decode(_layout(['/plant/measurement'], []))
+    if reason is None:   # counts with an empty payload: an ack and no records
+        assert decoder.decode(frame) == [Ack('plant', True, {'/plant/measurement': 1}, {})]
+        return
+    with pytest.raises(AckError, match=reason):
+        decoder.decode(frame)
+
+
+def test_a_records_and_counts_frame_inside_a_pieced_payload_is_refused():
+    decoder = AckDecoder('plant')
+    decoder.decode(_layout(['/plant/measurement'], []))
+    assert decoder.decode(b'R\x01' + bytes(4)) is None            # a piece, more to come
+    with pytest.raises(AckError, match='incomplete'):
+        decoder.decode(b'A\x01' + struct.pack('<Q', 1))
+    # the channel goes on: the half payload is dropped, the next frame decodes
+    assert decoder.decode(b'A\x01' + struct.pack('<Q', 2)) == [Ack('plant', True, {'/plant/measurement': 2}, {})]
 
 
 def test_a_record_payload_larger_than_a_frame_goes_in_pieces_and_comes_back_whole():
@@ -244,11 +294,15 @@ def test_a_malformed_record_frame_is_refused_with_its_reason(frame, reason):
 def test_any_record_frame_decodes_or_raises_only_ack_error(junk):
     decoder = AckDecoder('plant')
     decoder.decode(_layout(['/plant/measurement', '/diagnostics'], ['/clock']))
-    try:
-        out = decoder.decode(b'R' + junk)
-    except AckError:
-        return
-    assert out is None or all(isinstance(r, Record) for r in out)
+    for kind in (b'R', b'A'):
+        try:
+            out = decoder.decode(kind + junk)
+        except AckError:
+            continue
+        if kind == b'R':
+            assert out is None or all(isinstance(r, Record) for r in out)
+        else:   # its records, then the ack
+            assert all(isinstance(r, Record) for r in out[:-1]) and isinstance(out[-1], Ack)
 
 
 def test_the_record_topics_come_from_the_environment_and_only_topic_names_count():
