@@ -17,7 +17,7 @@ and the node processes the orchestrator started send theirs with their acks, on 
 channels (:mod:`spacecraft_nodes.graph.ack_channel`): the same bytes, counted as received in the
 same way, without a DDS delivery and a callback each (:func:`recorded_by_call` says which topics).  A topic is written under its name in the recorder's namespace (``/sc1/plant/measurement``
 for ``--namespace sc1``, :func:`~spacecraft_nodes.graph.contract.resolve_name`).  Each is logged at the simulation time of the tick it belongs to (the driver calls
-:meth:`Recorder.set_time` before starting a tick), and the messages of one tick are written in a
+:meth:`Recorder.start_tick` when it starts a tick), and the messages of one tick are written in a
 fixed order (contract topic order, then arrival order on the topic, which is publish order; on a
 topic with several publishers, such as ``/diagnostics``, whose messages of one tick may arrive in
 either order, the order of their bytes), so the same scenario and seed give the same bag, message
@@ -260,20 +260,32 @@ class Recorder(Node):
         for data in messages:
             self._on_message(topic, data)
 
-    def set_time(self, t_ns: int) -> None:
-        """Start a new tick at ``t_ns``: write the previous tick's messages, in fixed order."""
-        self.flush()
+    def start_tick(self, t_ns: int) -> tuple:
+        """Start a new tick at ``t_ns`` and return the previous tick (its messages and time) for
+        :meth:`write_tick`.  The driver writes it after publishing the new tick's first messages:
+        the node processes then compute while this process writes the bag (on the critical path
+        of every tick otherwise; the bag is the same)."""
+        previous = (self._buffer, self.t_ns)
+        self._buffer = []
         self.t_ns = int(t_ns)
+        return previous
+
+    def write_tick(self, tick: tuple) -> None:
+        """Write the messages of a tick that :meth:`start_tick` ended, in fixed order."""
+        buffer, t_ns = tick
+        if not self._closed and buffer:
+            for _, _, data, topic in sorted(buffer):
+                self.writer.write(self._connections[topic], t_ns, data)
+            self._written_since_sync = True
         self._sync_if_due()
 
     def flush(self) -> None:
-        if self._closed or not self._buffer:
-            self._buffer.clear()
-            return
-        for _, _, data, topic in sorted(self._buffer):
-            self.writer.write(self._connections[topic], self.t_ns, data)
-        self._buffer.clear()
-        self._written_since_sync = True
+        """Write the messages of the tick in progress (at :meth:`close`)."""
+        buffer, self._buffer = self._buffer, []
+        if not self._closed and buffer:
+            for _, _, data, topic in sorted(buffer):
+                self.writer.write(self._connections[topic], self.t_ns, data)
+            self._written_since_sync = True
 
     def _sync_if_due(self) -> None:
         if time.monotonic() - self._last_sync >= SYNC_PERIOD_S:

@@ -299,8 +299,8 @@ class SimDriver(Node):
     def _begin_tick(self, tick: int) -> None:
         self.tick = tick
         t_ns = tick_time_ns(tick * self.frame_samples, self.sample_time_s)
-        if self.recorder is not None:
-            self.recorder.set_time(t_ns)
+        # the previous tick's messages go to the bag after this tick's first publications
+        ended = self.recorder.start_tick(t_ns) if self.recorder is not None else None
         published = False
         first = self.first_sample(tick)
         for topic, msg, label in self._due_messages(first, tick_time_ns(first, self.sample_time_s)):
@@ -316,6 +316,8 @@ class SimDriver(Node):
             self._poll_again = True   # (poll's loop tests the barrier after these publications)
         else:
             self._publish_clock()
+        if ended is not None:
+            self.recorder.write_tick(ended)
 
     def _due_messages(self, tick: int, t_ns: int):
         """(topic, message, log label) of the scheduled events and live commands due at ``tick``."""
