@@ -13,25 +13,26 @@ rosbags writes zeros, as the other topics' bytes (graph/messages.py) have them.
 """
 from __future__ import annotations
 
-import functools
 from typing import Callable, Sequence
+
+from rosbags.typesys import Stores, get_typestore
 
 from spacecraft_nodes.core.diagnostics import DIAGNOSTICS_TOPIC, Cadence, Status
 
 __all__ = ['DIAGNOSTICS_TOPIC', 'DiagnosticsReporter', 'diagnostic_array_cdr']
 
 
-@functools.lru_cache(maxsize=1)
-def _typestore():
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_KILTED)
+#: rosbags' type store of the wheels' distribution.  Loaded with this module, not at a node's
+#: first report: its import (about 0.25 s of CPU) then falls in the node's start-up instead of
+#: inside a tick, and the orchestrator, which imports the node modules before it forks the node
+#: processes (run/forkserver.py), loads it once for all of them.
+_TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 
 
 def diagnostic_array_cdr(t_ns: int, statuses: Sequence[Status]) -> bytes:
     """The CDR bytes (little endian, zero padding, a multiple of 4 octets long) of the
     ``DiagnosticArray`` of ``statuses``, stamped with the sample time ``t_ns``."""
-    ts = _typestore()
+    ts = _TYPESTORE
     types = ts.types
     time_cls, header_cls = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
     status_cls, kv_cls = types['diagnostic_msgs/msg/DiagnosticStatus'], types['diagnostic_msgs/msg/KeyValue']
@@ -45,6 +46,9 @@ def diagnostic_array_cdr(t_ns: int, statuses: Sequence[Status]) -> bytes:
     # zero-padded to a multiple of 4 octets, as the middleware pads an unaligned payload on some
     # of its paths (an --expose run's recorder received two more zeros than a private run's)
     return data + bytes(-len(data) % 4)
+
+
+diagnostic_array_cdr(0, ())   # rosbags compiles a type's serialiser at its first use: here, once
 
 
 class DiagnosticsReporter:
