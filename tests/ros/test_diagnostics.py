@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from diagnostic_msgs.msg import DiagnosticArray
 
 from spacecraft_nodes.analysis import analyze, diagnostics_reports, format_text
@@ -89,6 +91,33 @@ def test_a_report_is_the_same_bytes_each_time_and_reads_back_in_rclpy():
     got = [(s.name, s.level[0] if isinstance(s.level, bytes) else s.level, s.message, s.hardware_id,
             tuple((kv.key, kv.value) for kv in s.values)) for s in msg.status]
     assert got == [(s.name, s.level, s.message, s.hardware_id, s.values) for s in statuses]
+
+
+_TEXT = st.text(st.characters(codec='utf-8', exclude_characters='\x00'), max_size=9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(t_ns=st.integers(0, (2**31 - 1) * 1_000_000_000), statuses=st.lists(st.builds(
+    dg.Status, _TEXT, st.integers(0, 127), _TEXT, _TEXT,
+    st.lists(st.tuples(_TEXT, _TEXT), max_size=4).map(tuple)), max_size=4))
+def test_a_report_has_the_bytes_rosbags_serialises(t_ns, statuses):
+    """diagnostic_array_cdr writes the CDR itself: the same octets as rosbags' serialiser, padding
+    included, for any texts (multi-octet UTF-8 shifts every later alignment), levels and counts."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from spacecraft_nodes.graph.diagnostics import diagnostic_array_cdr
+
+    ts = get_typestore(Stores.ROS2_KILTED)
+    T = ts.types
+    sec, nanosec = divmod(t_ns, 1_000_000_000)
+    msg = T['diagnostic_msgs/msg/DiagnosticArray'](
+        header=T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
+                                        frame_id=''),
+        status=[T['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=s.level, name=s.name, message=s.message, hardware_id=s.hardware_id,
+            values=[T['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in s.values]) for s in statuses])
+    expected = bytes(ts.serialize_cdr(msg, 'diagnostic_msgs/msg/DiagnosticArray'))
+    assert diagnostic_array_cdr(t_ns, statuses) == expected + bytes(-len(expected) % 4)
 
 
 def test_cadence_reports_every_change_and_once_per_second_of_simulation_time():
