@@ -2,6 +2,7 @@
 and the secure estimator's statuses (core/diagnostics.py), and the analysis that reads them back."""
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -93,6 +94,13 @@ def test_a_report_is_the_same_bytes_each_time_and_reads_back_in_rclpy():
     assert got == [(s.name, s.level, s.message, s.hardware_id, s.values) for s in statuses]
 
 
+@functools.lru_cache(maxsize=1)
+def _rosbags_typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_KILTED)
+
+
 _TEXT = st.text(st.characters(codec='utf-8', exclude_characters='\x00'), max_size=9)
 
 
@@ -103,11 +111,9 @@ _TEXT = st.text(st.characters(codec='utf-8', exclude_characters='\x00'), max_siz
 def test_a_report_has_the_bytes_rosbags_serialises(t_ns, statuses):
     """diagnostic_array_cdr writes the CDR itself: the same octets as rosbags' serialiser, padding
     included, for any texts (multi-octet UTF-8 shifts every later alignment), levels and counts."""
-    from rosbags.typesys import Stores, get_typestore
-
     from spacecraft_nodes.graph.diagnostics import diagnostic_array_cdr
 
-    ts = get_typestore(Stores.ROS2_KILTED)
+    ts = _rosbags_typestore()
     T = ts.types
     sec, nanosec = divmod(t_ns, 1_000_000_000)
     msg = T['diagnostic_msgs/msg/DiagnosticArray'](
