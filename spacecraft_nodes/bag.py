@@ -30,6 +30,7 @@ import re
 import shutil
 import time
 from dataclasses import dataclass, field
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -401,13 +402,9 @@ def bag_messages(path: str | Path, topics, info: dict | None = None):
         with open(path / name, 'rb') as fh:
             found = [(message.log_time, channel.topic, message.data) for _, channel, message
                      in make_reader(fh).iter_messages(topics=wanted, log_time_order=False)]
-        found.sort(key=_log_time)
+        found.sort(key=itemgetter(0))
         for log_ns, topic, raw in found:
             yield topic, log_ns, raw
-
-
-def _log_time(item) -> int:
-    return item[0]
 
 
 def read_bag(path: str | Path, topics: list[str] | None = None, recover: bool = True,

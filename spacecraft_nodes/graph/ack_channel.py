@@ -253,8 +253,9 @@ class AckDecoder:
             if self._pieces:
                 self._pieces, self._piece_octets = [], 0
                 raise AckError('records-and-counts frame while a record payload is incomplete')
-            ack = self._counts(frame[:2 + self._struct.size] if self._struct is not None else frame)
-            return [*self._payload_records(bytes(frame[2 + self._struct.size:])), ack]
+            end = 2 + (self._struct.size if self._struct is not None else 0)   # (no layout: refused)
+            ack = self._counts(frame[:end])
+            return [*self._payload_records(bytes(frame[end:])), ack]
         if len(frame) > MAX_ACK_OCTETS:
             raise AckError(f'oversized ack frame ({len(frame)} octets, at most {MAX_ACK_OCTETS})')
         if kind == _LAYOUT:

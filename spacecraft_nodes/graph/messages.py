@@ -27,7 +27,7 @@ from std_msgs.msg import String
 
 __all__ = ['NS', 'stamp_ns', 'to_time', 'tick_time_ns', 'joint_state', 'joint_values',
            'wrench', 'wrench_torque', 'vector3_stamped', 'vector3_values',
-           'joint_state_cdr', 'wrench_cdr', 'vector3_stamped_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
+           'joint_state_cdr', 'wrench_cdr', 'vector3_stamped_cdr', 'diagnostic_array_cdr', 'clock_cdr', 'string_cdr', 'message_cdr', 'clock_ns_of_cdr',
            'wrench_of_cdr', 'JointStateView', 'joint_state_of_cdr', 'joint_state_view', 'WrenchStampedView',
            'wrench_stamped_of_cdr', 'wrench_view', 'READERS', 'READERS_BY_TYPE', 'decoder', 'wire_form']
 
@@ -110,6 +110,11 @@ class _Form:
     # -- building the template
     def _align(self, n: int) -> None:
         self._buf += bytes(-(len(self._buf) - 4) % n)
+
+    def octet(self, v: int) -> _Form:
+        """A ``byte``/``uint8`` (no alignment)."""
+        self._buf.append(v)
+        return self
 
     def uint32(self, v: int) -> _Form:
         self._align(4)
@@ -198,6 +203,25 @@ def vector3_stamped_cdr(t_ns: int, values, frame_id: str = 'body') -> bytes:
     form = _forms.get(('Vector3Stamped', frame_id)) or _form(('Vector3Stamped', frame_id), lambda: (
         _Form().stamp().string(frame_id).float64s(3, sequence=False, values=True)))
     return form.encode(t_ns, values)
+
+
+def diagnostic_array_cdr(t_ns: int, statuses) -> bytes:
+    """The serialised ``diagnostic_msgs/DiagnosticArray`` of ``statuses`` (each with ``level``,
+    ``name``, ``message``, ``hardware_id`` and ``values``, ``(key, value)`` pairs:
+    :class:`~spacecraft_nodes.core.diagnostics.Status`), stamped ``t_ns``: {header {stamp,
+    frame_id ''}, status[] {byte level, name, message, hardware_id, values[] {key, value}}},
+    zero-padded to a multiple of 4 octets, as the middleware pads an unaligned payload on some of
+    its paths (an --expose run's recorder received two more zeros than a private run's).
+
+    Built anew for each report (its texts vary; a node reports about once per second)."""
+    form = _Form().stamp().string('').uint32(len(statuses))
+    for st in statuses:
+        form.octet(int(st.level)).string(st.name).string(st.message).string(st.hardware_id)
+        form.uint32(len(st.values))
+        for key, value in st.values:
+            form.string(key).string(value)
+    form._align(4)
+    return form.encode(t_ns)
 
 
 def clock_cdr(t_ns: int) -> bytes:

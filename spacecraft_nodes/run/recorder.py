@@ -271,20 +271,19 @@ class Recorder(Node):
         return previous
 
     def write_tick(self, tick: tuple) -> None:
-        """Write the messages of a tick that :meth:`start_tick` ended, in fixed order."""
-        buffer, t_ns = tick
-        if not self._closed and buffer:
-            for _, _, data, topic in sorted(buffer):
-                self.writer.write(self._connections[topic], t_ns, data)
-            self._written_since_sync = True
+        """Write the messages of a tick that :meth:`start_tick` ended."""
+        self._write(*tick)
         self._sync_if_due()
 
     def flush(self) -> None:
         """Write the messages of the tick in progress (at :meth:`close`)."""
-        buffer, self._buffer = self._buffer, []
+        self._write(*self.start_tick(self.t_ns))
+
+    def _write(self, buffer: list, t_ns: int) -> None:
+        """Write one tick's messages at ``t_ns``, in fixed order (module docstring)."""
         if not self._closed and buffer:
             for _, _, data, topic in sorted(buffer):
-                self.writer.write(self._connections[topic], self.t_ns, data)
+                self.writer.write(self._connections[topic], t_ns, data)
             self._written_since_sync = True
 
     def _sync_if_due(self) -> None:
