@@ -33,13 +33,17 @@ bytes as the node published, in publish order, handed over with the ack that cou
 (:class:`Record`; :meth:`spacecraft_nodes.run.recorder.Recorder.take`), so each of the node's
 publications reaches one reader on DDS instead of two.
 
-On the driver's side a reader thread (:class:`AckChannels`) waits on every node's socket and queues
-the frames; ``wake()`` makes the driver's executor drain the queue in its own thread
-(:meth:`AckChannels.drain`), where the barrier lives.  A wake may be lost: rmw_fastrtps clears a
-guard condition's trigger after reading it (``rmw_wait``: read, then ``set_trigger_value(false)``),
-so a trigger from this thread between the two is gone, and with it the tick's last ack -- the
-graph would stall with a node's ack waiting in the queue.  The reader therefore wakes the driver
-again every :data:`REWAKE_S` for as long as the queue holds frames it has not drained.
+On the driver's side a reader thread (:class:`AckChannels`) waits on every node's socket and
+decodes the frames.  The driver's reader hands each batch to the driver in that thread
+(:meth:`~spacecraft_nodes.run.sim_driver.SimDriver.attach_ack_channels`): the acks update the
+barrier's counts and the records go to the recorder's buffer at once, and ``wake()`` makes the
+driver's executor look at the barrier only when the batch may have made the graph quiescent --
+once or twice per tick, not after each of its acks (each wake passes the executor's threads).
+Without such a consumer the reader queues what it decoded for :meth:`AckChannels.drain` and wakes
+after every batch.  A wake may be lost: rmw_fastrtps clears a guard condition's trigger after
+reading it (``rmw_wait``: read, then ``set_trigger_value(false)``), so a trigger from this thread
+between the two is gone, and with it the tick's end -- the graph would stall.  The reader
+therefore wakes the driver again every :data:`REWAKE_S` until a drain has heard its last wake.
 """
 from __future__ import annotations
 
@@ -293,9 +297,10 @@ class AckChannels:
 
     :meth:`create` makes a role's socket pair and returns the child's descriptor (for
     ``subprocess.Popen(pass_fds=...)``); :meth:`spawned` closes the child's end here once the child
-    has it.  :meth:`start` runs the reader thread, which queues ``(role, frame)`` and calls
-    ``wake()`` (thread-safe: wakes the driver's executor); :meth:`drain` (in the executor's thread)
-    returns the queued acks and records, decoded, and the errors of the frames it refused.
+    has it.  :meth:`start` runs the reader thread, which decodes the frames, queues them (or hands
+    them to ``take``) and calls ``wake()`` (thread-safe: wakes the driver's executor);
+    :meth:`drain` (in the executor's thread) returns the queued acks and records and the errors
+    of the frames refused.
     """
 
     def __init__(self):
@@ -303,7 +308,11 @@ class AckChannels:
         self._child: dict[str, socket.socket] = {}
         self._decoders: dict[str, AckDecoder] = {}
         self.roles: set[str] = set()   # the roles given a channel (whose DDS acks are not theirs)
-        self._queue: collections.deque = collections.deque()
+        self._queue: collections.deque = collections.deque()    # decoded acks and records
+        self._errors: collections.deque = collections.deque()   # error lines of refused frames
+        # wakes issued by the reader, and the count the driver's last drain had heard of
+        self._woken = self._heard = 0
+        self._take = None
         self._thread = None
         self._stop_r, self._stop_w = None, None
         self.wake = None
@@ -324,8 +333,14 @@ class AckChannels:
         if sock is not None:
             sock.close()
 
-    def start(self, wake) -> None:
-        self.wake = wake
+    def start(self, wake, take=None) -> None:
+        """Run the reader thread.  ``wake()`` (thread-safe) makes the driver's executor call
+        :meth:`drain`.  Without ``take`` every frame is queued, decoded, for :meth:`drain` and
+        wakes the driver.  With ``take(items, errors) -> bool`` the reader hands each batch of
+        decoded acks and records, in arrival order, to ``take`` in its own thread, which
+        appends any error line to ``errors`` and answers whether the driver must hear of the
+        batch (the driver's: only when the graph may have become quiescent, not after every ack)."""
+        self.wake, self._take = wake, take
         self._stop_r, self._stop_w = os.pipe()
         self._thread = threading.Thread(target=self._read, name='ack-channels', daemon=True)
         self._thread.start()
@@ -335,13 +350,15 @@ class AckChannels:
         sel.register(self._stop_r, selectors.EVENT_READ, None)
         for role, sock in self._ends.items():
             sel.register(sock, selectors.EVENT_READ, role)
-        queue, wake = self._queue, self.wake
+        take, wake, queue, errors = self._take, self.wake, self._queue, self._errors
+        decoders = self._decoders
         while True:
-            got = False
-            ready = sel.select(REWAKE_S if queue else None)
-            if not ready:   # frames still queued: the last wake may have been lost (module docstring)
-                wake()
+            ready = sel.select(REWAKE_S if self._heard != self._woken else None)
+            if not ready:   # no drain since the last wake: it may have been lost (module docstring)
+                if self._heard != self._woken:
+                    wake()
                 continue
+            items, refused = [], len(errors)
             for key, _ in ready:
                 role = key.data
                 if role is None:
@@ -353,28 +370,33 @@ class AckChannels:
                 if not frame:          # the child has gone: nothing more to read from it
                     sel.unregister(key.fileobj)
                     continue
-                queue.append((role, frame))
-                got = True
-            if got:
+                try:
+                    got = decoders[role].decode(frame)
+                except AckError as exc:
+                    errors.append(f'ignored ack from {role} (its channel): {exc}')
+                    continue
+                if type(got) is list:
+                    items += got
+                elif got is not None:
+                    items.append(got)
+            if take is None:
+                queue.extend(items)
+                heard = bool(items)
+            else:
+                heard = take(items, errors) if items else False
+            if heard or len(errors) > refused:
+                self._woken += 1   # (after the batch's effects: a drain that sees it sees them)
                 wake()
 
     def drain(self) -> tuple[list, list]:
-        """(acks and records, errors) of the frames queued since the last call, in arrival order
-        (a node's records come before the ack that counts them)."""
-        acks, errors = [], []
-        queue = self._queue
-        while queue:
-            role, frame = queue.popleft()
-            try:
-                ack = self._decoders[role].decode(frame)
-            except AckError as exc:
-                errors.append(f'ignored ack from {role} (its channel): {exc}')
-                continue
-            if type(ack) is list:
-                acks += ack
-            elif ack is not None:
-                acks.append(ack)
-        return acks, errors
+        """(acks and records, errors) decoded since the last call, in arrival order (a node's
+        records come before the ack that counts them; none if :meth:`start` was given ``take``).
+        Ends the reader's repeated wakes, for the wakes issued so far."""
+        self._heard = self._woken
+        queue, errors = self._queue, self._errors
+        items = [queue.popleft() for _ in range(len(queue))]
+        refused = [errors.popleft() for _ in range(len(errors))]
+        return items, refused
 
     def close(self) -> None:
         if self._thread is not None:

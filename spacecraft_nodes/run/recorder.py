@@ -188,6 +188,9 @@ class Recorder(Node):
             self.writer.set_custom_data(key, value)
         self.writer.open()
         self._closed = False
+        # the buffer and the writer are used by the executor's thread and by the driver's, which
+        # can be the ack channels' reader (sim_driver module docstring)
+        self._lock = threading.RLock()
         (self.bag_dir / PENDING_CUSTOM_DATA).write_text(yaml.safe_dump(dict(custom_data or {})))
         # held while the bag is open (released by the OS if the process dies): a bag being recorded
         # is never "recovered" under the recorder (spacecraft_nodes.bag.being_recorded)
@@ -244,6 +247,10 @@ class Recorder(Node):
         self.create_subscription(topic.msg_class(), ROSOUT, take, topic.qos.profile(), raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
+        with self._lock:
+            self._buffer_message(topic, data)
+
+    def _buffer_message(self, topic: str, data: bytes) -> None:
         if self._closed or topic not in self._connections:
             return
         # sorted at flush by (topic order, arrival or, for several publishers, content)
@@ -256,19 +263,21 @@ class Recorder(Node):
         messages, received as one message of the topic (several for a framed run's frames
         message).  The driver is not polled here: the publisher's own ack, or the driver itself,
         follows."""
-        self.io.sub_counts[topic] += 1
-        for data in messages:
-            self._on_message(topic, data)
+        with self._lock:
+            self.io.sub_counts[topic] += 1
+            for data in messages:
+                self._buffer_message(topic, data)
 
     def start_tick(self, t_ns: int) -> tuple:
         """Start a new tick at ``t_ns`` and return the previous tick (its messages and time) for
         :meth:`write_tick`.  The driver writes it after publishing the new tick's first messages:
         the node processes then compute while this process writes the bag (on the critical path
         of every tick otherwise; the bag is the same)."""
-        previous = (self._buffer, self.t_ns)
-        self._buffer = []
-        self.t_ns = int(t_ns)
-        return previous
+        with self._lock:
+            previous = (self._buffer, self.t_ns)
+            self._buffer = []
+            self.t_ns = int(t_ns)
+            return previous
 
     def write_tick(self, tick: tuple) -> None:
         """Write the messages of a tick that :meth:`start_tick` ended."""
@@ -281,10 +290,11 @@ class Recorder(Node):
 
     def _write(self, buffer: list, t_ns: int) -> None:
         """Write one tick's messages at ``t_ns``, in fixed order (module docstring)."""
-        if not self._closed and buffer:
-            for _, _, data, topic in sorted(buffer):
-                self.writer.write(self._connections[topic], t_ns, data)
-            self._written_since_sync = True
+        with self._lock:
+            if not self._closed and buffer:
+                for _, _, data, topic in sorted(buffer):
+                    self.writer.write(self._connections[topic], t_ns, data)
+                self._written_since_sync = True
 
     def _sync_if_due(self) -> None:
         if time.monotonic() - self._last_sync >= SYNC_PERIOD_S:
@@ -297,22 +307,24 @@ class Recorder(Node):
         what a killed process loses to :data:`SYNC_PERIOD_S` of wall time (the OS keeps what was
         written if only the process dies; the fsync covers a power cut).
         """
-        self._last_sync = time.monotonic()
-        if self._closed or not self._written_since_sync:
-            return
-        storage = self.writer.storage
-        if storage.chunk.bio.tell():
-            storage.close_chunk()
-        storage.bio.flush()
-        self._fsyncer.request()
-        self._written_since_sync = False
+        with self._lock:
+            self._last_sync = time.monotonic()
+            if self._closed or not self._written_since_sync:
+                return
+            storage = self.writer.storage
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+            self._fsyncer.request()
+            self._written_since_sync = False
 
     def close(self) -> None:
         """Write what is buffered and close the bag (idempotent)."""
-        if self._closed:
-            return
-        self.flush()
-        self._closed = True
+        with self._lock:
+            if self._closed:
+                return
+            self.flush()
+            self._closed = True
         self._sync_timer.cancel()
         self.writer.close()
         stamp_ros_distro(self.bag_dir)

@@ -17,10 +17,16 @@ frame.  Tick 0 is the sample at ``t = 0``; tick ``m >= 1`` carries the samples
 ``(m - 1) F + 1 ... m F`` and its ``/clock`` is the time of the last of them, ``t_mF``.  Events and
 live commands are relayed at the first tick whose first sample is at or after their sample, with
 that sample's index and time (the sample they act from).  ``ticks_done`` counts link samples.
+
+Threads: the driver runs in its executor's thread and, in a multi-process graph, in the reader
+thread of the node processes' ack channels, which applies their acks and starts the next tick
+itself (:meth:`SimDriver.attach_ack_channels`).  Whatever changes the driver's state holds its
+lock; the recorder guards its buffer and its writer with its own.
 """
 from __future__ import annotations
 
 import json
+import threading
 import time
 
 from rclpy.clock import Clock, ClockType
@@ -106,6 +112,10 @@ class SimDriver(Node):
             recorder.io.on_received = self.poll
         self.ack_channels = None   # AckChannels of the node processes (attach_ack_channels)
         self._channel_wake = None
+        # held by whichever thread runs the driver: the executor's, or the channels' reader
+        # (attach_ack_channels); re-entrant, as poll is re-entered from its own publications
+        self._lock = threading.RLock()
+        self._reader_failure: BaseException | None = None   # raised in the executor's thread
         self.tick = -1           # last tick whose /clock was published
         self._phase = 'idle'     # idle | events | clock | done
         self._polling = self._poll_again = False   # (poll: its loop)
@@ -129,6 +139,10 @@ class SimDriver(Node):
 
     def _on_command(self, msg: String) -> None:
         """Validate a live command on receipt; queue it for the next tick or reject it."""
+        with self._lock:
+            self._take_command(msg)
+
+    def _take_command(self, msg: String) -> None:
         base = {}
         try:
             cmd, _spec = parse_command(msg.data)
@@ -158,45 +172,75 @@ class SimDriver(Node):
     def _on_ack(self, msg: String, info: dict) -> None:
         """Take an ack; a malformed one, or one from a participant that has not proven the role
         it claims (:mod:`spacecraft_nodes.graph.trust`), is ignored with a log line."""
-        error = self.barrier.on_ack(msg.data, lambda role: self.io.roster.admits({role}, info),
-                                    self.ack_channels.roles if self.ack_channels is not None else ())
-        if error:
-            self.get_logger().error(error, throttle_duration_sec=2.0)
-            return
-        self.poll()
+        with self._lock:
+            error = self.barrier.on_ack(msg.data, lambda role: self.io.roster.admits({role}, info),
+                                        self.ack_channels.roles if self.ack_channels is not None else ())
+            if error:
+                self.get_logger().error(error, throttle_duration_sec=2.0)
+                return
+            self.poll()
 
     def attach_ack_channels(self, channels, events_executor: bool = True) -> None:
         """Take the node processes' acks from ``channels``
         (:class:`~spacecraft_nodes.graph.ack_channel.AckChannels`) from now on; DDS acks claiming
-        one of their roles are ignored.  The reader thread wakes this node's executor: by resetting
-        a cancelled zero-period timer (the EventsExecutor has no guard conditions) or, for the
-        other executors, by a guard condition."""
+        one of their roles are ignored.
+
+        The channels' reader thread runs the driver itself (:meth:`_take_from_channels`): the
+        tick's last ack starts the next tick in that thread, with no hand-over to the executor's
+        (a wake passes two more threads: the EventsExecutor's timer thread, then its executor).
+        It wakes this node's executor only for what that thread must act on (readiness, the
+        run's end, a refused frame, a failure): by resetting a cancelled zero-period timer (the
+        EventsExecutor has no guard conditions) or, for the other executors, by a guard
+        condition."""
         self.ack_channels = channels
         if events_executor:
-            timer = self.create_timer(0.0, timer_callback(self._take_channel_acks), autostart=False,
+            timer = self.create_timer(0.0, timer_callback(self._hear_channels), autostart=False,
                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._channel_wake = timer
-            channels.start(timer.reset)
+            channels.start(timer.reset, self._take_from_channels)
         else:
-            guard = self.create_guard_condition(self._take_channel_acks)
-            channels.start(guard.trigger)
+            guard = self.create_guard_condition(self._hear_channels)
+            channels.start(guard.trigger, self._take_from_channels)
 
-    def _take_channel_acks(self) -> None:
+    def _take_from_channels(self, items, errors: list) -> bool:
+        """In the channels' reader thread: apply a batch of acks and records in arrival order --
+        each ack replaces its role's counts in the barrier, each record goes to the recorder's
+        buffer, before the ack that counts it -- then advance if the graph is quiescent
+        (:meth:`poll`), all under the driver's lock; answer whether the executor's thread must
+        hear of it (:meth:`attach_ack_channels`).  An exception is raised there, not lost with
+        this thread."""
+        try:
+            with self._lock:
+                barrier, news = self.barrier, False
+                for item in items:
+                    if type(item) is not Record:
+                        news = news or (item.ready and item.role not in barrier.ready_roles)
+                        barrier.take(item)
+                    elif self._recorded_from_channel(item):
+                        self.recorder.take(item.topic, item.messages)
+                    else:
+                        errors.append(f'ignored a record from {item.role} on {item.topic}: the '
+                                      'recorder does not take that topic from its channel')
+                self.poll()
+                return news or self._phase in ('idle', 'done')
+        except BaseException as exc:   # (the thread would end with it, and the run stall)
+            if self._reader_failure is None:
+                self._reader_failure = exc
+            self._phase = 'done'
+            return True
+
+    def _hear_channels(self) -> None:
+        """On a wake of the channels' reader: raise its failure, log what it refused, and
+        advance if the graph is quiescent."""
         if self._channel_wake is not None:
-            self._channel_wake.cancel()   # before draining: a frame queued after it wakes us again
-        acks, errors = self.ack_channels.drain()
-        for ack in acks:
-            if type(ack) is not Record:
-                self.barrier.take(ack)
-            elif self._recorded_from_channel(ack):   # before the ack that counts it
-                self.recorder.take(ack.topic, ack.messages)
-            else:
-                errors.append(f'ignored a record from {ack.role} on {ack.topic}: the recorder '
-                              'does not take that topic from its channel')
+            self._channel_wake.cancel()   # before draining: a wake issued after it resets it again
+        _, errors = self.ack_channels.drain()
         for error in errors:
             self.get_logger().error(error, throttle_duration_sec=2.0)
-        if acks:
-            self.poll()
+        failure, self._reader_failure = self._reader_failure, None
+        if failure is not None:
+            raise failure
+        self.poll()
 
     def _recorded_from_channel(self, record) -> bool:
         return (self.recorder is not None and record.topic in self.recorder.by_call
@@ -209,8 +253,9 @@ class SimDriver(Node):
             self.get_logger().error(f'ignored local ack from a role not running: {ack.role!r}',
                                     throttle_duration_sec=2.0)
             return
-        self.barrier.take(ack)
-        self.poll()
+        with self._lock:
+            self.barrier.take(ack)
+            self.poll()
 
     def graph_ready(self) -> bool:
         return self.barrier.ready()
@@ -226,12 +271,13 @@ class SimDriver(Node):
 
     # -- the tick -----------------------------------------------------------------------------
     def start(self) -> None:
-        self.pacer.start()
-        self._phase = 'clock'  # as if tick -1 had just been published
-        if self.realtime is not None:
-            self._pace_timer = self.create_timer(0.001, timer_callback(self.poll),
-                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.poll()
+        with self._lock:
+            self.pacer.start()
+            self._phase = 'clock'  # as if tick -1 had just been published
+            if self.realtime is not None:
+                self._pace_timer = self.create_timer(0.001, timer_callback(self.poll),
+                                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.poll()
 
     def poll(self) -> None:
         """Advance if the graph is quiescent (called after every ack, and after the driver's own
@@ -242,17 +288,18 @@ class SimDriver(Node):
         acks nothing.  No ack would then ever come to test the barrier again, so the driver tests
         it itself after each phase's publications, in this loop rather than by recursion (a run
         of such ticks would otherwise nest one call per tick)."""
-        if self._polling:          # called from within the loop (a publication): test again there
-            self._poll_again = True
-            return
-        self._polling = True
-        try:
-            self._poll_again = True
-            while self._poll_again:
-                self._poll_again = False
-                self._advance()
-        finally:
-            self._polling = False
+        with self._lock:
+            if self._polling:          # called from within the loop (a publication): test again there
+                self._poll_again = True
+                return
+            self._polling = True
+            try:
+                self._poll_again = True
+                while self._poll_again:
+                    self._poll_again = False
+                    self._advance()
+            finally:
+                self._polling = False
 
     def _advance(self) -> None:
         """One step of :meth:`poll`: publish the next phase if the barrier holds nothing back."""
@@ -344,9 +391,10 @@ class SimDriver(Node):
 
     def stop(self) -> None:
         """Stop advancing (end, failure or interruption); the recorder keeps what it has."""
-        self._phase = 'done'
-        if self._pace_timer is not None:
-            self._pace_timer.cancel()
+        with self._lock:
+            self._phase = 'done'
+            if self._pace_timer is not None:
+                self._pace_timer.cancel()
 
     @property
     def ticks_done(self) -> int:

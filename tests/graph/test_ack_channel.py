@@ -179,6 +179,54 @@ def test_a_lost_wake_is_repeated_until_the_driver_drains_the_queue():
         channels.close()
 
 
+def test_a_consumer_takes_each_batch_in_the_reader_thread_and_wakes_the_driver_only_when_it_asks():
+    """With ``take`` (the driver's), the reader hands over the decoded acks and records in arrival
+    order, in its own thread, and wakes the driver only when ``take`` says so or a frame was
+    refused; nothing is left queued for the driver to decode."""
+    import time
+
+    channels = AckChannels()
+    fd = channels.create('plant')
+    sender = AckSender(socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET, fileno=os.dup(fd)))
+    channels.spawned('plant')
+    events, threads, done = [], set(), threading.Event()
+
+    def take(items, errors):
+        threads.add(threading.current_thread().name)
+        for item in items:
+            events.append(('record', item.messages[0]) if type(item) is Record else ('ack', item.pub['/m']))
+        last = items[-1]
+        if type(last) is not Record and last.pub['/m'] == 3:
+            done.set()
+            return True
+        return False
+
+    channels.start(lambda: events.append(('wake',)), take)
+    try:
+        for i in (1, 2, 3):
+            sender.record('/m', (b'sample %d' % i,))
+            sender.send(True, {'/m': i}, {'/clock': i})
+        assert done.wait(60), events
+        deadline = time.monotonic() + 60
+        while ('wake',) not in events and time.monotonic() < deadline:
+            time.sleep(0.001)
+        items, errors = channels.drain()
+        assert items == [] and errors == []
+        assert events[:7] == [('record', b'sample 1'), ('ack', 1), ('record', b'sample 2'), ('ack', 2),
+                              ('record', b'sample 3'), ('ack', 3), ('wake',)], events
+        assert threads == {'ack-channels'}
+        sender.sock.send(b'C\x01')   # a count frame that does not match the layout: refused
+        deadline = time.monotonic() + 60
+        while not errors and time.monotonic() < deadline:
+            time.sleep(0.001)
+            errors += channels.drain()[1]
+        assert len(errors) == 1 and 'ignored ack from plant' in errors[0]
+        assert events.count(('wake',)) >= 2
+    finally:
+        sender.close()
+        channels.close()
+
+
 def _drain_frames(sock, n):
     return [sock.recv(70000) for _ in range(n)]
 

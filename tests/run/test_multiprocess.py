@@ -45,6 +45,25 @@ def test_a_killed_node_is_reported_and_the_bag_keeps_what_was_recorded(tmp_path)
     assert run.counts['/plant/state_truth'] == n
 
 
+def test_an_exception_where_the_ack_reader_runs_the_driver_ends_the_run_with_it(tmp_path, monkeypatch):
+    """In a multi-process graph the ack channels' reader thread starts the ticks (sim_driver): an
+    exception there (the bag's writer failing at 5 s) ends the run with that exception, raised in
+    the orchestrator's thread, not lost with the reader thread while the graph stalls."""
+    from spacecraft_nodes.run.recorder import Recorder
+
+    write_tick = Recorder.write_tick
+
+    def failing(self, tick):
+        if tick[1] >= 5_000_000_000:
+            raise OSError(28, 'No space left on device')
+        write_tick(self, tick)
+
+    monkeypatch.setattr(Recorder, 'write_tick', failing)
+    with pytest.raises(OSError, match='No space left on device'):
+        run_scenario(load_scenario('step_response', ['duration_s=600']), tmp_path / 'bag',
+                     log=lambda m: None, stall_timeout_s=120)
+
+
 def test_ctrl_c_closes_the_bag(tmp_path):
     """Ctrl-C once the graph's clock has passed 5 s: exit 130, a bag with every sample up to then."""
     bag = tmp_path / 'bag'
