@@ -36,11 +36,11 @@ publications reaches one reader on DDS instead of two.
 On the driver's side a reader thread (:class:`AckChannels`) waits on every node's socket and
 decodes the frames.  The driver's reader hands each batch to the driver in that thread
 (:meth:`~spacecraft_nodes.run.sim_driver.SimDriver.attach_ack_channels`): the acks update the
-barrier's counts and the records go to the recorder's buffer at once, and ``wake()`` makes the
-driver's executor look at the barrier only when the batch may have made the graph quiescent --
-once or twice per tick, not after each of its acks (each wake passes the executor's threads).
-Without such a consumer the reader queues what it decoded for :meth:`AckChannels.drain` and wakes
-after every batch.  A wake may be lost: rmw_fastrtps clears a guard condition's trigger after
+barrier's counts, the records go to the recorder's buffer, and the tick's last ack starts the
+next tick there; ``wake()`` calls the driver's executor only for what its own thread must act on
+(readiness, the run's end, a refused frame, a failure), not after each ack (each wake passes the
+executor's threads).  Without such a consumer the reader queues what it decoded for
+:meth:`AckChannels.drain` and wakes after every batch.  A wake may be lost: rmw_fastrtps clears a guard condition's trigger after
 reading it (``rmw_wait``: read, then ``set_trigger_value(false)``), so a trigger from this thread
 between the two is gone, and with it the tick's end -- the graph would stall.  The reader
 therefore wakes the driver again every :data:`REWAKE_S` until a drain has heard its last wake.
@@ -338,8 +338,8 @@ class AckChannels:
         :meth:`drain`.  Without ``take`` every frame is queued, decoded, for :meth:`drain` and
         wakes the driver.  With ``take(items, errors) -> bool`` the reader hands each batch of
         decoded acks and records, in arrival order, to ``take`` in its own thread, which
-        appends any error line to ``errors`` and answers whether the driver must hear of the
-        batch (the driver's: only when the graph may have become quiescent, not after every ack)."""
+        appends any error line to ``errors`` and answers whether the executor must hear of the
+        batch (the driver's answers yes only for what its executor's thread acts on)."""
         self.wake, self._take = wake, take
         self._stop_r, self._stop_w = os.pipe()
         self._thread = threading.Thread(target=self._read, name='ack-channels', daemon=True)
