@@ -101,8 +101,14 @@ class _ClockWatcher:
         return max((s for w, s in self.samples if w <= wall), default=-1.0)
 
     def close(self) -> None:
+        """Leave (idempotent).  Call it while the graph still runs: Fast DDS 3.2 can deadlock
+        destroying a participant while its discovery thread removes the endpoints of a graph
+        that has just died (seen here: ``DomainParticipant::set_listener`` spinning against
+        ``on_writer_discovery``), and the test would never end."""
         import rclpy
 
+        if self._stop:
+            return
         self._stop = True
         self.thread.join(timeout=5)
         self.executor.shutdown()
@@ -121,6 +127,7 @@ def test_after_sigkill_of_the_orchestrator_the_recovered_bag_holds_every_tick_bu
         while watcher.sim_time_at(time.monotonic()) < 30.0 and time.monotonic() < deadline:
             time.sleep(0.05)  # until the graph has run 30 s of simulation time (~1.5 s of wall time)
         nodes = [run.child(m) for m in ('plant_node', 'network_node', 'controller_node')]
+        watcher.close()   # (before the kill: see its docstring)
         t_kill = time.monotonic()
         run.proc.kill()
         run.finish()
