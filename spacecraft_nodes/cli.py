@@ -148,7 +148,8 @@ def cmd_run(args) -> int:
                               stall_timeout_s=args.stall_timeout,
                               ready_timeout_s=LINK_READY_TIMEOUT_S if args.hosts == 'link' else 30.0,
                               admit_only_run=graph.mode != 'netns' or hosts is not None, hosts=hosts,
-                              secrets=secrets, observer=observer, selection=selection, namespace=namespace)
+                              secrets=secrets, observer=observer, selection=selection, namespace=namespace,
+                              release_middleware=not args.process_ends)
     except BagDirError as exc:
         return _err(f'error: {exc}')
     except HostsError as exc:
@@ -373,8 +374,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def main(argv=None, *, process_ends: bool = False) -> int:
+    """Run one ``spacecraft`` command; ``process_ends``: the process ends when it returns
+    (:func:`console_main`), so a run may leave its middleware to the exit
+    (:func:`~spacecraft_nodes.run.orchestrator.run_scenario`, ``release_middleware``)."""
     args = build_parser().parse_args(argv)
+    args.process_ends = process_ends
     try:
         return args.func(args)
     except SpacecraftNodesError as exc:  # bad input found below the command's own checks
@@ -398,7 +403,7 @@ def console_main() -> None:
     a run, the middleware's static state (Fast DDS's factories) added 0.2-0.3 s to each command
     on a 2-core machine, and nothing a caller can see.  While another thread is still alive
     (which the usual exit would wait for) the process ends the usual way."""
-    code = main()   # argparse's --help and usage errors raise SystemExit: the usual way
+    code = main(process_ends=True)   # argparse's --help and usage errors raise SystemExit: the usual way
     import threading
 
     if threading.active_count() > 1:

@@ -60,6 +60,8 @@ from spacecraft_nodes.scenario import Scenario, node_parameters
 __all__ = ['RunResult', 'run_scenario', 'BagDirError', 'prepare_bag_dir', 'EXIT_INTERRUPTED', 'scenario_roles', 'scenario_topics', 'scenario_enables', 'graph_environment', 'HEALTH_PERIOD_S']
 
 HEALTH_PERIOD_S = 0.1
+#: the ROS objects of runs that left them to the process's exit (run_scenario, release_middleware)
+LEFT_TO_PROCESS_EXIT: list = []
 # Before its first tick a graph gives discovery this long (from its start) to reveal another
 # graph's /clock on the same ROS domain, so that a second graph is refused before it interleaves
 # its ticks with the first one's (``_other_graph``).  Only where another graph can be seen: not in
@@ -366,13 +368,14 @@ class _GraphRun:
     def __init__(self, scenario: Scenario, bag_dir: Path, *, in_process, realtime, ready_timeout_s,
                  stall_timeout_s, log, kill_after_ticks, roles, replay, extra_custom, admit_only_run=False,
                  hosts=None, secrets=None, observer=None,
-                 selection=None, namespace=DEFAULT_NAMESPACE):
+                 selection=None, namespace=DEFAULT_NAMESPACE, release_middleware=True):
         self.scenario = scenario
         self.namespace = namespace
         self.hosts = hosts
         self.observer = observer
         self.selection = selection
         self.admit_only_run = admit_only_run
+        self.release_middleware = release_middleware
         self.bag_dir = bag_dir
         self.in_process = in_process
         self.realtime = realtime
@@ -584,17 +587,27 @@ class _GraphRun:
             observer.detach()
         while self.nodes:
             self.nodes.pop().destroy_node()
+        release = self.release_middleware
         if self.executor is not None:
             self.executor, executor = None, self.executor
-            executor.shutdown()
+            if release:
+                executor.shutdown()
+            else:
+                LEFT_TO_PROCESS_EXIT.append(executor)
         for name in ('driver', 'recorder'):
             node = getattr(self, name)
             if node is not None:
                 setattr(self, name, None)
-                node.destroy_node()
+                if release:
+                    node.destroy_node()
+                else:   # (a reference kept: a collected node would be destroyed)
+                    LEFT_TO_PROCESS_EXIT.append(node)
         if self.context is not None:
             self.context, context = None, self.context
-            rclpy.try_shutdown(context=context)
+            if release:
+                rclpy.try_shutdown(context=context)
+            else:
+                LEFT_TO_PROCESS_EXIT.append(context)
         if self.workdir is not None:
             self.workdir, workdir = None, self.workdir
             workdir.cleanup()
@@ -614,7 +627,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                  stall_timeout_s: float = 10.0, log=None, kill_after_ticks: dict | None = None,
                  roles: list[str] | None = None, replay=None, extra_custom: dict | None = None,
                  admit_only_run: bool = False, hosts=None, secrets=None, observer=None,
-                 selection=None, namespace: str = DEFAULT_NAMESPACE) -> RunResult:
+                 selection=None, namespace: str = DEFAULT_NAMESPACE,
+                 release_middleware: bool = True) -> RunResult:
     """Run ``scenario`` once and record it to ``bag_dir`` (which must not exist yet).
 
     ``hosts``: a :class:`~spacecraft_nodes.run.hosts.SplitHosts` puts each node process in its
@@ -645,6 +659,14 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
 
     ``namespace``: the ROS namespace of the whole graph (module docstring); raises
     :class:`~spacecraft_nodes.errors.ContractError` when it is not a valid one.
+
+    ``release_middleware=False`` leaves this process's ROS context, its driver and recorder
+    nodes and so its DDS participant to the end of the process (kept in
+    :data:`LEFT_TO_PROCESS_EXIT`), for a caller whose process ends right after the run (the
+    ``spacecraft run`` command): Fast DDS 3.2 can deadlock destroying a participant while its
+    discovery thread removes the endpoints of node processes that have just exited
+    (``DomainParticipant::set_listener`` against ``on_writer_discovery``), and the run would
+    never return.  The bag and the node processes are closed and stopped either way.
     """
     namespace = validate_namespace(namespace)
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -658,7 +680,7 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
                     ready_timeout_s=ready_timeout_s, stall_timeout_s=stall_timeout_s, log=log,
                     kill_after_ticks=kill_after_ticks, roles=roles, replay=replay, extra_custom=extra_custom,
                     admit_only_run=admit_only_run, hosts=hosts, secrets=secrets, observer=observer,
-                    selection=selection, namespace=namespace)
+                    selection=selection, namespace=namespace, release_middleware=release_middleware)
     result = run.result
     interrupted = False
     with _stop_signals(run.signals):

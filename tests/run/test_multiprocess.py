@@ -64,6 +64,39 @@ def test_an_exception_where_the_ack_reader_runs_the_driver_ends_the_run_with_it(
                      log=lambda m: None, stall_timeout_s=120)
 
 
+def test_a_run_that_leaves_the_middleware_to_the_process_exit_still_closes_its_bag(tmp_path):
+    """``release_middleware=False`` (the ``spacecraft`` command, whose process ends after the
+    run): the bag is closed as usual, and the run's ROS context, nodes and executor are kept
+    for the process's exit instead of being destroyed (in-process here: no node process whose
+    exit could meet the teardown the option avoids)."""
+    import rclpy
+
+    from spacecraft_nodes.run import orchestrator
+
+    before = len(orchestrator.LEFT_TO_PROCESS_EXIT)
+    res = run_scenario(load_scenario('step_response', ['duration_s=2']), tmp_path / 'bag', in_process=True,
+                       log=lambda m: None, release_middleware=False)
+    left = orchestrator.LEFT_TO_PROCESS_EXIT[before:]
+    try:
+        assert res.ok, res.error
+        assert len(read_bag(res.bag_dir).get('/plant/state_truth')) == 21   # closed: readable
+        contexts = [o for o in left if isinstance(o, rclpy.Context)]
+        nodes = [o for o in left if isinstance(o, rclpy.node.Node)]
+        assert len(contexts) == 1 and contexts[0].ok()
+        assert sorted(n.get_name() for n in nodes) == ['recorder', 'sim_driver']
+    finally:   # what the process's exit would have released (this module's runs share a domain)
+        del orchestrator.LEFT_TO_PROCESS_EXIT[before:]
+        for o in left:
+            if not isinstance(o, (rclpy.Context, rclpy.node.Node)):
+                o.shutdown()
+        for o in left:
+            if isinstance(o, rclpy.node.Node):
+                o.destroy_node()
+        for o in left:
+            if isinstance(o, rclpy.Context):
+                rclpy.try_shutdown(context=o)
+
+
 def test_ctrl_c_closes_the_bag(tmp_path):
     """Ctrl-C once the graph's clock has passed 5 s: exit 130, a bag with every sample up to then."""
     bag = tmp_path / 'bag'
