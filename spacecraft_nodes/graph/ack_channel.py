@@ -39,8 +39,7 @@ decodes the frames.  The driver's reader hands each batch to the driver in that 
 barrier's counts, the records go to the recorder's buffer, and the tick's last ack starts the
 next tick there; ``wake()`` calls the driver's executor only for what its own thread must act on
 (readiness, the run's end, a refused frame, a failure), not after each ack (each wake passes the
-executor's threads).  Without such a consumer the reader queues what it decoded for
-:meth:`AckChannels.drain` and wakes after every batch.  A wake may be lost: rmw_fastrtps clears a guard condition's trigger after
+executor's threads).  A wake may be lost: rmw_fastrtps clears a guard condition's trigger after
 reading it (``rmw_wait``: read, then ``set_trigger_value(false)``), so a trigger from this thread
 between the two is gone, and with it the tick's end -- the graph would stall.  The reader
 therefore wakes the driver again every :data:`REWAKE_S` until a drain has heard its last wake.
@@ -297,10 +296,10 @@ class AckChannels:
 
     :meth:`create` makes a role's socket pair and returns the child's descriptor (for
     ``subprocess.Popen(pass_fds=...)``); :meth:`spawned` closes the child's end here once the child
-    has it.  :meth:`start` runs the reader thread, which decodes the frames, queues them (or hands
-    them to ``take``) and calls ``wake()`` (thread-safe: wakes the driver's executor);
-    :meth:`drain` (in the executor's thread) returns the queued acks and records and the errors
-    of the frames refused.
+    has it.  :meth:`start` runs the reader thread, which decodes the frames, hands them to
+    ``take`` and calls ``wake()`` (thread-safe: wakes the driver's executor) when ``take`` asks or
+    a frame was refused; :meth:`drain` (in the executor's thread) returns the refused frames'
+    error lines.
     """
 
     def __init__(self):
@@ -308,7 +307,6 @@ class AckChannels:
         self._child: dict[str, socket.socket] = {}
         self._decoders: dict[str, AckDecoder] = {}
         self.roles: set[str] = set()   # the roles given a channel (whose DDS acks are not theirs)
-        self._queue: collections.deque = collections.deque()    # decoded acks and records
         self._errors: collections.deque = collections.deque()   # error lines of refused frames
         # wakes issued by the reader, and the count the driver's last drain had heard of
         self._woken = self._heard = 0
@@ -333,13 +331,12 @@ class AckChannels:
         if sock is not None:
             sock.close()
 
-    def start(self, wake, take=None) -> None:
-        """Run the reader thread.  ``wake()`` (thread-safe) makes the driver's executor call
-        :meth:`drain`.  Without ``take`` every frame is queued, decoded, for :meth:`drain` and
-        wakes the driver.  With ``take(items, errors) -> bool`` the reader hands each batch of
-        decoded acks and records, in arrival order, to ``take`` in its own thread, which
-        appends any error line to ``errors`` and answers whether the executor must hear of the
-        batch (the driver's answers yes only for what its executor's thread acts on)."""
+    def start(self, wake, take) -> None:
+        """Run the reader thread.  It hands each batch of decoded acks and records, in arrival
+        order, to ``take(items, errors) -> bool`` in its own thread, which appends any error line
+        to ``errors`` and answers whether the driver's executor must hear of the batch (the
+        driver's answers yes only for what that thread acts on); ``wake()`` (thread-safe) then
+        makes the executor call :meth:`drain`, as does a refused frame."""
         self.wake, self._take = wake, take
         self._stop_r, self._stop_w = os.pipe()
         self._thread = threading.Thread(target=self._read, name='ack-channels', daemon=True)
@@ -350,7 +347,7 @@ class AckChannels:
         sel.register(self._stop_r, selectors.EVENT_READ, None)
         for role, sock in self._ends.items():
             sel.register(sock, selectors.EVENT_READ, role)
-        take, wake, queue, errors = self._take, self.wake, self._queue, self._errors
+        take, wake, errors = self._take, self.wake, self._errors
         decoders = self._decoders
         while True:
             ready = sel.select(REWAKE_S if self._heard != self._woken else None)
@@ -379,24 +376,16 @@ class AckChannels:
                     items += got
                 elif got is not None:
                     items.append(got)
-            if take is None:
-                queue.extend(items)
-                heard = bool(items)
-            else:
-                heard = take(items, errors) if items else False
-            if heard or len(errors) > refused:
+            if (items and take(items, errors)) or len(errors) > refused:
                 self._woken += 1   # (after the batch's effects: a drain that sees it sees them)
                 wake()
 
-    def drain(self) -> tuple[list, list]:
-        """(acks and records, errors) decoded since the last call, in arrival order (a node's
-        records come before the ack that counts them; none if :meth:`start` was given ``take``).
-        Ends the reader's repeated wakes, for the wakes issued so far."""
+    def drain(self) -> list[str]:
+        """The error lines of the frames refused (or of what ``take`` refused) since the last
+        call.  Ends the reader's repeated wakes, for the wakes issued so far."""
         self._heard = self._woken
-        queue, errors = self._queue, self._errors
-        items = [queue.popleft() for _ in range(len(queue))]
-        refused = [errors.popleft() for _ in range(len(errors))]
-        return items, refused
+        errors = self._errors
+        return [errors.popleft() for _ in range(len(errors))]
 
     def close(self) -> None:
         if self._thread is not None:

@@ -566,6 +566,14 @@ class _GraphRun:
                               + '; '.join(driver.imbalances()))
 
     # -- stop -----------------------------------------------------------------------------------
+    def _release(self, ros_object, release) -> None:
+        """``release()`` a ROS object of the run, or keep it (a collected node would be destroyed)
+        for the process's exit (:func:`run_scenario`, ``release_middleware``)."""
+        if self.release_middleware:
+            release()
+        else:
+            LEFT_TO_PROCESS_EXIT.append(ros_object)
+
     def stop(self) -> None:
         """Stop the graph and close the bag.  Each step releases its resource once, so this is safe
         after a :meth:`start` that failed half-way and may be called again if it was interrupted."""
@@ -587,27 +595,17 @@ class _GraphRun:
             observer.detach()
         while self.nodes:
             self.nodes.pop().destroy_node()
-        release = self.release_middleware
         if self.executor is not None:
             self.executor, executor = None, self.executor
-            if release:
-                executor.shutdown()
-            else:
-                LEFT_TO_PROCESS_EXIT.append(executor)
+            self._release(executor, executor.shutdown)
         for name in ('driver', 'recorder'):
             node = getattr(self, name)
             if node is not None:
                 setattr(self, name, None)
-                if release:
-                    node.destroy_node()
-                else:   # (a reference kept: a collected node would be destroyed)
-                    LEFT_TO_PROCESS_EXIT.append(node)
+                self._release(node, node.destroy_node)
         if self.context is not None:
             self.context, context = None, self.context
-            if release:
-                rclpy.try_shutdown(context=context)
-            else:
-                LEFT_TO_PROCESS_EXIT.append(context)
+            self._release(context, lambda: rclpy.try_shutdown(context=context))
         if self.workdir is not None:
             self.workdir, workdir = None, self.workdir
             workdir.cleanup()

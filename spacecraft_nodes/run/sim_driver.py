@@ -234,8 +234,7 @@ class SimDriver(Node):
         advance if the graph is quiescent."""
         if self._channel_wake is not None:
             self._channel_wake.cancel()   # before draining: a wake issued after it resets it again
-        _, errors = self.ack_channels.drain()
-        for error in errors:
+        for error in self.ack_channels.drain():
             self.get_logger().error(error, throttle_duration_sec=2.0)
         failure, self._reader_failure = self._reader_failure, None
         if failure is not None:

@@ -6,6 +6,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 from hypothesis import given, settings
@@ -120,8 +121,8 @@ def test_sender_from_environment_takes_only_its_own_roles_socket_and_consumes_th
 
 
 def test_channels_carry_a_child_processes_acks_to_the_driver_in_order():
-    """A real child inherits its end (pass_fds + the variable); the reader thread queues its frames
-    and wakes the driver, which drains them decoded; a forged frame is an error line, not an ack."""
+    """A real child inherits its end (pass_fds + the variable); the reader thread hands its acks,
+    decoded and in order, to the consumer; a forged frame is an error line, not an ack."""
     channels = AckChannels()
     fd = channels.create('plant')
     child = ('import os, sys\n'
@@ -129,48 +130,43 @@ def test_channels_carry_a_child_processes_acks_to_the_driver_in_order():
              's = sender_from_environment("plant")\n'
              'for i in range(1, 201): s.send(True, {"/plant/measurement": i}, {"/clock": i})\n'
              's.sock.send(b"C\\x01")\n')
-    woken = threading.Event()
-    channels.start(woken.set)
+    woken, acks = threading.Event(), []
+    channels.start(woken.set, lambda items, errors: acks.extend(items) or False)
     proc = subprocess.run([sys.executable, '-c', child], env={**os.environ, **channels.environment('plant')},
                           pass_fds=(fd,), timeout=60)
     channels.spawned('plant')
     assert proc.returncode == 0
-    acks, errors = [], []
-    deadline = 100
-    while (len(acks) < 200 or not errors) and deadline:
+    errors = []
+    deadline = time.monotonic() + 60
+    while (len(acks) < 200 or not errors) and time.monotonic() < deadline:
         woken.wait(0.1)
         woken.clear()
-        got, err = channels.drain()
-        acks += got
-        errors += err
-        deadline -= 1 if not got else 0
+        errors += channels.drain()
     channels.close()
     assert [a.pub['/plant/measurement'] for a in acks] == list(range(1, 201))
     assert all(a.role == 'plant' and a.sub['/clock'] == a.pub['/plant/measurement'] for a in acks)
     assert len(errors) == 1 and 'ignored ack from plant' in errors[0]
 
 
-def test_a_lost_wake_is_repeated_until_the_driver_drains_the_queue():
-    """The middleware can lose a guard-condition trigger (module docstring): a frame left in the
-    queue must wake the driver again, and again, until it is drained -- then the wakes stop."""
-    import time
-
+def test_a_lost_wake_is_repeated_until_the_driver_drains():
+    """The middleware can lose a guard-condition trigger (module docstring): a wake the consumer
+    asked for is repeated, again and again, until the driver drains -- then the wakes stop."""
     from spacecraft_nodes.graph.ack_channel import REWAKE_S
 
     channels = AckChannels()
     fd = channels.create('plant')
     sender = AckSender(socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET, fileno=os.dup(fd)))
     channels.spawned('plant')   # as the orchestrator does once the child has its end
-    wakes = []
-    channels.start(lambda: wakes.append(time.monotonic()))   # a driver that never hears them
+    wakes, acks = [], []
+    # a consumer that asks for every batch, and a driver that never hears the wakes
+    channels.start(lambda: wakes.append(time.monotonic()), lambda items, errors: acks.extend(items) or True)
     try:
         sender.send(True, {'/plant/measurement': 7}, {'/clock': 7})
         deadline = time.monotonic() + 60
         while len(wakes) < 4 and time.monotonic() < deadline:
             time.sleep(REWAKE_S)
-        assert len(wakes) >= 4, 'a queued ack woke the driver only once'
-        acks, errors = channels.drain()
-        assert errors == [] and [a.pub for a in acks] == [{'/plant/measurement': 7}]
+        assert len(wakes) >= 4, 'an ack woke the driver only once'
+        assert channels.drain() == [] and [a.pub for a in acks] == [{'/plant/measurement': 7}]
         settled = len(wakes)
         time.sleep(50 * REWAKE_S)
         assert len(wakes) <= settled + 1, 'the reader kept waking the driver with nothing queued'
@@ -182,8 +178,7 @@ def test_a_lost_wake_is_repeated_until_the_driver_drains_the_queue():
 def test_a_consumer_takes_each_batch_in_the_reader_thread_and_wakes_the_driver_only_when_it_asks():
     """With ``take`` (the driver's), the reader hands over the decoded acks and records in arrival
     order, in its own thread, and wakes the driver only when ``take`` says so or a frame was
-    refused; nothing is left queued for the driver to decode."""
-    import time
+    refused."""
 
     channels = AckChannels()
     fd = channels.create('plant')
@@ -210,8 +205,8 @@ def test_a_consumer_takes_each_batch_in_the_reader_thread_and_wakes_the_driver_o
         deadline = time.monotonic() + 60
         while ('wake',) not in events and time.monotonic() < deadline:
             time.sleep(0.001)
-        items, errors = channels.drain()
-        assert items == [] and errors == []
+        errors = channels.drain()
+        assert errors == []
         assert events[:7] == [('record', b'sample 1'), ('ack', 1), ('record', b'sample 2'), ('ack', 2),
                               ('record', b'sample 3'), ('ack', 3), ('wake',)], events
         assert threads == {'ack-channels'}
@@ -219,7 +214,7 @@ def test_a_consumer_takes_each_batch_in_the_reader_thread_and_wakes_the_driver_o
         deadline = time.monotonic() + 60
         while not errors and time.monotonic() < deadline:
             time.sleep(0.001)
-            errors += channels.drain()[1]
+            errors += channels.drain()
         assert len(errors) == 1 and 'ignored ack from plant' in errors[0]
         assert events.count(('wake',)) >= 2
     finally:
