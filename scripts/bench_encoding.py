@@ -3,10 +3,10 @@
 
 For each scenario (``chua_sync``, ``encoding_no_attack``, ``stealthy_attack_encoded``,
 ``stealthy_attack_unencoded``, ``stealthy_roll_angle_encoded``) and each frame length (1, the
-unframed link, and ``--frame-samples``), it runs the node graph in one process and as separate
-processes, as fast as the middleware allows, and prints the real-time factor (simulated seconds
-per wall second of the tick loop; start-up not counted), the CPU seconds the whole run cost per
-simulated second (this process and its node processes, start-up included: steadier than the
+unframed link, and ``--frame-samples``, by default the 10 the scenarios ship with), it runs the
+node graph in one process and as separate processes, as fast as the middleware allows, and
+prints the real-time factor (simulated seconds per wall second of the tick loop; start-up not
+counted), the CPU seconds the whole run cost per simulated second (this process and its node processes, start-up included: steadier than the
 wall clock on a shared machine) and the framed/unframed ratios measured in the same run.  On a
 machine shared with other work only the ratios mean much.
 

@@ -111,7 +111,7 @@ class LinkSpec(Strict):
     after its sample, the controller answers every sample of the frame in the same tick.
     ``F > 1`` needs ``duration_s`` to be a whole number of frames and no ``security``; scheduled
     events and live commands act from the first sample of the first frame that begins at or after
-    their time (run/sim_driver.py); replaying a framed run is not supported.
+    their time (run/sim_driver.py).  The shipped 1 kHz encoding scenarios use ``F = 10``.
     """
 
     uplink: LinkDirectionSpec = LinkDirectionSpec()
@@ -193,7 +193,8 @@ class _BaseScenario(Strict):
             problem = (f'duration_s / sample_time_s = {self.n_ticks - 1} samples is not a whole '
                        f'number of {f}-sample frames')
         elif f > 1 and self.link.security.enabled:
-            problem = 'frames of several samples are not supported with link.security.enabled'
+            problem = ('frames of several samples are not supported with link.security.enabled '
+                       '(set link.frame_samples=1 for the unframed link)')
         if problem:
             raise ValidationError.from_exception_data('scenario', [InitErrorDetails(
                 type=PydanticCustomError('frames', problem), loc=('link', 'frame_samples'), input=f)])

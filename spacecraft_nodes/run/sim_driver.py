@@ -17,6 +17,8 @@ frame.  Tick 0 is the sample at ``t = 0``; tick ``m >= 1`` carries the samples
 ``(m - 1) F + 1 ... m F`` and its ``/clock`` is the time of the last of them, ``t_mF``.  Events and
 live commands are relayed at the first tick whose first sample is at or after their sample, with
 that sample's index and time (the sample they act from).  ``ticks_done`` counts link samples.
+A replay re-publishes each tick's recorded messages at that tick's time, where the recorder
+logged them: a frame's samples arrive together, as they did in the recorded run.
 
 Threads: the driver runs in its executor's thread and, in a multi-process graph, in the reader
 thread of the node processes' ack channels, which applies their acks and starts the next tick
@@ -73,8 +75,6 @@ class SimDriver(Node):
         self.sample_time_s = scenario.sample_time_s
         self.frame_samples = int(scenario.link.frame_samples)
         self.n_ticks = scenario.n_frames   # lockstep ticks (one per frame; module docstring)
-        if replay is not None and self.frame_samples > 1:
-            raise ValueError('replay of a framed run (link.frame_samples > 1) is not supported')
         self.recorder = recorder
         self.roles = roles or self.contract.graph_roles()
         topics = set(topics) if topics is not None else None  # None: every topic

@@ -20,7 +20,10 @@ from spacecraft_nodes.run.orchestrator import run_scenario
 from spacecraft_nodes.scenario import ScenarioError, load_scenario, resolve_scenario_path
 
 T_START, T_END, T_RUN = 1.8, 2.0, 3.5
-BASE = ['encoding.start_s=1.5', 'encoding_detector.calibration_window_s=0.2', f'duration_s={T_RUN}']
+# unframed: a live command acts from the first frame that begins at or after its time, so only
+# at F = 1 does the live window start on the scheduled window's sample
+BASE = ['encoding.start_s=1.5', 'encoding_detector.calibration_window_s=0.2', f'duration_s={T_RUN}',
+        'link.frame_samples=1']
 SCHEDULED = BASE + [f'stealthy_attack.start_s={T_START}', f'stealthy_attack.end_s={T_END}']
 PITCH = 'theta'
 

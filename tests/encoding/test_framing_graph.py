@@ -29,6 +29,7 @@ FRAME = 10
 ATTACK = ['encoding.start_s=1.5', 'encoding_detector.calibration_window_s=0.2', 'duration_s=2.3',
           f'stealthy_attack.start_s={T_ATTACK}']
 HALF_PERIOD_S = 0.5e-3
+UNFRAMED = ATTACK + ['link.frame_samples=1']   # the scenario ships framed
 
 
 @pytest.fixture(scope='module')
@@ -64,13 +65,13 @@ def test_graph_equals_the_framed_core_loop(framed):
 
 def test_results_match_the_unframed_loop(framed):
     s, _, _, doc = framed
-    unframed = simulate_continuous_loop(loop_config(load_scenario('stealthy_attack_encoded', ATTACK)))
+    unframed = simulate_continuous_loop(loop_config(load_scenario('stealthy_attack_encoded', UNFRAMED)))
     enc = doc['encoding']
     assert enc['detection_delay_s'] == pytest.approx(1e-3, abs=HALF_PERIOD_S)
     assert abs(doc['alarms']['encoding_detector'][0] - float(unframed.alarm_time_s)) < HALF_PERIOD_S
     jump = residual_jump_decades(unframed.t, unframed.residual, T_ATTACK, y=unframed.y)
     assert abs(enc['residual_jump_decades'] - jump) < 0.1
-    one = load_scenario('stealthy_attack_encoded', ATTACK)
+    one = load_scenario('stealthy_attack_encoded', UNFRAMED)
     ref_sync = simulate_continuous_loop(loop_config(one))
     from spacecraft_nodes.encoding.core.metrics import sync_error_at_0_3s
 
@@ -113,6 +114,22 @@ def test_multiprocess_framed_run_matches_the_framed_core_loop(tmp_path):
     np.testing.assert_allclose(run.get('/plant/torque_applied').values, ref.u_rx[:-1], **tol)
     np.testing.assert_array_equal(run.get('/encoding_detector/alarm').column('alarm') > 0.5, ref.alarm)
     assert len(run.get('/network/stealthy_attack').stamp_s) == s.n_ticks
+
+
+def test_replaying_a_framed_run_gives_the_detector_the_same_samples(framed, tmp_path):
+    """``spacecraft replay`` of a framed bag: the driver re-publishes each tick's recorded samples,
+    and the detector, alone, raises the alarms of the recorded run, sample for sample."""
+    from spacecraft_nodes.run.replay import replay_bag
+
+    s, res, run, _ = framed
+    again = replay_bag(res.bag_dir, tmp_path / 'replay', roles=['encoding_detector'], log=lambda m: None)
+    assert again.ok, again.error
+    assert again.ticks == s.n_ticks
+    replayed = read_bag(again.bag_dir)
+    for topic in ('/controller/residual', '/encoding_detector/alarm'):
+        np.testing.assert_array_equal(replayed.get(topic).stamp_s, run.get(topic).stamp_s, err_msg=topic)
+        np.testing.assert_array_equal(replayed.get(topic).values, run.get(topic).values, err_msg=topic)
+    assert replayed.get('/encoding_detector/alarm').column('alarm').max() > 0.5   # the attack is seen
 
 
 class _FramesWatch(Observer):

@@ -307,11 +307,15 @@ def test_sweeps_print_a_table_and_write_figure_and_json(tmp_path, monkeypatch, c
     np.testing.assert_allclose(y, np.rad2deg(data['peak_attitude_deviation_rad']))
 
 
-def test_multiprocess_encoded_attack_matches_in_process(tmp_path):
-    """Separate processes, the whole layer (circuits, encoding, attacker, detector): same samples."""
+@pytest.mark.parametrize('frame_samples', [10, 1])
+def test_multiprocess_encoded_attack_matches_in_process(tmp_path, frame_samples):
+    """Separate processes, the whole layer (circuits, encoding, attacker, detector): same samples,
+    framed as shipped and unframed."""
     s = load_scenario('stealthy_attack_encoded', ['encoding.start_s=0.1', 'duration_s=0.4',
                                                   'encoding_detector.calibration_window_s=0.1',
-                                                  'stealthy_attack.start_s=0.3'])
+                                                  'stealthy_attack.start_s=0.3',
+                                                  f'link.frame_samples={frame_samples}'])
+    assert s.link.framed == (frame_samples > 1)
     multi = run_scenario(s, tmp_path / 'multi', log=lambda m: None)
     assert multi.ok, multi.error
     single = run_scenario(s, tmp_path / 'single', in_process=True, log=lambda m: None)

@@ -85,8 +85,8 @@ def test_a_framed_scenario_turns_the_flag_on():
     from spacecraft_nodes.run.orchestrator import scenario_flags
     from spacecraft_nodes.scenario import load_scenario
 
-    assert FRAMED_FLAG in scenario_flags(load_scenario('stealthy_attack_encoded', ['link.frame_samples=10']))
-    assert FRAMED_FLAG not in scenario_flags(load_scenario('stealthy_attack_encoded'))
+    assert FRAMED_FLAG in scenario_flags(load_scenario('stealthy_attack_encoded'))   # ships framed
+    assert FRAMED_FLAG not in scenario_flags(load_scenario('stealthy_attack_encoded', ['link.frame_samples=1']))
     assert FRAMED_FLAG not in scenario_flags(load_scenario('step_response'))
     assert load_scenario('step_response').link.framed is False
 

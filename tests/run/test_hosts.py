@@ -36,7 +36,9 @@ def _topics(scenario):
 @pytest.mark.parametrize('name', shipped_scenarios())
 @pytest.mark.parametrize('security', [False, True])
 def test_every_shipped_scenario_splits_with_the_link_as_the_only_crossing(name, security):
-    scenario = load_scenario(name, [f'link.security.enabled={str(security).lower()}'])
+    # the authenticated link seals one sample per frame: a framed scenario runs it unframed
+    scenario = load_scenario(name, [f'link.security.enabled={str(security).lower()}']
+                             + (['link.frame_samples=1'] if security else []))
     seg = placement(scenario_roles(scenario), _topics(scenario))
     assert seg['plant'] == 'space' and seg['controller'] == 'ground' and seg['network'] == 'link'
     assert seg['sim_driver'] == seg['recorder'] == 'link'
