@@ -159,10 +159,16 @@ def chua_rhs(t: float, state: NDArray, params: ChuaParameters) -> NDArray[np.flo
     Evaluated as the linear part (outer slope ``m1``) plus the kink of ``g`` on the first row,
     ``-time_scale alpha 1/2 (m0 - m1)(|x + Bp| - |x - Bp|)``.  ``state`` has shape ``(..., 3)``;
     ``t`` is unused (the circuit is autonomous).
+
+    The product with the linear part is written out, ``f_j = x a_0j + y a_1j + z a_2j`` with each
+    product and sum rounded on its own, as :func:`_advance_one_circuit` computes it: a BLAS
+    product (``state @ lin_t``) may fuse them (FMA kernels such as OpenBLAS's SkylakeX do), and a
+    last-bit difference between a batch of circuits and a single one grows with the chaos.
     """
     lin_t, kink = _rhs_constants(params)
-    x = state[..., 0]
-    out = state @ lin_t
+    x, y, z = state[..., 0:1], state[..., 1:2], state[..., 2:3]
+    out = x * lin_t[0] + y * lin_t[1] + z * lin_t[2]
+    x = x[..., 0]
     out[..., 0] += kink * (np.abs(x + params.bp) - np.abs(x - params.bp))
     return out
 

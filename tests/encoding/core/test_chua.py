@@ -77,6 +77,29 @@ def test_one_circuit_integrates_as_the_array_right_hand_side_does():
     assert abs(single.xi) < XI_BOUND and np.all(np.abs(batch.xi) < XI_BOUND)
 
 
+def test_a_batch_of_circuits_steps_each_member_as_one_circuit_does():
+    """The array right-hand side rounds each product and sum on its own, as the one-circuit path
+    on floats does (no BLAS product, which an FMA kernel such as OpenBLAS's SkylakeX fuses), so a
+    batch member and a single circuit are the same arithmetic on every CPU: the core loop's batch
+    and the graph's single circuits then agree bit for bit (tests/encoding/test_graph.py)."""
+    rng = np.random.default_rng(5)
+    states = attractor_state(P) + rng.normal(scale=0.5, size=(14, 3))
+    masters = ChuaMaster(P, states)
+    received = states[:, 0] + rng.normal(scale=1e-3, size=14)
+    slaves = ChuaSlave(P, np.full(14, 8.0), states)
+    slaves.receive(received)
+    masters.advance(0.0, 1e-3, 4)
+    slaves.advance(0.0, 1e-3, 4)
+    for i, s in enumerate(states):
+        master = ChuaMaster(P, s)
+        master.advance(0.0, 1e-3, 4)
+        slave = ChuaSlave(P, 8.0, s)
+        slave.receive(received[i])
+        slave.advance(0.0, 1e-3, 4)
+        np.testing.assert_array_equal(masters.state[i], master.state)
+        np.testing.assert_array_equal(slaves.state[i], slave.state)
+
+
 def test_attractor_is_the_double_scroll_within_the_xi_bound():
     m = ChuaMaster(P)
     xs = []
