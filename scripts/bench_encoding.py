@@ -6,9 +6,10 @@ For each scenario (``chua_sync``, ``encoding_no_attack``, ``stealthy_attack_enco
 unframed link, and ``--frame-samples``, by default the 10 the scenarios ship with), it runs the
 node graph in one process and as separate processes, as fast as the middleware allows, and
 prints the real-time factor (simulated seconds per wall second of the tick loop; start-up not
-counted), the CPU seconds the whole run cost per simulated second (this process and its node processes, start-up included: steadier than the
-wall clock on a shared machine) and the framed/unframed ratios measured in the same run.  On a
-machine shared with other work only the ratios mean much.
+counted), the CPU seconds the whole run cost per simulated second (this process and its node
+processes, start-up included: steadier than the wall clock on a shared machine) and the
+framed/unframed ratios measured in the same run.  On a machine shared with other work only the
+ratios mean much.
 
 Usage:  .venv/bin/python scripts/bench_encoding.py [--duration-s 2] [--frame-samples 10]
         [--scenarios NAME ...] [--modes in-process multi-process]

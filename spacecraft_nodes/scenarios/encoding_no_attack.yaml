@@ -11,9 +11,7 @@ description: encoded attitude loop over the 1 kHz link, no attack (zero-cost che
 duration_s: 10.0
 sample_time_s: 0.001
 link:
-  # ten 1 ms samples per 10 ms radio frame, one lockstep tick each: the graph keeps up with
-  # --realtime 1.0 multi-process; each command acts 9 ms after its sample, which the observer
-  # and the attacker model (README, "Frames"); --set link.frame_samples=1 for the unframed link
+  # 10 ms radio frames, one tick each, so --realtime 1.0 holds (README "Frames"; 1: unframed)
   frame_samples: 10
 seed: 1
 plant:

@@ -166,9 +166,8 @@ def chua_rhs(t: float, state: NDArray, params: ChuaParameters) -> NDArray[np.flo
     last-bit difference between a batch of circuits and a single one grows with the chaos.
     """
     lin_t, kink = _rhs_constants(params)
-    x, y, z = state[..., 0:1], state[..., 1:2], state[..., 2:3]
-    out = x * lin_t[0] + y * lin_t[1] + z * lin_t[2]
-    x = x[..., 0]
+    out = state[..., 0:1] * lin_t[0] + state[..., 1:2] * lin_t[1] + state[..., 2:3] * lin_t[2]
+    x = state[..., 0]
     out[..., 0] += kink * (np.abs(x + params.bp) - np.abs(x - params.bp))
     return out
 
