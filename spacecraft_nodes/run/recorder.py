@@ -50,6 +50,7 @@ from rosbags.typesys import Stores, get_typestore
 from spacecraft_nodes.errors import BagError
 from spacecraft_nodes.graph.contract import load_contract, resolve_name
 from spacecraft_nodes.graph.lockstep import LockstepIO
+from spacecraft_nodes.run import bag_writer
 
 __all__ = ['Recorder', 'recorded_by_call', 'TopicSelection', 'TYPESTORE', 'ROS_DISTRO', 'ROSOUT', 'SYNC_PERIOD_S',
            'PENDING_CUSTOM_DATA', 'stamp_ros_distro']
@@ -187,6 +188,7 @@ class Recorder(Node):
         for key, value in (custom_data or {}).items():
             self.writer.set_custom_data(key, value)
         self.writer.open()
+        self._write_batch = bag_writer.supports(self.writer)
         self._closed = False
         # the buffer and the writer are used by the executor's thread and by the driver's, which
         # can be the ack channels' reader (sim_driver module docstring)
@@ -224,7 +226,8 @@ class Recorder(Node):
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
         self.t_ns = 0
-        self._buffer: list[tuple[int, int, bytes, str]] = []
+        # the tick's messages: (topic order, rank, bytes, connection), sorted at write (_write)
+        self._buffer: list[tuple[int, int, bytes, object]] = []
         self.counts = {t: 0 for t in self._connections}
         self._written_since_sync = False
         self._last_sync = time.monotonic()
@@ -248,25 +251,27 @@ class Recorder(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         with self._lock:
-            self._buffer_message(topic, data)
+            self._buffer_messages(topic, (data,))
 
-    def _buffer_message(self, topic: str, data: bytes) -> None:
-        if self._closed or topic not in self._connections:
+    def _buffer_messages(self, topic: str, messages) -> None:
+        connection = self._connections.get(topic)
+        if self._closed or connection is None:
             return
-        # sorted at flush by (topic order, arrival or, for several publishers, content)
-        rank = 0 if topic in self._by_content else len(self._buffer)
-        self._buffer.append((self._order[topic], rank, bytes(data), topic))
-        self.counts[topic] += 1
+        # sorted at write by (topic order, arrival or, for several publishers, content)
+        order, buffer = self._order[topic], self._buffer
+        by_content = topic in self._by_content
+        for data in messages:
+            buffer.append((order, 0 if by_content else len(buffer), bytes(data), connection))
+        self.counts[topic] += len(messages)
 
     def take(self, topic: str, messages) -> None:
         """One publication of a publisher of this process (``local_roles``): its serialised
-        messages, received as one message of the topic (several for a framed run's frames
-        message).  The driver is not polled here: the publisher's own ack, or the driver itself,
-        follows."""
+        messages (a sequence), received as one message of the topic (several for a framed run's
+        frames message).  The driver is not polled here: the publisher's own ack, or the driver
+        itself, follows."""
         with self._lock:
             self.io.sub_counts[topic] += 1
-            for data in messages:
-                self._buffer_message(topic, data)
+            self._buffer_messages(topic, messages)
 
     def start_tick(self, t_ns: int) -> tuple:
         """Start a new tick at ``t_ns`` and return the previous tick (its messages and time) for
@@ -292,8 +297,12 @@ class Recorder(Node):
         """Write one tick's messages at ``t_ns``, in fixed order (module docstring)."""
         with self._lock:
             if not self._closed and buffer:
-                for _, _, data, topic in sorted(buffer):
-                    self.writer.write(self._connections[topic], t_ns, data)
+                messages = [(connection, data) for _, _, data, connection in sorted(buffer)]
+                if self._write_batch:   # the same bytes as Writer.write, one call (bag_writer.py)
+                    bag_writer.write_messages(self.writer, t_ns, messages)
+                else:
+                    for connection, data in messages:
+                        self.writer.write(connection, t_ns, data)
                 self._written_since_sync = True
 
     def _sync_if_due(self) -> None:
