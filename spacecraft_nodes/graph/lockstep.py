@@ -175,8 +175,10 @@ class LockstepIO:
         self._in_callback = False
         self._unsent: list[_PackingPublisher] = []   # packed publishers holding messages
         self._acks = acks
-        # ack_sink(ack): the driver's, when it runs in this process (module docstring)
+        # ack_sink(ack): the driver's, when it runs in this process (module docstring); the ack
+        # holds this node's counts themselves, not a copy: the driver reads them in this thread
         self.ack_sink = None
+        self._live_ack = Ack(role, True, self.pub_counts, self.sub_counts)
         # the recorder of this process and the topics it takes by call (record_by_call)
         self._record_sink = None
         self.recorded_by_call: frozenset[str] = frozenset()
@@ -351,8 +353,8 @@ class LockstepIO:
         return out
 
     def ack(self, ready: bool = True) -> None:
-        if self.ack_sink is not None:
-            self.ack_sink(Ack(self.role, ready, dict(self.pub_counts), dict(self.sub_counts)))
+        if self.ack_sink is not None:   # the live counts, as the driver's own (barrier.py)
+            self.ack_sink(self._live_ack if ready else Ack(self.role, False, self.pub_counts, self.sub_counts))
             return
         if self.ack_channel is not None:
             self.ack_channel.send(ready, self.pub_counts, self.sub_counts)

@@ -34,8 +34,8 @@ class Barrier:
         self.driver_io = driver_io
         self.recorder_io = recorder_io
         self.ready_roles: set[str] = set()
-        # each role's (pub, sub) counts: its newest ack's; the driver's and the recorder's own
-        # (live) dicts
+        # each role's (pub, sub) counts: its newest ack's, copied into the role's one dict (take);
+        # the driver's and the recorder's own (live) dicts
         self._pub: dict[str, dict] = {r: {} for r in self.roles}
         self._sub: dict[str, dict] = {r: {} for r in self.roles}
         self._pub['sim_driver'], self._sub['sim_driver'] = driver_io.pub_counts, driver_io.sub_counts
@@ -51,6 +51,9 @@ class Barrier:
                          and not (r == 'recorder' and t.name in recorded_by_call))
             if pubs and subs:
                 self.plan.append((t.name, pubs, subs))
+        # the plan with each role's counts dict in place of its name (quiescent)
+        self._balance = [(name, tuple(self._pub[r] for r in pubs), tuple(self._sub[r] for r in subs))
+                         for name, pubs, subs in self.plan]
 
     # -- acknowledgements ---------------------------------------------------------------------
     def on_ack(self, text, admits=None, channel_roles=()) -> str | None:
@@ -74,7 +77,12 @@ class Barrier:
     def take(self, ack) -> None:
         """Take one :class:`~spacecraft_nodes.graph.ack.Ack` of a running role, already checked
         (parsed by :meth:`on_ack`, or handed over by a node of this process)."""
-        self._pub[ack.role], self._sub[ack.role] = ack.pub, ack.sub
+        # counts are cumulative and a role never drops a topic: an update in place (one call,
+        # atomic for the other threads) replaces them; the balance entries (quiescent) hold these
+        # dicts.  The sub counts after the pub counts: in between, a test sees older receptions
+        # (not quiescent), never newer ones
+        self._pub[ack.role].update(ack.pub)
+        self._sub[ack.role].update(ack.sub)
         if ack.ready:
             self.ready_roles.add(ack.role)
 
@@ -105,28 +113,33 @@ class Barrier:
 
     def quiescent(self) -> bool:
         """Every message published on a lockstep topic has reached every subscriber (the test of
-        :meth:`_unbalanced`, written out: it runs after every ack and recorded message).
+        :meth:`_unbalanced`, written out on the counts dicts themselves: it runs after every ack
+        and recorded message).
 
         The topic found unbalanced last is tested first: within a tick it usually still is (its
         messages are in flight), and then one topic answers instead of the whole plan."""
-        plan = self.plan
-        if self._last_unbalanced < len(plan) and self._holds(plan[self._last_unbalanced]):
+        balance = self._balance
+        if self._last_unbalanced < len(balance) and self._holds(balance[self._last_unbalanced]):
             return False
-        for i, entry in enumerate(plan):
-            if self._holds(entry):
-                self._last_unbalanced = i
-                return False
+        for i, (name, pubs, subs) in enumerate(balance):
+            published = 0
+            for counts in pubs:
+                published += counts.get(name, 0)
+            for counts in subs:
+                if counts.get(name, 0) < published:
+                    self._last_unbalanced = i
+                    return False
         return True
 
-    def _holds(self, entry) -> bool:
-        """Has a subscriber of this plan entry received fewer messages than were published?"""
+    @staticmethod
+    def _holds(entry) -> bool:
+        """Has a subscriber of this balance entry received fewer messages than were published?"""
         name, pubs, subs = entry
-        pub, sub = self._pub, self._sub
         published = 0
-        for r in pubs:
-            published += pub[r].get(name, 0)
-        for r in subs:
-            if sub[r].get(name, 0) < published:
+        for counts in pubs:
+            published += counts.get(name, 0)
+        for counts in subs:
+            if counts.get(name, 0) < published:
                 return True
         return False
 
