@@ -15,6 +15,7 @@ period under a torque held constant over the period (zero-order hold)::
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +38,7 @@ def _state(x0: ArrayLike | None) -> NDArray[np.float64]:
 
 def _torque(u: ArrayLike) -> NDArray[np.float64]:
     u = np.asarray(u, dtype=float)
-    if u.shape != (3,) or not np.all(np.isfinite(u)):
+    if u.shape != (3,) or not all(map(math.isfinite, u.tolist())):
         raise ModelError(f'torque must be 3 finite numbers in N m, got {u!r}')
     return u
 
