@@ -9,8 +9,8 @@ and, beside (b) and (c), the bare rclpy chain with the same hops as one graph ti
 middleware's limit): the driver sends a Float64MultiArray round the ring driver -> plant ->
 network -> controller -> network -> plant -> driver (the tick's /clock, measurement, relayed
 measurement, torque command, relayed command and the plant's ack), one topic per hop, reliable
-QoS depth 1, the EventsExecutor, the shipped Fast DDS profile; in one process, or with the three
-relays as processes of their own.
+QoS depth 1, the EventsExecutor spun as the graph's processes spin theirs (``spin_period``), the
+shipped Fast DDS profile; in one process, or with the three relays as processes of their own.
 
 Usage:  .venv/bin/python scripts/bench_graph.py [--duration-s 300] [--repeat 3]
 Prints the median of the repeats and the ratios side by side (the graph's rate over the bare
@@ -148,11 +148,14 @@ class _ChainDriver:
 
 
 def _spin_until(executor, predicate, timeout_s: float) -> None:
+    """Spin as the graph's processes do (spin_period), until ``predicate()``."""
+    from spacecraft_nodes.graph.common import spin_period
+
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > deadline:
             raise RuntimeError('bare chain: no progress before the deadline')
-        executor.spin_once(timeout_sec=0.1)
+        spin_period(executor, 0.1)
 
 
 def bare_chain(n_ticks: int, in_process: bool, timeout_s: float = 300.0) -> tuple[float, float]:

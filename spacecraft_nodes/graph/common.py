@@ -8,8 +8,9 @@ import signal
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
-__all__ = ['run_node', 'graph_executor', 'timer_callback', 'SPIN_TIMEOUT_S']
+__all__ = ['run_node', 'graph_executor', 'spin_period', 'timer_callback', 'SPIN_TIMEOUT_S']
 
 SPIN_TIMEOUT_S = 0.1
 
@@ -28,6 +29,16 @@ def timer_callback(callback):
         callback()
     call.__signature__ = _NO_ARGUMENTS
     return call
+
+
+def spin_period(executor, timeout_s: float, until: Future | None = None) -> None:
+    """Serve the executor's events and timers for ``timeout_s``, or until the future ``until`` is
+    done: one call into the executor for all the events of the period
+    (``spin_until_future_complete``), where ``spin_once`` comes back to Python after each event,
+    and the EventsExecutor's ``spin_once`` then asks the context whether it is still ok (a Python
+    call with a lock): a few microseconds an event, several events a tick (measured here)."""
+    executor.spin_until_future_complete(Future(executor=executor) if until is None else until,
+                                        timeout_sec=timeout_s)
 
 
 def graph_executor(context=None, *, checks_publishers: bool | None = None):
@@ -51,17 +62,19 @@ def run_node(factory, args=None) -> int:
     """``rclpy.init``, build the node, spin it with :func:`graph_executor`, end cleanly.
 
     SIGINT (Ctrl-C) and SIGTERM (what the orchestrator sends when it stops a graph) only set a
-    flag that the spin loop reads between two ``spin_once`` calls (an exception raised by a
-    signal handler inside a callback would unwind through the executor's C++ code and abort the
-    process, ``pybind11::error_already_set``); a no-op timer of period ``SPIN_TIMEOUT_S`` gives
-    ``spin_once`` an event to return on when a stopped graph sends none (a node waiting in the
-    EventsExecutor after a second Ctrl-C was seen never to return, measured here).  The handlers stay in
+    flag that the spin loop reads between two spin periods of ``SPIN_TIMEOUT_S``
+    (:func:`spin_period`; an exception raised by a signal handler inside a callback would unwind
+    through the executor's C++ code and abort the process, ``pybind11::error_already_set``); a
+    no-op timer of that period gives the executor an event to return on when a stopped graph
+    sends none (a node waiting in the EventsExecutor's ``spin_once`` after a second Ctrl-C was
+    seen never to return, measured here).  The handlers stay in
     place until the process exits: a terminal's Ctrl-C reaches every process of the run, and the
     orchestrator's own SIGINT/SIGTERM then arrives while the node tears down, where Python's
     default handler would raise ``KeyboardInterrupt`` inside rclpy's teardown.
     ``ExternalShutdownException`` ends the loop too.
-    The loop calls ``spin_once``: with rclpy 9.1.2, ``EventsExecutor.spin()`` busy-waits and
-    never fires timers (measured here), while ``spin_once`` serves events and timers alike.
+    The loop spins in periods: with rclpy 9.1.2, ``EventsExecutor.spin()`` busy-waits and never
+    fires timers (measured here), while ``spin_until_future_complete`` serves events and timers
+    alike, and returns at its timeout.
     """
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -74,7 +87,7 @@ def run_node(factory, args=None) -> int:
         executor = graph_executor()
         executor.add_node(node)
         while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            spin_period(executor, SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

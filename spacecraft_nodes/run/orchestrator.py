@@ -50,7 +50,7 @@ import yaml
 from spacecraft_nodes import __version__
 from spacecraft_nodes.errors import BagDirError
 from spacecraft_nodes.graph.ack_channel import RECORD_TOPICS_ENV, AckChannels
-from spacecraft_nodes.graph.common import graph_executor
+from spacecraft_nodes.graph.common import graph_executor, spin_period
 from spacecraft_nodes.graph.contract import DEFAULT_NAMESPACE, load_contract, validate_namespace
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
 from spacecraft_nodes.run import forkserver, isolation
@@ -511,22 +511,30 @@ class _GraphRun:
                  f'running {self.scenario.name!r}: {self.scenario.n_ticks} ticks of {self.scenario.sample_time_s} s')
 
     def run_to_end(self) -> None:
-        """Tick to the scenario's end, checking the graph's health every HEALTH_PERIOD_S."""
+        """Tick to the scenario's end, checking the graph's health, the stop signals and the
+        observer's end request every HEALTH_PERIOD_S (the executor serves the ticks in between,
+        :func:`~spacecraft_nodes.graph.common.spin_period`)."""
+        from rclpy.task import Future
+
         driver = self.driver
         t_run = time.monotonic()
+        finished = Future(executor=self.executor)
+        on_finished = driver.on_finished
+
+        def finish():
+            if on_finished is not None:
+                on_finished()
+            if not finished.done():
+                finished.set_result(True)
+        driver.on_finished = finish
         driver.start()
-        next_health = time.monotonic() + HEALTH_PERIOD_S
         while not driver.finished:
-            self.executor.spin_once(timeout_sec=HEALTH_PERIOD_S)
+            spin_period(self.executor, HEALTH_PERIOD_S, finished)
             self._check_signals()
             if self.observer is not None and self.observer.end_requested():
                 self._complete_tick_in_progress()
                 break
-            now = time.monotonic()
-            if now < next_health and not driver.finished:
-                continue
-            next_health = now + HEALTH_PERIOD_S
-            self._check_health(now)
+            self._check_health(time.monotonic())
         self.result.wall_s = time.monotonic() - t_run
 
     def _check_signals(self) -> None:
