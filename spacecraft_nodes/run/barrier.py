@@ -35,7 +35,8 @@ class Barrier:
         self.recorder_io = recorder_io
         self.ready_roles: set[str] = set()
         # each role's (pub, sub) counts: its newest ack's, copied into the role's one dict (take);
-        # the driver's and the recorder's own (live) dicts
+        # the driver's, the recorder's and those of the nodes of this process (share_counts)
+        # themselves
         self._pub: dict[str, dict] = {r: {} for r in self.roles}
         self._sub: dict[str, dict] = {r: {} for r in self.roles}
         self._pub['sim_driver'], self._sub['sim_driver'] = driver_io.pub_counts, driver_io.sub_counts
@@ -51,9 +52,7 @@ class Barrier:
                          and not (r == 'recorder' and t.name in recorded_by_call))
             if pubs and subs:
                 self.plan.append((t.name, pubs, subs))
-        # the plan with each role's counts dict in place of its name (quiescent)
-        self._balance = [(name, tuple(self._pub[r] for r in pubs), tuple(self._sub[r] for r in subs))
-                         for name, pubs, subs in self.plan]
+        self._balance = self._balance_entries()
 
     # -- acknowledgements ---------------------------------------------------------------------
     def on_ack(self, text, admits=None, channel_roles=()) -> str | None:
@@ -74,15 +73,28 @@ class Barrier:
         self.take(ack)
         return None
 
+    def share_counts(self, role: str, pub: dict, sub: dict) -> None:
+        """Read a node of this process's counts themselves from now on, as the driver's and the
+        recorder's (its acks, which hold the same dicts, then copy nothing)."""
+        self._pub[role], self._sub[role] = pub, sub
+        self._balance = self._balance_entries()
+
+    def _balance_entries(self) -> list:
+        """The plan with each role's counts dict in place of its name (:meth:`quiescent`)."""
+        return [(name, tuple(self._pub[r] for r in pubs), tuple(self._sub[r] for r in subs))
+                for name, pubs, subs in self.plan]
+
     def take(self, ack) -> None:
         """Take one :class:`~spacecraft_nodes.graph.ack.Ack` of a running role, already checked
         (parsed by :meth:`on_ack`, or handed over by a node of this process)."""
-        # counts are cumulative and a role never drops a topic: an update in place (one call,
-        # atomic for the other threads) replaces them; the balance entries (quiescent) hold these
-        # dicts.  The sub counts after the pub counts: in between, a test sees older receptions
-        # (not quiescent), never newer ones
-        self._pub[ack.role].update(ack.pub)
-        self._sub[ack.role].update(ack.sub)
+        pub, sub = self._pub[ack.role], self._sub[ack.role]
+        if ack.pub is not pub:   # (not a node of this process, whose dicts are these: share_counts)
+            # counts are cumulative and a role never drops a topic: an update in place (one call,
+            # atomic for the other threads) replaces them; the balance entries (quiescent) hold
+            # these dicts.  The sub counts after the pub counts: in between, a test sees older
+            # receptions (not quiescent), never newer ones
+            pub.update(ack.pub)
+            sub.update(ack.sub)
         if ack.ready:
             self.ready_roles.add(ack.role)
 

@@ -464,7 +464,7 @@ class _GraphRun:
         if self.in_process:
             self.nodes = _in_process_nodes(params, self.roles, self.context, self.namespace)
             for n in self.nodes:
-                n.io.ack_sink = self.driver.take_local_ack   # acks by call, not over DDS
+                self.driver.attach_local(n.io)   # acks by call, not over DDS
                 n.io.record_by_call(self.recorder.take, self.recorder.by_call)
                 self.executor.add_node(n)
         else:   # the bag exists: their log directory can be made

@@ -246,6 +246,12 @@ class SimDriver(Node):
                 and record.topic in self.recorder.io.sub_counts
                 and record.role in self.io.contract.topic(record.topic).publishers)
 
+    def attach_local(self, io) -> None:
+        """Take the acks of a node of this process (its ``LockstepIO``) by a call, and read its
+        counts themselves (in-process graphs)."""
+        self.barrier.share_counts(io.role, io.pub_counts, io.sub_counts)
+        io.ack_sink = self.take_local_ack
+
     def take_local_ack(self, ack) -> None:
         """An ack handed over by a node of this process (``LockstepIO.ack_sink``, in-process graphs)."""
         if ack.role not in self.barrier.roles:
