@@ -55,6 +55,12 @@ message received is unpacked and each message handed to the callback in publish 
 (:mod:`spacecraft_nodes.graph.frame_packing`).  The counts are of the DDS messages, packed ones
 included, on both sides.  A publication outside a counted callback (a timer's) goes out at once.
 
+A lockstep topic that no role of the graph reads over DDS (each of its subscribers takes it by
+a call, or none runs: a plant's true state in an in-process graph) goes out on DDS only while a
+reader outside the graph is matched (a watcher, a live view: the publisher's matched events): a
+DDS write that reaches no one costs as much as one that does.  Its counts and its recording are
+the same either way.
+
 Endpoints are created with the contract's relative names (:attr:`TopicSpec.ros_name`), so they live
 in the node's namespace; the counts and acks keep the contract's spelling, which is the same for
 every node of one namespace.
@@ -64,6 +70,7 @@ from __future__ import annotations
 import os
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from std_msgs.msg import String
 
 from spacecraft_nodes.graph.ack import Ack, encode_ack
@@ -99,14 +106,22 @@ def _padded(data: bytes) -> bytes:
 
 
 class _CountingPublisher:
-    __slots__ = ('_pub', '_io', 'topic', 'record')
+    __slots__ = ('_pub', '_io', 'topic', 'record', 'outside_only', 'readers')
 
     def __init__(self, pub, io, topic):
         self._pub, self._io, self.topic = pub, io, topic
         self.record = None   # record(topic, messages): the recorder of this process (record by call)
+        # no role of the graph reads this topic over DDS: sent only while ``readers`` (matched
+        # readers, from the publisher's matched events) is not 0 (module docstring)
+        self.outside_only = False
+        self.readers = 0
+
+    def on_matched(self, info) -> None:
+        self.readers = info.current_count
 
     def publish(self, msg) -> None:
-        self._pub.publish(wire_form(msg))
+        if self.readers or not self.outside_only:
+            self._pub.publish(wire_form(msg))
         self._io.pub_counts[self.topic] += 1
         if self.record is not None:
             self.record(self.topic, (_octets(msg),))
@@ -133,7 +148,8 @@ class _PackingPublisher(_CountingPublisher):
 
     def send(self) -> None:
         pending, self._pending = self._pending, []
-        self._pub.publish(pack(pending))
+        if self.readers or not self.outside_only:
+            self._pub.publish(pack(pending))
         self._io.pub_counts[self.topic] += 1
         if self.record is not None:
             self.record(self.topic, pending)
@@ -211,12 +227,22 @@ class LockstepIO:
         allowed = spec.record and spec.lockstep if as_replayer else self.role in spec.publishers
         if not allowed:
             raise ContractError(f'the contract does not let role {self.role!r} publish {topic}')
-        pub = self.node.create_publisher(spec.wire_class(), spec.wire_name, spec.qos.profile())
+        counting = (_PackingPublisher if spec.packed else _CountingPublisher)(None, self, topic)
+        counting._pub = self.node.create_publisher(
+            spec.wire_class(), spec.wire_name, spec.qos.profile(),
+            event_callbacks=PublisherEventCallbacks(matched=counting.on_matched))
         self.pub_counts[topic] = 0
-        self._pubs[topic] = (_PackingPublisher if spec.packed else _CountingPublisher)(pub, self, topic)
+        self._pubs[topic] = counting
         if topic in self.recorded_by_call:
-            self._pubs[topic].record = self._record_sink
-        return self._pubs[topic]
+            counting.record = self._record_sink
+        counting.outside_only = self._outside_only(topic)
+        return counting
+
+    def _outside_only(self, topic: str) -> bool:
+        """No role of the graph reads the lockstep topic over DDS, and a reader that joins late
+        expects nothing published before it (volatile): see the module docstring."""
+        spec = self.contract.topic(topic)
+        return spec.lockstep and spec.qos.durability == 'volatile' and not self._expected_subscribers(topic)
 
     def record_by_call(self, sink, topics) -> None:
         """Hand what this node publishes on ``topics`` to ``sink(topic, messages)`` as well
@@ -228,6 +254,7 @@ class LockstepIO:
         self.recorded_by_call = frozenset(topics)
         for topic, pub in self._pubs.items():
             pub.record = sink if topic in self.recorded_by_call else None
+            pub.outside_only = self._outside_only(topic)
 
     def _record_on_channel(self, topic: str, messages) -> None:
         """The record-by-call sink of a node process with an ack channel: the messages go with

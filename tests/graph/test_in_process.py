@@ -1,6 +1,7 @@
 """The node graph in one process (EventsExecutor): behaviour, contract, determinism."""
 from __future__ import annotations
 
+import collections
 import time
 
 import numpy as np
@@ -13,7 +14,7 @@ from spacecraft_nodes.analysis import analyze
 from spacecraft_nodes.bag import read_bag
 from spacecraft_nodes.graph.contract import load_contract
 from spacecraft_nodes.core.loop import simulate_loop
-from spacecraft_nodes.live.observer import Observer
+from spacecraft_nodes.live.observer import Observer, watch
 from spacecraft_nodes.run.orchestrator import run_scenario, scenario_roles
 from spacecraft_nodes.scenario import load_scenario, node_parameters
 from tests.bag_messages import data_messages
@@ -234,3 +235,33 @@ def test_the_recorder_takes_its_process_s_messages_by_call_and_records_the_same_
         assert 'recorder' not in multi_subs.names[topic], multi_subs.names
     # not a lockstep topic (anyone may command): always over DDS
     assert 'recorder' in single_subs.names['/sim/command']
+
+
+class _TruthWatcher(Observer):
+    """Watches /plant/state_truth from the orchestrator's process, as a live view does."""
+
+    def subscribe(self, node, topics) -> None:
+        self.got = []
+        watch(node, load_contract().topic('/plant/state_truth'), self.got.append, raw=True)
+
+
+def test_a_topic_no_node_reads_goes_out_on_dds_only_while_someone_outside_listens(tmp_path, monkeypatch):
+    """In one process the recorder takes every message by a call: the true state and the applied
+    torque have no reader in the graph.  With a watcher matched the state goes out on DDS each
+    tick; the torque, which nobody watches, never does.  Both are recorded all the same."""
+    sent = collections.Counter()
+    publish = rclpy.publisher.Publisher.publish
+
+    def counted(self, msg):
+        sent[self.topic_name] += 1
+        return publish(self, msg)
+    monkeypatch.setattr(rclpy.publisher.Publisher, 'publish', counted)
+    watcher = _TruthWatcher()
+    s, res = _run(tmp_path, overrides=['duration_s=20'], observer=watcher)
+    run = read_bag(res.bag_dir)
+    n = s.n_ticks
+    assert len(run.get('/plant/state_truth').values) == n and len(run.get('/plant/torque_applied').values) == n - 1
+    assert sent['/plant/torque_applied'] == 0
+    # (a watcher matched before the first tick; its matched event is heard within a few ticks)
+    assert n - 10 <= sent['/plant/state_truth'] <= n and watcher.got
+    assert sent['/plant/measurement'] == n          # read by the network node: always sent
