@@ -178,12 +178,13 @@ def _form(key: tuple, build) -> _Form:
 def joint_state_cdr(t_ns: int, names, values, frame_id: str = '') -> bytes:
     """The serialised :func:`joint_state` (same arguments): ``sensor_msgs/JointState``
     {header {stamp, frame_id}, name[], position[], velocity[] (empty), effort[] (empty)}."""
-    names = tuple(names)
+    if type(names) is not tuple:
+        names = tuple(names)
     if not hasattr(values, '__len__'):
         values = list(values)
-    n = len(values)
-    form = _form(('JointState', names, frame_id, n), lambda: (
-        _Form().stamp().string(frame_id).strings(names).float64s(n, sequence=True, values=True)
+    key = ('JointState', names, frame_id, len(values))
+    form = _forms.get(key) or _form(key, lambda: (
+        _Form().stamp().string(frame_id).strings(names).float64s(len(values), sequence=True, values=True)
         .float64s(0, sequence=True).float64s(0, sequence=True)))
     return form.encode(t_ns, values)
 

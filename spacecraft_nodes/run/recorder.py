@@ -225,6 +225,8 @@ class Recorder(Node):
                 continue
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
+        # what a written topic's message is buffered with: (topic order, by content?, connection)
+        self._slots = {t: (self._order[t], t in self._by_content, c) for t, c in self._connections.items()}
         self.t_ns = 0
         # the tick's messages: (topic order, rank, bytes, connection), sorted at write (_write)
         self._buffer: list[tuple[int, int, bytes, object]] = []
@@ -254,12 +256,12 @@ class Recorder(Node):
             self._buffer_messages(topic, (data,))
 
     def _buffer_messages(self, topic: str, messages) -> None:
-        connection = self._connections.get(topic)
-        if self._closed or connection is None:
+        slot = self._slots.get(topic)
+        if slot is None or self._closed:
             return
         # sorted at write by (topic order, arrival or, for several publishers, content)
-        order, buffer = self._order[topic], self._buffer
-        by_content = topic in self._by_content
+        order, by_content, connection = slot
+        buffer = self._buffer
         for data in messages:
             buffer.append((order, 0 if by_content else len(buffer), bytes(data), connection))
         self.counts[topic] += len(messages)
