@@ -10,7 +10,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-__all__ = ['run_node', 'graph_executor', 'spin_period', 'timer_callback', 'SPIN_TIMEOUT_S']
+__all__ = ['run_node', 'graph_executor', 'prepare_log_calls', 'spin_period', 'timer_callback', 'SPIN_TIMEOUT_S']
 
 SPIN_TIMEOUT_S = 0.1
 
@@ -29,6 +29,17 @@ def timer_callback(callback):
         callback()
     call.__signature__ = _NO_ARGUMENTS
     return call
+
+
+def prepare_log_calls() -> None:
+    """Let the first log call of this process cost what the next ones cost.
+
+    rclpy's logger finds the caller of every call with ``inspect.getframeinfo``, whose first
+    lookup in a process maps the file of every module loaded (``inspect.getmodule``: 15-50 ms
+    with the graph's modules, measured here).  The orchestrator does it once before its first
+    tick, and before it forks the node processes, which inherit the map: the first scheduled
+    event's log line is then not a pause inside a tick."""
+    inspect.getframeinfo(inspect.currentframe())
 
 
 def spin_period(executor, timeout_s: float, until: Future | None = None) -> None:

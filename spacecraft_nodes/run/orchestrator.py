@@ -50,7 +50,7 @@ import yaml
 from spacecraft_nodes import __version__
 from spacecraft_nodes.errors import BagDirError
 from spacecraft_nodes.graph.ack_channel import RECORD_TOPICS_ENV, AckChannels
-from spacecraft_nodes.graph.common import graph_executor, spin_period
+from spacecraft_nodes.graph.common import graph_executor, prepare_log_calls, spin_period
 from spacecraft_nodes.graph.contract import DEFAULT_NAMESPACE, load_contract, validate_namespace
 from spacecraft_nodes.graph.trust import RUN_SECRET_ENV
 from spacecraft_nodes.run import forkserver, isolation
@@ -445,6 +445,7 @@ class _GraphRun:
             self.procs = _Processes(local, params, Path(self.workdir.name), self.bag_dir / 'logs', env,
                                     self.hosts, deferred=True, namespace=self.namespace, ack_channels=True,
                                     record_topics=record_topics)
+        prepare_log_calls()   # (the node modules are loaded; the node processes not yet forked)
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.executor = graph_executor(self.context, checks_publishers=self.admit_only_run)
