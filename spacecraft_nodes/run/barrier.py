@@ -52,7 +52,7 @@ class Barrier:
                          and not (r == 'recorder' and t.name in recorded_by_call))
             if pubs and subs:
                 self.plan.append((t.name, pubs, subs))
-        self._balance = self._balance_entries()
+        self._rounds = self._balance_rounds()
 
     # -- acknowledgements ---------------------------------------------------------------------
     def on_ack(self, text, admits=None, channel_roles=()) -> str | None:
@@ -77,12 +77,14 @@ class Barrier:
         """Read a node of this process's counts themselves from now on, as the driver's and the
         recorder's (its acks, which hold the same dicts, then copy nothing)."""
         self._pub[role], self._sub[role] = pub, sub
-        self._balance = self._balance_entries()
+        self._rounds = self._balance_rounds()
 
-    def _balance_entries(self) -> list:
-        """The plan with each role's counts dict in place of its name (:meth:`quiescent`)."""
-        return [(name, tuple(self._pub[r] for r in pubs), tuple(self._sub[r] for r in subs))
-                for name, pubs, subs in self.plan]
+    def _balance_rounds(self) -> list:
+        """The plan with each role's counts dict in place of its name, indexed, starting from
+        each of its topics in turn and going round (:meth:`quiescent`)."""
+        entries = [(i, (name, tuple(self._pub[r] for r in pubs), tuple(self._sub[r] for r in subs)))
+                   for i, (name, pubs, subs) in enumerate(self.plan)]
+        return [entries[i:] + entries[:i] for i in range(len(entries))] or [[]]
 
     def take(self, ack) -> None:
         """Take one :class:`~spacecraft_nodes.graph.ack.Ack` of a running role, already checked
@@ -90,7 +92,7 @@ class Barrier:
         pub, sub = self._pub[ack.role], self._sub[ack.role]
         if ack.pub is not pub:   # (not a node of this process, whose dicts are these: share_counts)
             # counts are cumulative and a role never drops a topic: an update in place (one call,
-            # atomic for the other threads) replaces them; the balance entries (quiescent) hold
+            # atomic for the other threads) replaces them; the balance rounds (quiescent) hold
             # these dicts.  The sub counts after the pub counts: in between, a test sees older
             # receptions (not quiescent), never newer ones
             pub.update(ack.pub)
@@ -120,7 +122,7 @@ class Barrier:
                 if got < published:  # '>' only if an outsider published on our topic: no stall
                     yield name, r, got, published
 
-    #: index in :attr:`plan` of the topic found unbalanced last (:meth:`quiescent` tries it first)
+    #: index in :attr:`plan` of the topic found unbalanced last (:meth:`quiescent` starts there)
     _last_unbalanced = 0
 
     def quiescent(self) -> bool:
@@ -128,12 +130,11 @@ class Barrier:
         :meth:`_unbalanced`, written out on the counts dicts themselves: it runs after every ack
         and recorded message).
 
-        The topic found unbalanced last is tested first: within a tick it usually still is (its
-        messages are in flight), and then one topic answers instead of the whole plan."""
-        balance = self._balance
-        if self._last_unbalanced < len(balance) and self._holds(balance[self._last_unbalanced]):
-            return False
-        for i, (name, pubs, subs) in enumerate(balance):
+        The plan is tested from the topic found unbalanced last, round to it: within a tick the
+        messages travel the plan in its order (clock, measurement, relayed measurement, command,
+        relayed command), so the topic that holds the tick back is that one or one soon after."""
+        start = self._last_unbalanced
+        for i, (name, pubs, subs) in self._rounds[start]:
             published = 0
             for counts in pubs:
                 published += counts.get(name, 0)
@@ -142,18 +143,6 @@ class Barrier:
                     self._last_unbalanced = i
                     return False
         return True
-
-    @staticmethod
-    def _holds(entry) -> bool:
-        """Has a subscriber of this balance entry received fewer messages than were published?"""
-        name, pubs, subs = entry
-        published = 0
-        for counts in pubs:
-            published += counts.get(name, 0)
-        for counts in subs:
-            if counts.get(name, 0) < published:
-                return True
-        return False
 
     def imbalances(self) -> list[str]:
         """Lockstep topics whose published and received counts differ (for diagnostics)."""
