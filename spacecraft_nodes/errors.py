@@ -20,7 +20,7 @@ __all__ = [
     # core
     'ModelError', 'GainDesignError', 'IntegratorError', 'DetectorError',
     # scenario, graph, run, bags, figures
-    'ScenarioError', 'ContractError', 'CommandError', 'BagError', 'BagDirError', 'ReplayError',
+    'ScenarioError', 'ContractError', 'CommandError', 'BagError', 'BagDirError', 'BagWriteError', 'ReplayError',
     'PlotError',
     # encoding layer
     'ChuaError', 'EncodingError', 'EncodingGuardError', 'AttackError', 'LoopConfigError',
@@ -79,6 +79,11 @@ class BagError(SpacecraftNodesError):
 
 class BagDirError(SpacecraftNodesError):
     """A bag directory cannot be created (exists already, unwritable, under a file)."""
+
+
+class BagWriteError(SpacecraftNodesError):
+    """The bag of a running graph cannot be written (the disk is full, an I/O error): the run
+    ends, and what reached the disk is kept (``spacecraft bag recover`` if it was not closed)."""
 
 
 class ReplayError(SpacecraftNodesError):

@@ -48,7 +48,7 @@ from pathlib import Path
 import yaml
 
 from spacecraft_nodes import __version__
-from spacecraft_nodes.errors import BagDirError
+from spacecraft_nodes.errors import BagDirError, BagWriteError
 from spacecraft_nodes.graph.ack_channel import RECORD_TOPICS_ENV, AckChannels
 from spacecraft_nodes.graph.common import graph_executor, prepare_log_calls, spin_period
 from spacecraft_nodes.graph.contract import DEFAULT_NAMESPACE, load_contract, validate_namespace
@@ -404,6 +404,7 @@ class _GraphRun:
         self.t_start = time.monotonic()
         self._killed_at = None
         self.signals: list[int] = []  # stop signals received (see _stop_signals)
+        self.bag_failure = None       # the BagWriteError that ended the run, if one did
 
     # -- start ----------------------------------------------------------------------------------
     def start(self) -> None:
@@ -531,6 +532,8 @@ class _GraphRun:
         driver.start()
         while not driver.finished:
             spin_period(self.executor, HEALTH_PERIOD_S, finished)
+            if self.recorder.write_failure is not None:   # the driver has stopped ticking
+                raise self.recorder.write_failure
             self._check_signals()
             if self.observer is not None and self.observer.end_requested():
                 self._complete_tick_in_progress()
@@ -583,6 +586,12 @@ class _GraphRun:
         else:
             LEFT_TO_PROCESS_EXIT.append(ros_object)
 
+    def _bag_failed(self, exc: BagWriteError) -> None:
+        """The bag could not be written: the run fails with that one line (exit code 1)."""
+        self.bag_failure = exc
+        self.result.exit_code = 1
+        self.result.error = str(exc)
+
     def stop(self) -> None:
         """Stop the graph and close the bag.  Each step releases its resource once, so this is safe
         after a :meth:`start` that failed half-way and may be called again if it was interrupted."""
@@ -597,7 +606,10 @@ class _GraphRun:
             self.procs.stop()
             self.procs = None
         if self.recorder is not None:
-            self.recorder.close()
+            try:
+                self.recorder.close()
+            except BagWriteError as exc:   # (the rest is still released)
+                self._bag_failed(exc)
             self.result.messages = dict(self.recorder.counts)
         if self.observer is not None:
             self.observer, observer = None, self.observer
@@ -700,6 +712,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
             result.error = str(exc)
             result.exit_code = 1
             log(f'[spacecraft] run failed: {exc}')
+        except BagWriteError as exc:   # the disk is full, an I/O error: the graph stops
+            run._bag_failed(exc)
         except KeyboardInterrupt as exc:  # _StopSignal, or SIGINT outside the main thread
             interrupted = True
             signum = exc.signum if isinstance(exc, _StopSignal) else signal.SIGINT
@@ -709,6 +723,8 @@ def run_scenario(scenario: Scenario, bag_dir: str | Path, *, in_process: bool = 
             log(f'[spacecraft] interrupted ({name}): stopping the graph and closing the bag')
         finally:
             run.stop()  # further signals are only noted: closing the bag always completes
+    if run.bag_failure is not None:
+        log(f'[spacecraft] run failed: {result.error}')
     if interrupted:
         log(f'[spacecraft] bag closed at tick {result.ticks}: {bag_dir}')
     return result

@@ -33,6 +33,7 @@ background thread), and writes the bag's custom data (version, scenario) beside 
 """
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 import re
@@ -47,7 +48,7 @@ from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from spacecraft_nodes.errors import BagError
+from spacecraft_nodes.errors import BagError, BagWriteError
 from spacecraft_nodes.graph.contract import load_contract, resolve_name
 from spacecraft_nodes.graph.lockstep import LockstepIO
 from spacecraft_nodes.run import bag_writer
@@ -189,6 +190,7 @@ class Recorder(Node):
             self.writer.set_custom_data(key, value)
         self.writer.open()
         self._write_batch = bag_writer.supports(self.writer)
+        self._write_failure: BagWriteError | None = None   # the bag could not be written (_writing)
         self._closed = False
         # the buffer and the writer are used by the executor's thread and by the driver's, which
         # can be the ack channels' reader (sim_driver module docstring)
@@ -234,7 +236,7 @@ class Recorder(Node):
         self._written_since_sync = False
         self._last_sync = time.monotonic()
         self._fsyncer = _Fsyncer(self.writer.storage.bio)
-        self._sync_timer = self.create_timer(max(SYNC_PERIOD_S / 2, 0.01), self._sync_if_due,
+        self._sync_timer = self.create_timer(max(SYNC_PERIOD_S / 2, 0.01), self._sync_on_timer,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _subscribe_rosout(self, topic) -> None:
@@ -298,18 +300,40 @@ class Recorder(Node):
     def _write(self, buffer: list, t_ns: int) -> None:
         """Write one tick's messages at ``t_ns``, in fixed order (module docstring)."""
         with self._lock:
-            if not self._closed and buffer:
+            if not self._closed and self._write_failure is None and buffer:
                 messages = [(connection, data) for _, _, data, connection in sorted(buffer)]
-                if self._write_batch:   # the same bytes as Writer.write, one call (bag_writer.py)
-                    bag_writer.write_messages(self.writer, t_ns, messages)
-                else:
-                    for connection, data in messages:
-                        self.writer.write(connection, t_ns, data)
+                with self._writing(t_ns):
+                    if self._write_batch:   # the same bytes as Writer.write, one call (bag_writer.py)
+                        bag_writer.write_messages(self.writer, t_ns, messages)
+                    else:
+                        for connection, data in messages:
+                            self.writer.write(connection, t_ns, data)
                 self._written_since_sync = True
+
+    @contextlib.contextmanager
+    def _writing(self, t_ns: int):
+        """A failure to write the bag (``OSError``: the disk is full, an I/O error) as one
+        :class:`BagWriteError`; nothing more is written after it (the run ends, :meth:`close`
+        keeps what reached the disk)."""
+        try:
+            yield
+        except OSError as exc:
+            self._write_failure = BagWriteError(
+                f'bag {self.bag_dir}: cannot write it at t = {t_ns * 1e-9:.3f} s ({exc.strerror or exc})')
+            raise self._write_failure from None
+
+    @property
+    def write_failure(self) -> BagWriteError | None:
+        """Why the bag could not be written, once it could not (nothing is written after)."""
+        return self._write_failure
 
     def _sync_if_due(self) -> None:
         if time.monotonic() - self._last_sync >= SYNC_PERIOD_S:
             self.sync()
+
+    def _sync_on_timer(self) -> None:
+        with contextlib.suppress(BagWriteError):   # (kept in write_failure, for the orchestrator)
+            self._sync_if_due()
 
     def sync(self) -> None:
         """End the MCAP chunk being built, hand the file to the OS and ask for an ``fsync``.
@@ -320,28 +344,53 @@ class Recorder(Node):
         """
         with self._lock:
             self._last_sync = time.monotonic()
-            if self._closed or not self._written_since_sync:
+            if self._closed or self._write_failure is not None or not self._written_since_sync:
                 return
             storage = self.writer.storage
-            if storage.chunk.bio.tell():
-                storage.close_chunk()
-            storage.bio.flush()
+            with self._writing(self.t_ns):
+                if storage.chunk.bio.tell():
+                    storage.close_chunk()
+                storage.bio.flush()
             self._fsyncer.request()
             self._written_since_sync = False
 
     def close(self) -> None:
-        """Write what is buffered and close the bag (idempotent)."""
+        """Write what is buffered and close the bag (idempotent).  When the bag cannot be
+        written, the rest is released, what reached the disk stays for ``spacecraft bag
+        recover``, and a :class:`BagWriteError` says so."""
         with self._lock:
             if self._closed:
                 return
-            self.flush()
+            with contextlib.suppress(BagWriteError):   # (kept in write_failure)
+                self.flush()
             self._closed = True
         self._sync_timer.cancel()
-        self.writer.close()
-        stamp_ros_distro(self.bag_dir)
+        if self._write_failure is None:
+            with contextlib.suppress(BagWriteError):
+                with self._writing(self.t_ns):
+                    self.writer.close()
+                    stamp_ros_distro(self.bag_dir)
+        if self._write_failure is not None:
+            self._end_unclosed()
         self._fsyncer.close()
-        (self.bag_dir / PENDING_CUSTOM_DATA).unlink(missing_ok=True)
+        if self._write_failure is None:
+            (self.bag_dir / PENDING_CUSTOM_DATA).unlink(missing_ok=True)
         self._recording_lock.close()
+        if self._write_failure is not None:
+            raise BagWriteError(f'{self._write_failure}; what reached the disk is kept: '
+                                f'spacecraft bag recover {self.bag_dir}')
+
+    def _end_unclosed(self) -> None:
+        """The MCAP file of a bag that could not be written, as far as the disk takes it: the
+        chunk still in memory, if it can be written now (a retried record after part of one is
+        ignored by a recovery, which keeps what comes before), and no summary."""
+        storage = self.writer.storage
+        with contextlib.suppress(OSError):
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+        with contextlib.suppress(OSError):
+            storage.bio.close()
 
     @property
     def total_messages(self) -> int:

@@ -35,6 +35,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from spacecraft_nodes.errors import BagWriteError
 from spacecraft_nodes.graph.ack_channel import Record
 from spacecraft_nodes.graph.commands import KINDS, CommandError, parse_command
 from spacecraft_nodes.graph.common import timer_callback
@@ -369,7 +370,10 @@ class SimDriver(Node):
         else:
             self._publish_clock()
         if ended is not None:
-            self.recorder.write_tick(ended)
+            try:
+                self.recorder.write_tick(ended)
+            except BagWriteError:   # no more ticks: the orchestrator ends the run with it
+                self.stop()
 
     def _due_messages(self, tick: int, t_ns: int):
         """(topic, message, log label) of the scheduled events and live commands due at ``tick``."""

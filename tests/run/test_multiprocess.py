@@ -47,7 +47,7 @@ def test_a_killed_node_is_reported_and_the_bag_keeps_what_was_recorded(tmp_path)
 
 def test_an_exception_where_the_ack_reader_runs_the_driver_ends_the_run_with_it(tmp_path, monkeypatch):
     """In a multi-process graph the ack channels' reader thread starts the ticks (sim_driver): an
-    exception there (the bag's writer failing at 5 s) ends the run with that exception, raised in
+    exception there (the bag's writer breaking at 5 s) ends the run with that exception, raised in
     the orchestrator's thread, not lost with the reader thread while the graph stalls."""
     from spacecraft_nodes.run.recorder import Recorder
 
@@ -55,13 +55,66 @@ def test_an_exception_where_the_ack_reader_runs_the_driver_ends_the_run_with_it(
 
     def failing(self, tick):
         if tick[1] >= 5_000_000_000:
-            raise OSError(28, 'No space left on device')
+            raise RuntimeError('the writer broke')
         write_tick(self, tick)
 
     monkeypatch.setattr(Recorder, 'write_tick', failing)
-    with pytest.raises(OSError, match='No space left on device'):
+    with pytest.raises(RuntimeError, match='the writer broke'):
         run_scenario(load_scenario('step_response', ['duration_s=600']), tmp_path / 'bag',
                      log=lambda m: None, stall_timeout_s=120)
+
+
+def _disk_full_from(monkeypatch, t_ns: int) -> None:
+    """The bag's writes fail (``ENOSPC``) from simulation time ``t_ns`` on."""
+    from spacecraft_nodes.run import bag_writer
+
+    write = bag_writer.write_messages
+
+    def failing(writer, tick_ns, messages):
+        if tick_ns >= t_ns:
+            raise OSError(28, 'No space left on device')
+        write(writer, tick_ns, messages)
+    monkeypatch.setattr(bag_writer, 'write_messages', failing)
+
+
+@pytest.mark.parametrize('in_process', [False, True], ids=['multi-process', 'in-process'])
+def test_a_bag_that_cannot_be_written_ends_the_run_in_one_line_and_keeps_what_it_holds(
+        tmp_path, monkeypatch, in_process):
+    """The disk fills at 5 s: the run ends at once with exit code 1 and one line naming the bag
+    and the cause, not a traceback or a stall (in a multi-process graph the write fails in the ack
+    channels' reader thread, which starts the ticks), and the bag keeps every tick before 5 s."""
+    from spacecraft_nodes.bag import needs_recovery, recover_bag
+
+    _disk_full_from(monkeypatch, 5_000_000_000)
+    bag = tmp_path / 'bag'
+    res = run_scenario(load_scenario('step_response', ['duration_s=600']), bag, in_process=in_process,
+                       log=lambda m: None, stall_timeout_s=120)
+    assert res.exit_code == 1 and '\n' not in res.error
+    assert f'bag {bag}: cannot write it at t = 5.000 s (No space left on device)' in res.error
+    assert f'spacecraft bag recover {bag}' in res.error
+    assert 50 <= res.ticks < 60
+    assert needs_recovery(bag)
+    recover_bag(bag)
+    stamps = read_bag(bag).get('/plant/state_truth').stamp_s
+    np.testing.assert_allclose(stamps, np.arange(50) * 0.1, atol=1e-9)
+
+
+def test_the_command_reports_a_full_disk_in_one_line(tmp_path):
+    """``spacecraft run`` when the disk fills: exit code 1, the reason on one line, no traceback."""
+    code = ('import sys; from spacecraft_nodes.run import bag_writer; write = bag_writer.write_messages\n'
+            'def failing(w, t, m):\n'
+            '    if t >= 2_000_000_000: raise OSError(28, "No space left on device")\n'
+            '    write(w, t, m)\n'
+            'bag_writer.write_messages = failing\n'
+            'from spacecraft_nodes.cli import console_main; sys.argv[0] = "spacecraft"; console_main()\n')
+    bag = tmp_path / 'bag'
+    proc = subprocess.run([sys.executable, '-c', code, 'run', 'step_response', '--in-process', '--set',
+                           'duration_s=20', '--bag', str(bag)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert 'Traceback' not in proc.stderr + proc.stdout
+    failed = [line for line in proc.stderr.splitlines() if line.startswith('[spacecraft] FAILED:')]
+    assert failed == [f'[spacecraft] FAILED: bag {bag}: cannot write it at t = 2.000 s (No space left '
+                      f'on device); what reached the disk is kept: spacecraft bag recover {bag}'], proc.stderr
 
 
 def test_a_run_that_leaves_the_middleware_to_the_process_exit_still_closes_its_bag(tmp_path):
