@@ -87,6 +87,9 @@ def vector3_values(msg: Vector3Stamped) -> np.ndarray:
 
 # -- serialised forms (module docstring) ----------------------------------------------------------
 _STAMP = struct.Struct('<iI')       # builtin_interfaces/Time: int32 sec, uint32 nanosec
+_UINT32 = struct.Struct('<I')
+#: the zero octets that align to 4 a field at offset ``n`` (``n % 4``: the header is 4 long)
+_PADS = tuple(bytes(-n % 4) for n in range(4))
 _FORMS_MAX = 512                    # layouts kept (a run has a few dozen)
 
 
@@ -117,8 +120,9 @@ class _Form:
         return self
 
     def uint32(self, v: int) -> _Form:
-        self._align(4)
-        self._buf += struct.pack('<I', v)
+        buf = self._buf
+        buf += _PADS[len(buf) % 4]   # (as _align(4): the header is 4 octets long)
+        buf += _UINT32.pack(v)
         return self
 
     def stamp(self) -> _Form:
@@ -130,7 +134,8 @@ class _Form:
     def string(self, s: str) -> _Form:
         raw = s.encode()
         self.uint32(len(raw) + 1)
-        self._buf += raw + b'\x00'
+        self._buf += raw
+        self._buf.append(0)
         return self
 
     def strings(self, items) -> _Form:
@@ -214,23 +219,15 @@ def diagnostic_array_cdr(t_ns: int, statuses) -> bytes:
     zero-padded to a multiple of 4 octets, as the middleware pads an unaligned payload on some of
     its paths (an --expose run's recorder received two more zeros than a private run's).
 
-    Built anew for each report (its texts vary; a node reports about once per second), in one
-    buffer, each string and count aligned to 4 from the end of the encapsulation header."""
-    out = bytearray(_LITTLE_ENDIAN_CDR)
-    out += _STAMP.pack(*divmod(int(t_ns), NS))
-    out += _EMPTY_STRING                   # frame_id ''
-    _put_uint32(out, len(statuses))
+    Built anew for each report (its texts vary; a node reports about once per second)."""
+    form = _Form().stamp().string('').uint32(len(statuses))
     for st in statuses:
-        out.append(int(st.level))
-        _put_string(out, st.name)
-        _put_string(out, st.message)
-        _put_string(out, st.hardware_id)
-        _put_uint32(out, len(st.values))
+        form.octet(int(st.level)).string(st.name).string(st.message).string(st.hardware_id)
+        form.uint32(len(st.values))
         for key, value in st.values:
-            _put_string(out, key)
-            _put_string(out, value)
-    out += _PADS[len(out) % 4]
-    return bytes(out)
+            form.string(key).string(value)
+    form._align(4)
+    return form.encode(t_ns)
 
 
 def clock_cdr(t_ns: int) -> bytes:
@@ -239,23 +236,6 @@ def clock_cdr(t_ns: int) -> bytes:
 
 
 _LITTLE_ENDIAN_CDR = b'\x00\x01\x00\x00'
-_UINT32 = struct.Struct('<I')
-#: a CDR string of no characters: its length (1) and the NUL
-_EMPTY_STRING = b'\x01\x00\x00\x00\x00'
-#: the zero octets that align to 4 a field after ``n`` octets (header included: it is 4 long)
-_PADS = tuple(bytes(-n % 4) for n in range(4))
-
-
-def _put_uint32(out: bytearray, value: int) -> None:
-    out += _PADS[len(out) % 4]
-    out += _UINT32.pack(value)
-
-
-def _put_string(out: bytearray, text: str) -> None:
-    raw = text.encode()
-    _put_uint32(out, len(raw) + 1)
-    out += raw
-    out.append(0)
 
 
 class _Stamp:

@@ -520,20 +520,20 @@ class _GraphRun:
 
         driver = self.driver
         t_run = time.monotonic()
-        period = [None]   # the future that ends the period being spun: done when the run ends
+        period = None   # the future that ends the period being spun: done when the run ends
         on_finished = driver.on_finished
 
         def finish():
             if on_finished is not None:
                 on_finished()
-            if period[0] is not None and not period[0].done():
-                period[0].set_result(True)
+            if period is not None and not period.done():
+                period.set_result(True)
         driver.on_finished = finish
         driver.start()
         while not driver.finished:
             # (a future per period: rclpy 9.1.2 leaves each spin's done callback on its future)
-            period[0] = Future(executor=self.executor)
-            spin_period(self.executor, HEALTH_PERIOD_S, period[0])
+            period = Future(executor=self.executor)
+            spin_period(self.executor, HEALTH_PERIOD_S, period)
             if self.recorder.write_failure is not None:   # the driver has stopped ticking
                 raise self.recorder.write_failure
             self._check_signals()

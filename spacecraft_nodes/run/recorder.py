@@ -203,22 +203,21 @@ class Recorder(Node):
         self.io = LockstepIO(self, 'recorder', acks=False)
         if roles is not None:
             self.io.active_roles = set(roles) | {'sim_driver', 'recorder'}
-        self._connections = {}
-        self._order = {}
-        # topics with several publishers: the order in which two publishers' messages of one tick
-        # arrive is not determined, so they are written in the order of their bytes
-        self._by_content = {t.name for t in self.contract.recorded() if len(t.publishers) > 1}
+        # each written topic's (topic order, by content?, bag connection), with which its messages
+        # are buffered.  By content: a topic with several publishers, whose messages of one tick
+        # may arrive in either order, is written in the order of their bytes
+        self._slots: dict[str, tuple[int, bool, object]] = {}
         recorded = [t for t in self.contract.recorded() if topics is None or t.name in topics]
         #: the topics of this run handed over by a call (:meth:`take`), not subscribed to
         names = {t.name for t in recorded}
         self.by_call = frozenset() if local_roles is None else recorded_by_call(
             self.io.contract, self.io.active_roles, local_roles) & names
         for i, topic in enumerate(recorded):
-            self._order[topic.name] = i
             if self.selection.keeps(topic.name):
-                self._connections[topic.name] = self.writer.add_connection(  # the name in this namespace
+                connection = self.writer.add_connection(  # the name in this namespace
                     resolve_name(topic.name, self.get_namespace(), self.contract), topic.type, typestore=typestore,
                     offered_qos_profiles=[topic.qos.rosbags_qos()])
+                self._slots[topic.name] = (i, len(topic.publishers) > 1, connection)
             if topic.name == ROSOUT:
                 self._subscribe_rosout(topic)
                 continue
@@ -227,12 +226,10 @@ class Recorder(Node):
                 continue
             self.io.subscription(topic.name, lambda data, _t=topic.name: self._on_message(_t, data),
                                  raw=True)
-        # what a written topic's message is buffered with: (topic order, by content?, connection)
-        self._slots = {t: (self._order[t], t in self._by_content, c) for t, c in self._connections.items()}
         self.t_ns = 0
         # the tick's messages: (topic order, rank, bytes, connection), sorted at write (_write)
         self._buffer: list[tuple[int, int, bytes, object]] = []
-        self.counts = {t: 0 for t in self._connections}
+        self.counts = {t: 0 for t in self._slots}
         self._written_since_sync = False
         self._last_sync = time.monotonic()
         self._fsyncer = _Fsyncer(self.writer.storage.bio)
